@@ -1,0 +1,68 @@
+"""Global assembly, supports, eigen-analysis and Rayleigh damping of a space frame."""
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+
+from .beam import local_axes, local_matrices, transformation
+
+
+@dataclass
+class FrameMatrices:
+    """Global mass and stiffness on the free DOFs (supports removed), sparse CSR.
+
+    free: global DOF index of each free DOF; T: (e, 12, 12) element transformations;
+    length: (e,) element lengths [m].
+    """
+    M: scipy.sparse.csr_matrix
+    K: scipy.sparse.csr_matrix
+    free: np.ndarray
+    T: np.ndarray
+    length: np.ndarray
+
+    def reduced_index(self, n_dof):
+        """Map global DOF → free DOF index (−1 where fixed)."""
+        index = -np.ones(n_dof, int)
+        index[self.free] = np.arange(self.free.size)
+        return index
+
+
+def assemble(mesh):
+    """Assemble M and K of ``mesh`` (vectorised over elements) and remove the supports."""
+    xi, xj = mesh.nodes[mesh.elements[:, 0]], mesh.nodes[mesh.elements[:, 1]]
+    lam, length = local_axes(xi, xj, mesh.vecxz)
+    props = np.array([[getattr(mesh.sections[s], k) for k in ("E", "G", "A", "Iy", "Iz", "J", "rho")]
+                      for s in mesh.section])
+    k_loc, m_loc = local_matrices(length, *props.T)
+    t = transformation(lam)
+    k_glob = np.einsum("eji,ejk,ekl->eil", t, k_loc, t)
+    m_glob = np.einsum("eji,ejk,ekl->eil", t, m_loc, t)
+    dofs = mesh.element_dofs()
+    rows = np.repeat(dofs, 12, axis=1).ravel()
+    cols = np.tile(dofs, (1, 12)).ravel()
+    shape = (mesh.n_dof, mesh.n_dof)
+    K = scipy.sparse.coo_matrix((k_glob.ravel(), (rows, cols)), shape=shape).tocsr()
+    M = scipy.sparse.coo_matrix((m_glob.ravel(), (rows, cols)), shape=shape).tocsr()
+    free = np.flatnonzero(~mesh.fixed.ravel())
+    return FrameMatrices(M=M[free][:, free], K=K[free][:, free], free=free, T=t, length=length)
+
+
+def modes(matrices, count=None):
+    """Natural frequencies ω [rad/s] (ascending) and M-orthonormal mode shapes (n_free, count).
+
+    Dense generalised eigenproblem K φ = ω² M φ: exact, and used as the full modal basis
+    of the integrator when ``count`` is None.
+    """
+    K, M = matrices.K.toarray(), matrices.M.toarray()
+    subset = None if count is None else [0, min(count, K.shape[0]) - 1]
+    w2, phi = scipy.linalg.eigh(K, M, subset_by_index=subset)
+    if w2[0] <= 0:
+        raise ValueError(f"frame is not stable on its supports (smallest eigenvalue {w2[0]:.3g})")
+    return np.sqrt(w2), phi
+
+
+def rayleigh(zeta, omega1, omega2):
+    """Rayleigh coefficients (a, b) with C = a M + b K, paper Eq. 16: ζ at ω1 and ω2."""
+    factor = 2.0 * zeta / (omega1 + omega2)
+    return factor * omega1 * omega2, factor

@@ -1,0 +1,141 @@
+"""The flexible crane framework: mesh → matrices → modes → trolley point → Newmark-β.
+
+Trolley-point kinematics (MODEL.md §2), with s = Nᵀq the girder displacement at x_T:
+    ṡ = Nᵀq̇ + ẋ_T N'ᵀq,   a⁰ = Nᵀq̈ + 2ẋ_T N'ᵀq̇ + ẋ_T² N''ᵀq,   s' = N'ᵀq.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import assemble, modes, rayleigh
+from .beam import shape_functions
+from .newmark import GRAVITY, ModalState, MovingMassNewmark
+
+
+@dataclass
+class TrolleyPoint:
+    """The girder point under the trolley: s, ṡ, a⁰, s' (each a 3-vector u, v, w, SI)."""
+    s: np.ndarray
+    sd: np.ndarray
+    a0: np.ndarray
+    slope: np.ndarray
+
+
+class FrameModel:
+    """Flexible frame of a mesh with a trolley of mass m_T riding on its girder.
+
+    mesh: a ``Mesh`` whose girder runs along +x from x = 0 (e.g. ``GantryGeometry().mesh()``);
+    zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0.
+    """
+
+    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY):
+        if not m_T >= 0 or not np.isfinite(m_T):
+            raise ValueError(f"m_T = {m_T!r} must be ≥ 0")
+        if not 0 <= zeta < 1:
+            raise ValueError(f"zeta = {zeta!r} must be in [0, 1)")
+        self.mesh = mesh
+        self.rigid = bool(rigid)
+        ends = mesh.nodes[[mesh.girder_nodes[0], mesh.girder_nodes[-1]], 0]
+        if abs(ends[0]) > 1e-12 or not ends[1] > 0:
+            raise ValueError(f"girder must run along +x from x = 0, found x = {ends.tolist()}")
+        self.span = float(ends[1])
+        self.matrices = assemble(self.mesh)
+        self.omega, self.phi = modes(self.matrices)
+        a, b = rayleigh(zeta, self.omega[0], self.omega[1])
+        self.integrator = MovingMassNewmark(self.omega, a + b * self.omega**2, m_T, g)
+        index = self.matrices.reduced_index(self.mesh.n_dof)
+        girder = self.mesh.girder_elements
+        self._girder_x0 = self.mesh.nodes[self.mesh.elements[girder, 0], 0]
+        self._girder_L = self.matrices.length[girder]
+        padded = np.vstack([self.phi, np.zeros(self.n_modes)])     # row −1: fixed DOF, no motion
+        self._girder_phi = np.stack([padded[index[d]] for d in self.mesh.element_dofs()[girder]])
+        self._girder_poly = np.stack([_point_polynomial(t, length)
+                                      for t, length in zip(self.matrices.T[girder], self._girder_L)])
+        self._cp_rows = self.point_rows(self.span / 2)
+
+    @property
+    def n_modes(self):
+        return self.omega.size
+
+    def _element_at(self, x):
+        e = int(np.searchsorted(self._girder_x0, x, side="right")) - 1
+        return min(max(e, 0), len(self._girder_x0) - 1)
+
+    def shapes(self, x):
+        """Modal point shapes (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ (u, v, w) at girder coordinate x (clamped)."""
+        x = min(max(x, 0.0), self.span)
+        e = self._element_at(x)
+        xi = (x - self._girder_x0[e]) / self._girder_L[e]
+        poly = self._girder_poly[e]
+        return (poly[0] + xi * (poly[1] + xi * (poly[2] + xi * poly[3]))) @ self._girder_phi[e]
+
+    def point_rows(self, x):
+        """(3, n) rows mapping η to the girder displacement (u, v, w) at x."""
+        return self.shapes(x)[0:3]
+
+    def initial_state(self, x, xd, xdd, f_c, static=True):
+        """Static equilibrium under the trolley load (default) or undeformed; q̇ = 0, q̈ from EOM."""
+        state = ModalState.zeros(self.n_modes)
+        if self.rigid:
+            return state
+        shapes = self.shapes(x)
+        f = self.integrator.load(f_c, xdd)
+        if static:
+            state.x[0] = self.integrator.static(shapes, f)
+        state.x[2] = self.integrator.acceleration(state, shapes, xd, xdd, f)
+        return state
+
+    def step(self, state, h, x, xd, xdd, f_c):
+        """Advance by h [s] with the trolley inputs held at their t + h values.
+
+        Returns the new state and the trolley point at x (one shape evaluation serves both).
+        """
+        if self.rigid:
+            return state, self.trolley_point(state, x, xd)
+        shapes = self.shapes(x)
+        state = self.integrator.step(state, h, shapes, xd, xdd, self.integrator.load(f_c, xdd))
+        return state, self._point(state, shapes, xd)
+
+    def trolley_point(self, state, x, xd):
+        """s, ṡ, a⁰, s' at girder coordinate x for trolley speed xd."""
+        if self.rigid:
+            z = np.zeros(3)
+            return TrolleyPoint(z, z.copy(), z.copy(), z.copy())
+        return self._point(state, self.shapes(x), xd)
+
+    @staticmethod
+    def _point(state, shapes, xd):
+        g = shapes @ state.x.T            # (9, 3): [N; N'; N''] against [η, η̇, η̈]
+        s, slope = g[0:3, 0], g[3:6, 0]
+        return TrolleyPoint(s=s, sd=g[0:3, 1] + xd * slope,
+                            a0=g[0:3, 2] + (2 * xd) * g[3:6, 1] + (xd * xd) * g[6:9, 0], slope=slope)
+
+    def midpoint(self, state):
+        """Displacement (u, v, w) of the girder midpoint c_p [m]."""
+        return self._cp_rows @ state.eta
+
+    def energy(self, state):
+        """½q̇ᵀMq̇ + ½qᵀKq [J] (0 when rigid)."""
+        return 0.0 if self.rigid else self.integrator.energy(state)
+
+    def frequencies_hz(self, count=10):
+        return self.omega[:count] / (2 * np.pi)
+
+    def static_deflection(self, x, load):
+        """Static girder displacement at x under a point load (global 3-vector [N]) at x."""
+        shapes = self.shapes(x)
+        return shapes[0:3] @ self.integrator.static(shapes, np.asarray(load, float))
+
+
+def _point_polynomial(t, length):
+    """Coefficients P_k (4, 9, 12) with [Nᵀ; N'ᵀ; N''ᵀ](ξ) = Σ ξ^k P_k in global axes.
+
+    The element's point interpolation Λᵀ H(ξ) T is a cubic in ξ: it is sampled at four
+    points and the Vandermonde system solved, so the shape functions stay the one source.
+    """
+    lam = t[:3, :3]
+    samples = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+    values = np.stack([np.concatenate([lam.T @ hk @ t for hk in shape_functions(xi, length)])
+                       for xi in samples])                                  # (4, 9, 12)
+    vandermonde = samples[:, None] ** np.arange(4)
+    return np.linalg.solve(vandermonde, values.reshape(4, -1)).reshape(4, 9, 12)

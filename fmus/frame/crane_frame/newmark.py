@@ -1,0 +1,139 @@
+"""Newmark-β for a modal structure carrying a moving trolley mass (MODEL.md §2).
+
+In the full M-orthonormal modal basis q = Φη (Φᵀ M Φ = I, Φᵀ K Φ = Ω², Φᵀ C Φ = diag(c))
+Newmark-β is the same recurrence as in physical coordinates, exactly, but the effective
+stiffness is diagonal. The trolley adds, with Ñ = Φᵀ N (n×3) and primes d/dx_T,
+
+    (I + m_T Ñ Ñᵀ) η̈ + (diag(c) + 2 m_T ẋ Ñ Ñ'ᵀ) η̇ + (Ω² + m_T ẋ² Ñ Ñ''ᵀ + m_T ẍ Ñ Ñ'ᵀ) η = Ñ f,
+    f = F_c − m_T g ŷ − m_T ẍ x̂,
+
+a rank-3 change of the effective stiffness solved with the Woodbury identity, so nothing is
+refactored. Matrices are taken at t + Δt and damping enters the effective load (Bathe):
+R̂ = R + M(a0 q + a2 q̇ + a3 q̈) + C(a1 q + a4 q̇ + a5 q̈).
+"""
+import numpy as np
+
+GRAVITY = 9.81
+_EX = np.array([1.0, 0.0, 0.0])
+_EY = np.array([0.0, 1.0, 0.0])
+_I3 = np.eye(3)
+
+
+def newmark_coefficients(h, beta=0.25, gamma=0.5):
+    """a0…a7 of the paper's Table 1 (Bathe's notation) for step h [s]."""
+    a0 = 1.0 / (beta * h * h)
+    return (a0, gamma / (beta * h), 1.0 / (beta * h), 1.0 / (2.0 * beta) - 1.0,
+            gamma / beta - 1.0, h / 2.0 * (gamma / beta - 2.0), h * (1.0 - gamma), gamma * h)
+
+
+class ModalState:
+    """Modal displacement, velocity and acceleration as rows of one (3, n) array, plus the
+    energy dissipated by damping so far [J]."""
+    __slots__ = ("x", "dissipated")
+
+    def __init__(self, x, dissipated=0.0):
+        self.x = np.asarray(x, float)
+        self.dissipated = float(dissipated)
+
+    @classmethod
+    def zeros(cls, n):
+        return cls(np.zeros((3, n)))
+
+    @property
+    def eta(self):
+        return self.x[0]
+
+    @property
+    def eta_d(self):
+        return self.x[1]
+
+    @property
+    def eta_dd(self):
+        return self.x[2]
+
+    def copy(self):
+        return ModalState(self.x.copy(), self.dissipated)
+
+
+def solve3(a, r):
+    """Solve the 3×3 system a x = r (Cramer's rule on floats; a is well conditioned here)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    r0, r1, r2 = r.tolist()
+    c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    x0 = (r0 * c00 + r1 * (a02 * a21 - a01 * a22) + r2 * (a01 * a12 - a02 * a11)) / det
+    x1 = (r0 * c01 + r1 * (a00 * a22 - a02 * a20) + r2 * (a02 * a10 - a00 * a12)) / det
+    x2 = (r0 * c02 + r1 * (a01 * a20 - a00 * a21) + r2 * (a00 * a11 - a01 * a10)) / det
+    return np.array([x0, x1, x2])
+
+
+class MovingMassNewmark:
+    """Newmark-β (β = 1/4, γ = 1/2) on modal coordinates with a moving trolley mass.
+
+    omega: natural frequencies [rad/s]; damping: modal damping diag(c) [1/s]; m_T [kg].
+    Point shapes ``shapes`` are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
+    """
+
+    def __init__(self, omega, damping, m_T, g=GRAVITY):
+        self.omega2 = np.asarray(omega, float) ** 2
+        self.c = np.asarray(damping, float)
+        self.m_T = float(m_T)
+        self.g = float(g)
+        self._cache = {}
+
+    def load(self, f_c, xdd):
+        """The trolley's load vector f [N] (global axes)."""
+        return np.asarray(f_c, float) - self.m_T * self.g * _EY - self.m_T * xdd * _EX
+
+    def static(self, shapes, f):
+        """Static equilibrium η with K q = N f (pure stiffness, MODEL.md §2)."""
+        return f @ shapes[0:3] / self.omega2
+
+    def acceleration(self, state, shapes, xd, xdd, f):
+        """η̈ from the equation of motion at the given state (Woodbury on I + m_T ÑÑᵀ)."""
+        N, N1, N2 = shapes[0:3], shapes[3:6], shapes[6:9]
+        m = self.m_T
+        inertia = m * (2 * xd * (N1 @ state.eta_d) + xd * xd * (N2 @ state.eta) + xdd * (N1 @ state.eta))
+        r = (f - inertia) @ N - self.c * state.eta_d - self.omega2 * state.eta
+        return r - solve3(_I3 + m * (N @ N.T), m * (N @ r)) @ N
+
+    def _coefficients(self, h):
+        """Per-step constants for step h: (a, 1/diag(K̂0), [u1; u2] = A X, X_new = B [X; η_new])."""
+        entry = self._cache.get(h)
+        if entry is None:
+            if len(self._cache) > 32:
+                self._cache.clear()
+            a = newmark_coefficients(h)
+            a0, a1, a2, a3, a4, a5, a6, a7 = a
+            d_inv = 1.0 / (self.omega2 + a0 + a1 * self.c)
+            u = np.array([[a0, a2, a3], [a1, a4, a5]])
+            update = np.array([[0.0, 0.0, 0.0, 1.0],
+                               [-a7 * a0, 1.0 - a7 * a2, a6 - a7 * a3, a7 * a0],
+                               [-a0, -a2, -a3, a0]])
+            entry = (a, d_inv, u, update)
+            self._cache[h] = entry
+        return entry
+
+    def step(self, state, h, shapes, xd, xdd, f):
+        """Advance ``state`` by h [s]; shapes, xd [m/s], xdd [m/s²], f [N] taken at t + h."""
+        a, d_inv, u_coef, update = self._coefficients(h)
+        m = self.m_T
+        N = shapes[0:3]
+        u = u_coef @ state.x                                   # rows u1, u2
+        p = shapes[0:6] @ u.T                                  # Nᵀu1, N'ᵀu2 in columns
+        b = (f + m * p[0:3, 0] + (2 * m * xd) * p[3:6, 1]) @ N + u[0] + self.c * u[1]
+        w_coef = np.array([m * a[0], m * (2 * a[1] * xd + xdd), m * xd * xd])
+        W = (w_coef @ shapes.reshape(3, -1)).reshape(3, -1)
+        y = b * d_inv
+        Z = N * d_inv
+        eta_new = y - solve3(_I3 + W @ Z.T, W @ y) @ Z
+        x_new = update[:, :3] @ state.x + np.outer(update[:, 3], eta_new)
+        dissipated = state.dissipated
+        if self.c.any():
+            v_mid = 0.5 * (state.x[1] + x_new[1])
+            dissipated += h * float(v_mid @ (self.c * v_mid))
+        return ModalState(x_new, dissipated)
+
+    def energy(self, state):
+        """Strain plus kinetic energy of the bare frame ½η̇ᵀη̇ + ½ηᵀΩ²η [J]."""
+        return 0.5 * float(state.eta_d @ state.eta_d + state.eta @ (self.omega2 * state.eta))
