@@ -32,8 +32,8 @@ def test_moving_force_on_simply_supported_beam_matches_series_solution():
         state, _ = model.step(state, h, c * t[k], c, 0.0, f)
         mid[k] = model.midpoint(state)[1]
     exact = fryba_midspan(t, P, c, L)
-    # mesh (24 cubic elements) and Newmark period errors are both far below 1 %
-    assert np.max(np.abs(mid - exact)) < 0.01 * np.max(np.abs(exact))
+    # measured 1.3e-4 of the peak (24 cubic elements, ω1Δt = 0.009); 1e-3 leaves margin
+    assert np.max(np.abs(mid - exact)) < 1e-3 * np.max(np.abs(exact))
 
 
 def free_vibration(zeta, m_T, steps=1500, h=0.005):

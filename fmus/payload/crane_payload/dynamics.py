@@ -1,0 +1,188 @@
+"""Trolley, elastic hoist cable and payload on a moving girder point (MODEL.md §3).
+
+Coordinates x_T, θ, φ, δ; l = l_p + δ; cable direction e = (sθcφ, −cθcφ, −sφ) with
+e_θ = ∂e/∂θ = (cθcφ, sθcφ, 0), e_φ = ∂e/∂φ = (−sθsφ, cθsφ, −cφ) (mutually orthogonal,
+|e_θ| = cφ, |e_φ| = |e| = 1). The trolley point moves with the girder, r̈_T = ẍ_T τ + a⁰,
+τ = x̂ + s'; the payload is at r_p = r_T + l e, so
+
+    r̈_p = ẍ_T τ + δ̈ e + l θ̈ e_θ + l φ̈ e_φ + h,
+    h = a⁰ + 2δ̇(θ̇ e_θ + φ̇ e_φ) + l(θ̇² e_θθ + 2θ̇φ̇ e_θφ + φ̇² e_φφ).
+
+Lagrange's equations Σ m_i (r̈_i + gŷ)·∂r_i/∂q_j = Q_j with ∂r_p/∂(θ, φ, δ) = (l e_θ, l e_φ, e):
+the θ, φ, δ equations are the projections of Newton's law for the payload,
+m_p (r̈_p + gŷ) = −kδ e, on the orthogonal basis (e_θ, e_φ, e). Substituting it in the x_T
+equation leaves the trolley alone on its rail:
+
+    m_T (ẍ_T τ + a⁰ + gŷ)·τ − kδ e·τ = f_x + F_b,
+
+so the 4×4 system is triangular: ẍ_T first, then
+    θ̈ = −(ẍ_T τ + h + gŷ)·e_θ / (l cos²φ),  φ̈ = −(ẍ_T τ + h + gŷ)·e_φ / l,
+    δ̈ = −(ẍ_T τ + h + gŷ)·e − kδ/m_p.
+tests/test_payload_derivation.py checks this against a symbolic Lagrangian (sympy).
+"""
+from dataclasses import dataclass, fields
+from math import cos, isfinite, sin, sqrt
+
+GRAVITY = 9.81
+
+
+@dataclass
+class PayloadParameters:
+    """Parameters of the trolley–cable–payload unit (SI, angles in rad).
+
+    delta0 < 0 selects the static stretch k δ0 = m_p g cosθ0 cosφ0. The drive profile is
+    0 (input f_x), 1 (bang-bang) or 2 (harmonic F0 sin(r ω_n t), ω_n = √(g/l_p)).
+    End buffers act beyond [x_min, x_max] as compression-only spring–dampers (k_b, c_b).
+    """
+    m_T: float = 50.0
+    m_p: float = 1200.0
+    l_p: float = 1.0
+    k: float = 2.5e5
+    g: float = GRAVITY
+    theta0: float = 0.08726646259971647    # 5°
+    phi0: float = 0.08726646259971647
+    delta0: float = -1.0
+    x_T0: float = 0.0
+    profile: int = 1
+    bb_distance: float = 12.0
+    bb_start: float = 1.0
+    bb_pulse: float = 6.0
+    hm_amplitude: float = 100.0
+    hm_ratio: float = 0.5
+    x_min: float = 0.0
+    x_max: float = 12.0
+    k_b: float = 1e6
+    c_b: float = 1e4
+    max_step: float = 0.0                    # ≤ 0: the communication step
+
+    def problems(self):
+        """Every invalid value, as messages naming the parameter and its value."""
+        out = [f"{f.name} = {getattr(self, f.name)!r} is not finite" for f in fields(self)
+               if not isfinite(getattr(self, f.name))]
+        if out:
+            return out
+        positive = ("m_T", "m_p", "l_p", "k", "g")
+        out += [f"{name} = {getattr(self, name)!r} must be > 0" for name in positive
+                if not getattr(self, name) > 0]
+        for name in ("theta0", "phi0"):
+            if not abs(getattr(self, name)) < 1.5:
+                out.append(f"{name} = {getattr(self, name)!r} rad must satisfy |{name}| < 1.5 (angles are in rad)")
+        if self.profile not in (0, 1, 2):
+            out.append(f"profile = {self.profile!r} must be 0 (input f_x), 1 (bang-bang) or 2 (harmonic)")
+        if self.profile == 1:
+            if not self.bb_pulse > 0:
+                out.append(f"bb_pulse = {self.bb_pulse!r} must be > 0")
+            if not self.bb_start >= 0:
+                out.append(f"bb_start = {self.bb_start!r} must be ≥ 0")
+        if self.profile == 2 and not self.hm_ratio > 0:
+            out.append(f"hm_ratio = {self.hm_ratio!r} must be > 0")
+        if not self.x_max > self.x_min:
+            out.append(f"x_max = {self.x_max!r} must exceed x_min = {self.x_min!r}")
+        if not self.x_min - 0.1 <= self.x_T0 <= self.x_max + 0.1:
+            out.append(f"x_T0 = {self.x_T0!r} lies outside the girder [{self.x_min}, {self.x_max}]")
+        if self.k_b < 0 or self.c_b < 0:
+            out.append(f"k_b = {self.k_b!r}, c_b = {self.c_b!r} must be ≥ 0")
+        if self.max_step < 0:
+            out.append(f"max_step = {self.max_step!r} must be ≥ 0")
+        return out
+
+    @property
+    def static_stretch(self):
+        return self.m_p * self.g * cos(self.theta0) * cos(self.phi0) / self.k
+
+    @property
+    def omega_n(self):
+        """Pendulum frequency √(g/l_p) [rad/s] the harmonic ratio refers to (paper)."""
+        return sqrt(self.g / self.l_p)
+
+
+@dataclass
+class GirderPoint:
+    """The trolley point's motion from the frame (MODEL.md §4): s, ṡ, a⁰, s' (u, v, w)."""
+    s: tuple = (0.0, 0.0, 0.0)
+    sd: tuple = (0.0, 0.0, 0.0)
+    a0: tuple = (0.0, 0.0, 0.0)
+    slope: tuple = (0.0, 0.0, 0.0)
+
+
+def buffer_mode(p, x, xd):
+    """+1 / −1 while the upper / lower end buffer pushes, else 0."""
+    if x > p.x_max and p.k_b * (x - p.x_max) + p.c_b * xd > 0.0:
+        return 1
+    if x < p.x_min and p.k_b * (x - p.x_min) + p.c_b * xd < 0.0:
+        return -1
+    return 0
+
+
+def buffer_force(p, x, xd, mode=None):
+    """End-buffer force on the trolley [N] (MODEL.md §3): beyond x_max (x_min) a spring–damper
+    −k_b(x − x_max) − c_b ẋ that only pushes. With ``mode`` given (see buffer_mode) the force
+    of that mode is returned unclamped, smooth in the state, for use inside an RK4 step."""
+    if mode is None:
+        mode = buffer_mode(p, x, xd)
+    if mode > 0:
+        return -p.k_b * (x - p.x_max) - p.c_b * xd
+    if mode < 0:
+        return -p.k_b * (x - p.x_min) - p.c_b * xd
+    return 0.0
+
+
+def derivatives(p, y, f_drive, girder, mode=None):
+    """Time derivative of the state y = [x, θ, φ, δ, ẋ, θ̇, φ̇, δ̇, W_drive, W_buffer].
+
+    f_drive [N] is the drive force, ``girder`` a GirderPoint (a⁰ and s' are used), ``mode``
+    the buffer mode held over a step (None: from the state). The last two entries integrate
+    the drive and buffer work, f ẋ and F_b ẋ.
+    """
+    x, th, ph, de, xd, thd, phd, ded = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+    st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
+    length = p.l_p + de
+    tx, ty, tz = 1.0 + girder.slope[0], girder.slope[1], girder.slope[2]
+    ax, ay, az = girder.a0[0], girder.a0[1] + p.g, girder.a0[2]          # a⁰ + gŷ
+    ex, ey, ez = st * cp, -ct * cp, -sp
+    etx, ety = ct * cp, st * cp
+    epx, epy, epz = -st * sp, ct * sp, -cp
+    fb = buffer_force(p, x, xd, mode)
+    kd = p.k * de
+    xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - p.m_T * (ax * tx + ay * ty + az * tz))
+           / (p.m_T * (tx * tx + ty * ty + tz * tz)))
+    w_tt, w_tp, w_pp = thd * thd, 2.0 * thd * phd, phd * phd
+    # ẍ τ + h + gŷ, with e_θθ = (−sθcφ, cθcφ, 0), e_θφ = (−cθsφ, −sθsφ, 0), e_φφ = −e
+    px = xdd * tx + ax + 2.0 * ded * (thd * etx + phd * epx) + length * (-w_tt * st * cp - w_tp * ct * sp - w_pp * ex)
+    py = xdd * ty + ay + 2.0 * ded * (thd * ety + phd * epy) + length * (w_tt * ct * cp - w_tp * st * sp - w_pp * ey)
+    pz = xdd * tz + az + 2.0 * ded * phd * epz - length * w_pp * ez
+    thdd = -(px * etx + py * ety) / (length * cp * cp)
+    phdd = -(px * epx + py * epy + pz * epz) / length
+    dedd = -(px * ex + py * ey + pz * ez) - kd / p.m_p
+    return [xd, thd, phd, ded, xdd, thdd, phdd, dedd, f_drive * xd, fb * xd]
+
+
+def cable_force(p, y):
+    """Force of the cable on the trolley F_c = kδ e [N] (state only)."""
+    th, ph = y[1], y[2]
+    kd = p.k * y[3]
+    return (kd * sin(th) * cos(ph), -kd * cos(th) * cos(ph), -kd * sin(ph))
+
+
+def positions(p, y, girder, height):
+    """Trolley and payload positions and velocities (r_T, ṙ_T, r_p, ṙ_p), each a 3-tuple [m, m/s]."""
+    x, th, ph, de, xd, thd, phd, ded = y[:8]
+    st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
+    length = p.l_p + de
+    e = (st * cp, -ct * cp, -sp)
+    e_t = (ct * cp, st * cp, 0.0)
+    e_p = (-st * sp, ct * sp, -cp)
+    r_t = (x + girder.s[0], height + girder.s[1], girder.s[2])
+    v_t = (xd + girder.sd[0], girder.sd[1], girder.sd[2])
+    r_p = tuple(r_t[i] + length * e[i] for i in range(3))
+    v_p = tuple(v_t[i] + ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) for i in range(3))
+    return r_t, v_t, r_p, v_p
+
+
+def energy(p, y, girder, height, datum):
+    """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½kδ² [J],
+    heights measured from ``datum`` = (y_T, y_p) of the initial configuration (MODEL.md §5)."""
+    r_t, v_t, r_p, v_p = positions(p, y, girder, height)
+    kinetic = 0.5 * p.m_T * sum(v * v for v in v_t) + 0.5 * p.m_p * sum(v * v for v in v_p)
+    potential = p.g * (p.m_T * (r_t[1] - datum[0]) + p.m_p * (r_p[1] - datum[1]))
+    return kinetic + potential + 0.5 * p.k * y[3] ** 2

@@ -1,0 +1,121 @@
+"""RK4 over one communication step: drive-profile breakpoints and end-buffer contacts.
+
+The step [t, t + H] is cut at the profile's switch times (compared with a 1e-9 s tolerance,
+hosts keep time in integer nanoseconds), each piece is covered by equal RK4 steps no longer
+than ``max_step``. Inside a piece the bang-bang force is the constant value of that piece,
+the harmonic force is evaluated at the stage times. The buffer's mode (pushing or not) is held
+over each RK4 step, so its force is smooth inside the step; a step whose end is in another
+mode is cut where the mode switches (entry at x_max / x_min, release where the spring–damper
+would start to pull), found by bisection on RK4 steps. Steps in contact are refined to a
+twentieth of the buffer's period.
+"""
+from dataclasses import dataclass, field
+from math import ceil, pi, sin, sqrt
+
+from .dynamics import buffer_mode, derivatives
+
+SWITCH_TOLERANCE = 1e-9   # s
+
+
+def bang_bang(p, t):
+    """Bang-bang drive: +F for bb_pulse from bb_start, −F for another bb_pulse, then 0;
+    F = bb_distance (m_T + m_p) / bb_pulse² (rigid-body travel bb_distance) [N]."""
+    force = p.bb_distance * (p.m_T + p.m_p) / p.bb_pulse**2
+    if t < p.bb_start:
+        return 0.0
+    if t < p.bb_start + p.bb_pulse:
+        return force
+    if t < p.bb_start + 2.0 * p.bb_pulse:
+        return -force
+    return 0.0
+
+
+def breakpoints(p):
+    return (p.bb_start, p.bb_start + p.bb_pulse, p.bb_start + 2 * p.bb_pulse) if p.profile == 1 else ()
+
+
+def drive(p, f_input, t_mid):
+    """The drive force f(t) [N] on a piece of the step whose midpoint is t_mid."""
+    if p.profile == 1:
+        value = bang_bang(p, t_mid)
+        return lambda t: value
+    if p.profile == 2:
+        omega = p.hm_ratio * p.omega_n
+        return lambda t: p.hm_amplitude * sin(omega * t)
+    return lambda t: f_input
+
+
+def rk4(p, y, t, h, force, girder, mode=None):
+    """One classical fourth-order Runge–Kutta step of the 10-entry state."""
+    n = len(y)
+    k1 = derivatives(p, y, force(t), girder, mode)
+    k2 = derivatives(p, [y[i] + 0.5 * h * k1[i] for i in range(n)], force(t + 0.5 * h), girder, mode)
+    k3 = derivatives(p, [y[i] + 0.5 * h * k2[i] for i in range(n)], force(t + 0.5 * h), girder, mode)
+    k4 = derivatives(p, [y[i] + h * k3[i] for i in range(n)], force(t + h), girder, mode)
+    c = h / 6.0
+    return [y[i] + c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(n)]
+
+
+@dataclass
+class Contacts:
+    """End-buffer contacts met so far: (start time [s], side ±1, peak compression [m])."""
+    events: list = field(default_factory=list)
+
+    def track(self, p, t, x, side):
+        compression = x - p.x_max if side > 0 else p.x_min - x
+        if side and (not self.events or self.events[-1][3]):
+            self.events.append([t, side, max(compression, 0.0), False])
+        elif side:
+            self.events[-1][2] = max(self.events[-1][2], compression)
+        elif self.events and not self.events[-1][3]:
+            self.events[-1][3] = True          # released
+
+
+def _switch_fraction(p, y, t, h, force, girder, mode):
+    """Largest fraction s of the step that stays in ``mode`` (bisection on RK4 steps)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        y_mid = rk4(p, y, t, mid * h, force, girder, mode)
+        if buffer_mode(p, y_mid[0], y_mid[4]) == mode:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def advance(p, y, t, H, f_input, girder, contacts):
+    """Integrate the state y from t over H [s]; returns (y, force at the end of the step)."""
+    end = t + H
+    h_max = p.max_step if p.max_step > 0 else H
+    cuts = [b for b in breakpoints(p) if t + SWITCH_TOLERANCE < b < end - SWITCH_TOLERANCE]
+    edges = [t] + cuts + [end]
+    force = None
+    for a, b in zip(edges, edges[1:]):
+        force = drive(p, f_input, 0.5 * (a + b))
+        n = max(1, ceil((b - a) / h_max - 1e-9))
+        for i in range(n):
+            y = _contact_step(p, y, a + (b - a) * i / n, (b - a) / n, force, girder, contacts)
+    return y, force(end)
+
+
+def _contact_step(p, y, t, h, force, girder, contacts):
+    """One RK4 step of size h, cut where the buffer mode switches and refined in contact."""
+    end = t + h
+    mode = buffer_mode(p, y[0], y[4])
+    h_contact = 2 * pi / sqrt(max(p.k_b, 1e-300) / p.m_T) / 20.0
+    while end - t > 1e-12 * max(1.0, abs(end)):
+        step = end - t if mode == 0 else min(end - t, h_contact)
+        y1 = rk4(p, y, t, step, force, girder, mode)
+        new_mode = buffer_mode(p, y1[0], y1[4])
+        if new_mode != mode:
+            s = _switch_fraction(p, y, t, step, force, girder, mode)
+            if s * step > 1e-12:
+                step *= s
+                y1 = rk4(p, y, t, step, force, girder, mode)
+                new_mode = buffer_mode(p, y1[0], y1[4])
+        t += step
+        y = y1
+        mode = new_mode
+        contacts.track(p, t, y[0], mode)
+    return y

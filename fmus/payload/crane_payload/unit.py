@@ -1,0 +1,97 @@
+"""The trolley–payload unit: state, one communication step, checks and outputs."""
+from math import isfinite, sin
+
+from .dynamics import GirderPoint, PayloadParameters, buffer_force, cable_force, derivatives, energy, positions
+from .integrator import Contacts, advance, bang_bang
+
+
+class StepFailure(Exception):
+    """A step produced a state the model must not continue from (message names the value)."""
+
+
+class TrolleyPayload:
+    """Trolley on the girder, elastic cable, payload swinging in θ and φ (MODEL.md §3).
+
+    ``height`` is the girder height H_F [m] (used for absolute positions only).
+    The girder motion (a ``GirderPoint``) and the input drive force are held over a step.
+    """
+
+    def __init__(self, params=None, height=10.6):
+        self.p = params or PayloadParameters()
+        problems = self.p.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+        self.height = height
+        p = self.p
+        delta0 = p.static_stretch if p.delta0 < 0 else p.delta0
+        self.y = [p.x_T0, p.theta0, p.phi0, delta0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        self.girder = GirderPoint()
+        self.f_input = 0.0
+        self.f_drive = self.initial_force(0.0)
+        self.contacts = Contacts()
+        self.datum = (0.0, 0.0)
+        self.set_datum()
+
+    def initial_force(self, t):
+        p = self.p
+        if p.profile == 1:
+            return bang_bang(p, t)
+        if p.profile == 2:
+            return p.hm_amplitude * sin(p.hm_ratio * p.omega_n * t)
+        return self.f_input
+
+    def set_datum(self):
+        """Measure heights from the current configuration (call when initialisation ends)."""
+        r_t, _, r_p, _ = positions(self.p, self.y, self.girder, self.height)
+        self.datum = (r_t[1], r_p[1])
+
+    def step(self, t, h):
+        """Advance from t by h [s]; raise StepFailure (state unchanged) on a bad result."""
+        y, force = advance(self.p, self.y, t, h, self.f_input, self.girder, self.contacts)
+        self.check(y, t + h)
+        self.y, self.f_drive = y, force
+
+    def check(self, y, t):
+        names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
+        for name, value in zip(names, y):
+            if not isfinite(value):
+                raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
+        if y[3] <= 0.0:
+            raise StepFailure(f"cable slack at t = {t:.6g} s: tension = {self.p.k * y[3]:.6g} N "
+                              f"(delta = {y[3]:.6g} m); an elastic cable cannot push")
+        if not self.p.x_min - 0.1 <= y[0] <= self.p.x_max + 0.1:
+            raise StepFailure(f"x_T = {y[0]:.6g} m at t = {t:.6g} s: the trolley left the girder "
+                              f"[{self.p.x_min}, {self.p.x_max}] by more than 0.1 m")
+
+    # --- outputs -------------------------------------------------------------------------
+    @property
+    def acceleration(self):
+        """ẍ_T [m/s²] at the current state with the held girder inputs and the applied force."""
+        return derivatives(self.p, self.y, self.f_drive, self.girder)[4]
+
+    @property
+    def cable_force(self):
+        return cable_force(self.p, self.y)
+
+    @property
+    def tension(self):
+        return self.p.k * self.y[3]
+
+    @property
+    def buffer_force(self):
+        return buffer_force(self.p, self.y[0], self.y[4])
+
+    @property
+    def energy(self):
+        return energy(self.p, self.y, self.girder, self.height, self.datum)
+
+    @property
+    def payload_position(self):
+        return positions(self.p, self.y, self.girder, self.height)[2]
+
+    @property
+    def momentum_x(self):
+        """Trolley-plus-payload momentum along x [kg m/s]."""
+        _, v_t, _, v_p = positions(self.p, self.y, self.girder, self.height)
+        return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
+
