@@ -1,1 +1,216 @@
-"""placeholder"""
+"""Thin FMI 2.0 co-simulation adapter over a plain model, shared by every FMU of this project.
+
+A slave declares its variables (name, unit, start, description, dependencies) and implements
+``build`` (parameters → model), ``initialize`` (inputs → initial state), ``advance`` (one
+communication step) and ``outputs``. This module does the FMI side once: registration,
+units and ModelStructure in the model description, outputs that follow inputs and
+parameters during initialisation, mode checks, complete state get/set/serialize, and error
+reporting as ISSUE-NOTES.md prescribes for pythonfmu (bad parameters: log + fmi2Fatal when
+initialisation ends; bad step: log + fmi2Discard).
+"""
+import math
+import pickle
+import traceback
+from dataclasses import dataclass
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+from pythonfmu.variables import Boolean, Integer, Real
+
+# SI base-unit exponents of every unit used by the project's FMUs
+UNITS = {
+    "1": {}, "m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "rad": {"rad": 1},
+    "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2}, "N": {"kg": 1, "m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2}, "kg/m3": {"kg": 1, "m": -3}, "m2": {"m": 2}, "m4": {"m": 4},
+    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "kg.m/s": {"kg": 1, "m": 1, "s": -1},
+}
+
+
+@dataclass(frozen=True)
+class Var:
+    """An FMU variable. kind: float, int or bool; depends: names of the inputs an output
+    depends on directly (None for a parameter or input)."""
+    name: str
+    unit: str = "1"
+    start: object = 0.0
+    description: str = ""
+    kind: type = float
+    depends: tuple = None
+
+
+class StepRejected(Exception):
+    """Raised by ``advance`` when a step must not be accepted; the message names the value."""
+
+
+class ModelSlave(Fmi2Slave):
+    """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)."""
+
+    PARAMETERS = ()
+    INPUTS = ()
+    OUTPUTS = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values = {}
+        self.model = None
+        self.out = {}
+        self._built_from = None
+        self._initial_from = None
+        self._initialized = False
+        for var in self.PARAMETERS:
+            self._register(var, Fmi2Causality.parameter, Fmi2Variability.fixed)
+        for var in self.INPUTS:
+            self._register(var, Fmi2Causality.input, Fmi2Variability.continuous)
+        for var in self.OUTPUTS:
+            self._register(var, Fmi2Causality.output, Fmi2Variability.continuous)
+
+    # --- to be provided by the model's slave ------------------------------------------
+    def build(self):
+        """Create ``self.model`` from the parameters in ``self.values``; raise ValueError."""
+        raise NotImplementedError
+
+    def initialize(self):
+        """Set the initial state from the current inputs; raise ValueError."""
+        raise NotImplementedError
+
+    def advance(self, t, h):
+        """One communication step; raise StepRejected to refuse it (state unchanged)."""
+        raise NotImplementedError
+
+    def outputs(self):
+        """Output values as a dict name → float."""
+        raise NotImplementedError
+
+    def model_state(self):
+        """The model's complete internal state as a picklable, independent copy."""
+        raise NotImplementedError
+
+    def restore_model_state(self, state):
+        raise NotImplementedError
+
+    # --- registration -----------------------------------------------------------------
+    def _register(self, var, causality, variability):
+        self.values[var.name] = var.kind(var.start)
+        variable_type = {float: Real, int: Integer, bool: Boolean}[var.kind]
+        options = dict(causality=causality, variability=variability, description=var.description or None)
+        if causality == Fmi2Causality.output:
+            options.update(initial=Fmi2Initial.calculated, getter=lambda n=var.name: self._output(n))
+        else:
+            options.update(getter=lambda n=var.name: self.values[n],
+                           setter=lambda value, v=var, c=causality: self._set(v, c, value))
+        self.register_variable(variable_type(var.name, **options))
+
+    def _set(self, var, causality, value):
+        if causality == Fmi2Causality.parameter and self._initialized:
+            self.log(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation",
+                     Fmi2Status.error)
+            raise RuntimeError(f"parameter {var.name} set after initialisation")
+        self.values[var.name] = var.kind(value)
+
+    def _output(self, name):
+        if not self._initialized:
+            self._prepare()
+        return self.out[name]
+
+    def _snapshot(self, variables):
+        return tuple(self.values[v.name] for v in variables)
+
+    def _prepare(self):
+        """Build the model and its initial state if parameters or inputs changed."""
+        try:
+            if self._built_from != self._snapshot(self.PARAMETERS):
+                self._check_finite(self.PARAMETERS, "parameter")
+                self.build()
+                self._built_from = self._snapshot(self.PARAMETERS)
+                self._initial_from = None
+            if self._initial_from != self._snapshot(self.INPUTS):
+                self._check_finite(self.INPUTS, "input")
+                self.initialize()
+                self._initial_from = self._snapshot(self.INPUTS)
+                self.out = self.outputs()
+        except ValueError as error:
+            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            raise
+
+    def _check_finite(self, variables, what):
+        for var in variables:
+            value = self.values[var.name]
+            if var.kind is float and not math.isfinite(value):
+                raise ValueError(f"{what} {var.name} = {value!r} is not finite")
+
+    # --- FMI calls ----------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        self._prepare()
+        self._initialized = True
+
+    def do_step(self, current_time, step_size):
+        for var in self.INPUTS:
+            value = self.values[var.name]
+            if not math.isfinite(value):
+                self.log(f"input {var.name} = {value!r} at t = {current_time:.9g} s is not finite; "
+                         "step refused", Fmi2Status.discard)
+                return False
+        try:
+            self.advance(current_time, step_size)
+        except StepRejected as error:
+            self.log(f"{self.instance_name}: {error}", Fmi2Status.discard)
+            return False
+        except Exception:
+            self.log(f"{self.instance_name}: unexpected failure at t = {current_time:.9g} s\n"
+                     + traceback.format_exc(), Fmi2Status.fatal)
+            raise
+        self.out = self.outputs()
+        return True
+
+    def _get_fmu_state(self):
+        return {"values": dict(self.values), "out": dict(self.out), "initialized": self._initialized,
+                "built_from": self._built_from, "initial_from": self._initial_from,
+                "model": self.model_state() if self.model is not None else None}
+
+    def _set_fmu_state(self, state):
+        self.values = dict(state["values"])
+        if state["built_from"] is not None and self._built_from != state["built_from"]:
+            self.build()
+        self._built_from, self._initial_from = state["built_from"], state["initial_from"]
+        if state["model"] is not None:
+            self.restore_model_state(pickle.loads(pickle.dumps(state["model"])))
+        self.out = dict(state["out"])
+        self._initialized = state["initialized"]
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return pickle.loads(data)
+
+    # --- model description ----------------------------------------------------------------
+    def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
+        root = super().to_xml(model_options)
+        specs = {v.name: v for v in self.PARAMETERS + self.INPUTS + self.OUTPUTS}
+        units = sorted({specs[v.name].unit for v in self.vars.values() if isinstance(v, Real)})
+        definitions = Element("UnitDefinitions")
+        for unit in units:
+            SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
+                       {k: str(e) for k, e in UNITS[unit].items()})
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, definitions)
+        index = {}
+        for i, node in enumerate(root.find("ModelVariables"), start=1):
+            index[node.get("name")] = i
+            real = node.find("Real")
+            if real is not None:
+                real.set("unit", specs[node.get("name")].unit)
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = SubElement(structure, "Outputs")
+        initial = SubElement(structure, "InitialUnknowns")
+        for var in self.OUTPUTS:
+            deps = " ".join(str(index[d]) for d in var.depends)
+            SubElement(outputs, "Unknown", index=str(index[var.name]), dependencies=deps)
+            SubElement(initial, "Unknown", index=str(index[var.name]))
+        return root

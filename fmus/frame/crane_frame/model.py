@@ -85,15 +85,23 @@ class FrameModel:
         state.x[2] = self.integrator.acceleration(state, shapes, xd, xdd, f)
         return state
 
-    def step(self, state, h, x, xd, xdd, f_c):
+    def step(self, state, h, x, xd, xdd, f_c, previous=None):
         """Advance by h [s] with the trolley inputs held at their t + h values.
 
-        Returns the new state and the trolley point at x (one shape evaluation serves both).
+        ``previous``: the trolley point this frame reported at the start of the step, the
+        girder motion the trolley unit held over it. When given, the trolley's inertia along
+        the girder is evaluated with it (MODEL.md §2 equation, lagged in that one term), so
+        the girder feels m_T(ẍ_T + a⁰_x) − F_c,x = f_x + F_b exactly as the trolley computed
+        it. With a one-step exchange, the implicit form of that term, which the trolley unit
+        cannot see, leaves a force −m_T Δa⁰_x on the girder that drives its stiff modes
+        unstable as Δt shrinks (added-mass effect). None: every term implicit.
+        Returns the new state and the trolley point at x.
         """
         if self.rigid:
             return state, self.trolley_point(state, x, xd)
         shapes = self.shapes(x)
-        state = self.integrator.step(state, h, shapes, xd, xdd, self.integrator.load(f_c, xdd))
+        lagged = None if previous is None else (float(previous.a0[0]), float(previous.slope[0]))
+        state = self.integrator.step(state, h, shapes, xd, xdd, self.integrator.load(f_c, xdd), lagged)
         return state, self._point(state, shapes, xd)
 
     def trolley_point(self, state, x, xd):

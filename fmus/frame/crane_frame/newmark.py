@@ -17,6 +17,9 @@ GRAVITY = 9.81
 _EX = np.array([1.0, 0.0, 0.0])
 _EY = np.array([0.0, 1.0, 0.0])
 _I3 = np.eye(3)
+_EYE = {2: np.eye(2), 3: _I3}
+_ALL = np.array([0, 1, 2])
+_VW = np.array([1, 2])
 
 
 def newmark_coefficients(h, beta=0.25, gamma=0.5):
@@ -53,6 +56,16 @@ class ModalState:
 
     def copy(self):
         return ModalState(self.x.copy(), self.dissipated)
+
+
+def solve_small(a, r):
+    """Solve a 2×2 or 3×3 system a x = r on floats (closed form, a well conditioned)."""
+    if len(r) == 3:
+        return solve3(a, r)
+    (a00, a01), (a10, a11) = a.tolist()
+    r0, r1 = r.tolist()
+    det = a00 * a11 - a01 * a10
+    return np.array([(r0 * a11 - r1 * a01) / det, (a00 * r1 - a10 * r0) / det])
 
 
 def solve3(a, r):
@@ -114,19 +127,29 @@ class MovingMassNewmark:
             self._cache[h] = entry
         return entry
 
-    def step(self, state, h, shapes, xd, xdd, f):
-        """Advance ``state`` by h [s]; shapes, xd [m/s], xdd [m/s²], f [N] taken at t + h."""
+    def step(self, state, h, shapes, xd, xdd, f, lagged_x=None):
+        """Advance ``state`` by h [s]; shapes, xd [m/s], xdd [m/s²], f [N] taken at t + h.
+
+        lagged_x = (a⁰_x, s'_u) of the previous step moves the trolley's inertia along the
+        girder, m_T N_u (ẍ_T s'_u + a⁰_x), from the t + Δt matrices to the load, evaluated with
+        the girder motion the trolley unit held over the step (see FrameModel.step). None
+        keeps every moving-mass term in the matrices at t + Δt.
+        """
         a, d_inv, u_coef, update = self._coefficients(h)
         m = self.m_T
-        N = shapes[0:3]
+        rows = _ALL if lagged_x is None else _VW
+        if lagged_x is not None:
+            f = f.copy()
+            f[0] -= m * (xdd * lagged_x[1] + lagged_x[0])
+        N = shapes[rows]
+        N1 = shapes[rows + 3]
         u = u_coef @ state.x                                   # rows u1, u2
-        p = shapes[0:6] @ u.T                                  # Nᵀu1, N'ᵀu2 in columns
-        b = (f + m * p[0:3, 0] + (2 * m * xd) * p[3:6, 1]) @ N + u[0] + self.c * u[1]
-        w_coef = np.array([m * a[0], m * (2 * a[1] * xd + xdd), m * xd * xd])
-        W = (w_coef @ shapes.reshape(3, -1)).reshape(3, -1)
+        b = (f @ shapes[0:3] + (m * (N @ u[0]) + (2 * m * xd) * (N1 @ u[1])) @ N
+             + u[0] + self.c * u[1])
+        W = (m * a[0]) * N + (m * (2 * a[1] * xd + xdd)) * N1 + (m * xd * xd) * shapes[rows + 6]
         y = b * d_inv
         Z = N * d_inv
-        eta_new = y - solve3(_I3 + W @ Z.T, W @ y) @ Z
+        eta_new = y - solve_small(_EYE[len(rows)] + W @ Z.T, W @ y) @ Z
         x_new = update[:, :3] @ state.x + np.outer(update[:, 3], eta_new)
         dissipated = state.dissipated
         if self.c.any():

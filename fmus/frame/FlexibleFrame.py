@@ -1,0 +1,118 @@
+"""FlexibleFrame: the gantry framework (3D beam FE, Newmark-β) as an FMI 2.0 CS slave.
+
+Equations and conventions: fmus/frame/README.md and ../shared/docs/MODEL.md §2, §4.
+"""
+import numpy as np
+from crane_frame import FrameModel, GantryGeometry, Section
+from fmu_support import ModelSlave, StepRejected, Var
+from pythonfmu import DefaultExperiment
+
+_INPUT_NAMES = ("x_T", "xd_T", "xdd_T", "F_c_x", "F_c_y", "F_c_z")
+
+
+def _vector(prefix, unit, description):
+    return tuple(Var(f"{prefix}_{c}", unit, description=f"{description} ({c})", depends=_INPUT_NAMES)
+                 for c in "uvw")
+
+
+class FlexibleFrame(ModelSlave):
+    """Flexible gantry crane framework carrying a trolley on its girder."""
+
+    description = "Gantry crane framework: 3D Euler-Bernoulli space frame, Newmark-beta, moving trolley mass"
+    author = "gantry-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.005)
+
+    PARAMETERS = (
+        Var("L_b", "m", 12.0, "girder span"),
+        Var("H_F", "m", 10.6, "girder height"),
+        Var("base", "m", 6.0, "distance between the two feet of an A-frame"),
+        Var("n_girder", start=24, description="girder elements", kind=int),
+        Var("n_leg", start=8, description="elements per leg", kind=int),
+        Var("E", "Pa", 2.1e11, "Young's modulus"),
+        Var("G", "Pa", 2.1e11 / 2.6, "shear modulus"),
+        Var("rho", "kg/m3", 7860.0, "density"),
+        Var("girder_A", "m2", 1.51e-2, "girder area"),
+        Var("girder_Iy", "m4", 8.563e-5, "girder second moment, lateral bending (weak axis)"),
+        Var("girder_Iz", "m4", 2.517e-4, "girder second moment, vertical bending (strong axis)"),
+        Var("girder_J", "m4", 1.85e-6, "girder torsion constant"),
+        Var("leg_A", "m2", 3.45e-2, "leg area"),
+        Var("leg_Iy", "m4", 1.915e-4, "leg second moment, weak axis"),
+        Var("leg_Iz", "m4", 1.619e-3, "leg second moment, strong axis (sway along x)"),
+        Var("leg_J", "m4", 1.539e-5, "leg torsion constant"),
+        Var("clamped_feet", start=False, description="feet clamped (else pinned)", kind=bool),
+        Var("zeta", "1", 0.0, "Rayleigh damping ratio at the first two natural frequencies"),
+        Var("m_T", "kg", 50.0, "trolley mass riding on the girder"),
+        Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
+        Var("undeformed_start", start=False,
+            description="start undeformed (else in static equilibrium under the initial inputs)", kind=bool),
+        Var("implicit_trolley_x", start=False, kind=bool,
+            description="trolley inertia along the girder in the t+dt matrices (for iterated coupling); "
+                        "else with the girder motion of the previous step (stable one-step exchange)"),
+    )
+    INPUTS = (
+        Var("x_T", "m", 6.0, "trolley position along the girder"),
+        Var("xd_T", "m/s", 0.0, "trolley speed"),
+        Var("xdd_T", "m/s2", 0.0, "trolley acceleration"),
+        Var("F_c_x", "N", 0.0, "force of the cable on the trolley (x)"),
+        Var("F_c_y", "N", 0.0, "force of the cable on the trolley (y)"),
+        Var("F_c_z", "N", 0.0, "force of the cable on the trolley (z)"),
+    )
+    OUTPUTS = (_vector("s", "m", "girder displacement under the trolley")
+               + _vector("sd", "m/s", "velocity of the girder point under the trolley")
+               + _vector("a0", "m/s2", "girder acceleration under the trolley without the x_T-acceleration term")
+               + _vector("slope", "1", "derivative of the girder displacement along x_T")
+               + _vector("cp", "m", "displacement of the girder midpoint c_p")
+               + (Var("energy", "J", description="frame strain + kinetic energy", depends=_INPUT_NAMES),
+                  Var("dissipated", "J", description="energy dissipated by damping", depends=_INPUT_NAMES)))
+
+    def build(self):
+        v = self.values
+        material = dict(E=v["E"], G=v["G"], rho=v["rho"])
+        geometry = GantryGeometry(
+            span=v["L_b"], height=v["H_F"], base=v["base"], n_girder=v["n_girder"], n_leg=v["n_leg"],
+            girder=Section(A=v["girder_A"], Iy=v["girder_Iy"], Iz=v["girder_Iz"], J=v["girder_J"], **material),
+            leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
+            clamped_feet=v["clamped_feet"])
+        self.model = FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"])
+        self.state = None
+
+    def _inputs(self, t):
+        v = self.values
+        x = v["x_T"]
+        if not -0.1 <= x <= self.model.span + 0.1:
+            raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
+                               f"[0, {self.model.span:g}] by more than 0.1 m")
+        return x, v["xd_T"], v["xdd_T"], np.array([v["F_c_x"], v["F_c_y"], v["F_c_z"]])
+
+    def initialize(self):
+        try:
+            x, xd, xdd, f_c = self._inputs(0.0)
+        except StepRejected as error:
+            raise ValueError(str(error)) from None
+        self.state = self.model.initial_state(x, xd, xdd, f_c, static=not self.values["undeformed_start"])
+        self.point = self.model.trolley_point(self.state, x, xd)
+
+    def advance(self, t, h):
+        x, xd, xdd, f_c = self._inputs(t)
+        previous = None if self.values["implicit_trolley_x"] else self.point
+        state, point = self.model.step(self.state, h, x, xd, xdd, f_c, previous)
+        if not np.isfinite(state.x).all():
+            raise StepRejected(f"frame state not finite at t = {t + h:.9g} s")
+        self.state, self.point = state, point
+
+    def outputs(self):
+        p = self.point
+        out = {}
+        for prefix, vec in (("s", p.s), ("sd", p.sd), ("a0", p.a0), ("slope", p.slope),
+                            ("cp", self.model.midpoint(self.state))):
+            out.update({f"{prefix}_{c}": float(vec[i]) for i, c in enumerate("uvw")})
+        out["energy"] = self.model.energy(self.state)
+        out["dissipated"] = self.state.dissipated
+        return out
+
+    def model_state(self):
+        return self.state.copy(), self.point
+
+    def restore_model_state(self, state):
+        self.state, self.point = state
+        self.state = self.state.copy()

@@ -1,0 +1,134 @@
+"""TrolleyPayload: trolley, elastic hoist cable and 3D payload (RK4) as an FMI 2.0 CS slave.
+
+Equations and conventions: fmus/payload/README.md and ../shared/docs/MODEL.md §3, §4.
+"""
+from dataclasses import fields
+
+from crane_payload import GirderPoint, PayloadParameters, StepFailure, TrolleyPayload as Unit
+from fmu_support import ModelSlave, StepRejected, Var
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+_GIRDER_INPUTS = {"s": ("m", "girder displacement under the trolley"), "sd": ("m/s", "its velocity"),
+                  "a0": ("m/s2", "its acceleration without the x_T-acceleration term"),
+                  "slope": ("1", "its derivative along x_T")}
+_GIRDER = tuple(f"{prefix}_{c}" for prefix in _GIRDER_INPUTS for c in "uvw")
+_DESCRIPTIONS = {
+    "m_T": ("kg", "trolley mass"), "m_p": ("kg", "payload mass"), "l_p": ("m", "unstretched cable length"),
+    "k": ("N/m", "cable stiffness"), "g": ("m/s2", "gravitational acceleration"),
+    "theta0": ("rad", "initial in-plane swing angle"), "phi0": ("rad", "initial out-of-plane swing angle"),
+    "delta0": ("m", "initial cable stretch; < 0: static stretch m_p g cos(theta0) cos(phi0) / k"),
+    "x_T0": ("m", "initial trolley position"),
+    "bb_distance": ("m", "bang-bang: rigid-body travel distance"), "bb_start": ("s", "bang-bang: start time"),
+    "bb_pulse": ("s", "bang-bang: duration of each of the two pulses"),
+    "hm_amplitude": ("N", "harmonic: force amplitude F0"), "hm_ratio": ("1", "harmonic: Omega / sqrt(g / l_p)"),
+    "x_min": ("m", "left end buffer position"), "x_max": ("m", "right end buffer position"),
+    "k_b": ("N/m", "end buffer stiffness"), "c_b": ("N.s/m", "end buffer damping"),
+    "max_step": ("s", "largest internal RK4 step; <= 0: the communication step"),
+}
+
+
+def _parameter(field):
+    if field.name == "profile":
+        return Var("profile", start=field.default, kind=int,
+                   description="drive force: 0 input f_x, 1 bang-bang, 2 harmonic")
+    unit, description = _DESCRIPTIONS[field.name]
+    return Var(field.name, unit, field.default, description)
+
+
+def _state_output(name, unit, description):
+    return Var(name, unit, description=description, depends=())
+
+
+class TrolleyPayload(ModelSlave):
+    """Trolley on the girder, elastic cable and payload swinging in two angles."""
+
+    description = "Gantry crane trolley, elastic hoist cable and 3D payload on a moving girder point (RK4)"
+    author = "gantry-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.005)
+
+    PARAMETERS = tuple(_parameter(f) for f in fields(PayloadParameters)) + (
+        Var("H_F", "m", 10.6, "girder height (absolute payload position only)"),)
+    INPUTS = (Var("f_x", "N", 0.0, "drive force on the trolley (profile 0)"),) + tuple(
+        Var(f"{prefix}_{c}", unit, 0.0, f"{what} ({c})")
+        for prefix, (unit, what) in _GIRDER_INPUTS.items() for c in "uvw")
+    OUTPUTS = (
+        _state_output("x_T", "m", "trolley position along the girder"),
+        _state_output("xd_T", "m/s", "trolley speed"),
+        Var("xdd_T", "m/s2", description="trolley acceleration", depends=("f_x",) + _GIRDER[6:]),
+        _state_output("F_c_x", "N", "force of the cable on the trolley (x)"),
+        _state_output("F_c_y", "N", "force of the cable on the trolley (y)"),
+        _state_output("F_c_z", "N", "force of the cable on the trolley (z)"),
+        _state_output("theta", "rad", "in-plane swing angle"),
+        _state_output("phi", "rad", "out-of-plane swing angle"),
+        _state_output("delta", "m", "cable stretch"),
+        _state_output("theta_d", "rad/s", "rate of theta"),
+        _state_output("phi_d", "rad/s", "rate of phi"),
+        _state_output("delta_d", "m/s", "rate of delta"),
+        _state_output("tension", "N", "cable tension k delta"),
+        Var("f_drive", "N", description="drive force applied over the last step", depends=("f_x",)),
+        _state_output("buffer_force", "N", "end-buffer force on the trolley"),
+        Var("p_x", "m", description="payload position (x)", depends=_GIRDER[0:3]),
+        Var("p_y", "m", description="payload position (y)", depends=_GIRDER[0:3]),
+        Var("p_z", "m", description="payload position (z)", depends=_GIRDER[0:3]),
+        Var("energy", "J", description="trolley + payload + cable energy, heights from the initial configuration",
+            depends=_GIRDER[0:6]),
+        _state_output("drive_work", "J", "work of the drive force"),
+        _state_output("buffer_work", "J", "work of the end-buffer forces"),
+    )
+
+    def build(self):
+        v = self.values
+        params = PayloadParameters(**{f.name: v[f.name] for f in fields(PayloadParameters)})
+        self.model = Unit(params, height=v["H_F"])          # raises ValueError naming bad values
+        self.reported = 0
+
+    def _girder(self):
+        v = self.values
+        return GirderPoint(*(tuple(v[f"{prefix}_{c}"] for c in "uvw") for prefix in ("s", "sd", "a0", "slope")))
+
+    def initialize(self):
+        m = self.model
+        m.girder, m.f_input = self._girder(), self.values["f_x"]
+        m.f_drive = m.initial_force(0.0)
+        m.set_datum()
+
+    def advance(self, t, h):
+        m = self.model
+        m.girder, m.f_input = self._girder(), self.values["f_x"]
+        try:
+            m.step(t, h)
+        except StepFailure as error:
+            raise StepRejected(str(error)) from None
+        self._report_contacts()
+
+    def _report_contacts(self):
+        for event in self.model.contacts.events[self.reported:]:
+            if not event[3]:
+                return
+            side = "right (x_max)" if event[1] > 0 else "left (x_min)"
+            self.log(f"{self.instance_name}: trolley met the {side} end buffer at t = {event[0]:.6g} s, "
+                     f"peak compression {event[2] * 1e3:.3g} mm", Fmi2Status.warning)
+            self.reported += 1
+
+    def outputs(self):
+        m = self.model
+        y = m.y
+        f_c = m.cable_force
+        r_p = m.payload_position
+        return {"x_T": y[0], "xd_T": y[4], "xdd_T": m.acceleration, "F_c_x": f_c[0], "F_c_y": f_c[1],
+                "F_c_z": f_c[2], "theta": y[1], "phi": y[2], "delta": y[3], "theta_d": y[5], "phi_d": y[6],
+                "delta_d": y[7], "tension": m.tension, "f_drive": m.f_drive, "buffer_force": m.buffer_force,
+                "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2], "energy": m.energy, "drive_work": y[8],
+                "buffer_work": y[9]}
+
+    def model_state(self):
+        m = self.model
+        return (list(m.y), m.girder, m.f_input, m.f_drive, [list(e) for e in m.contacts.events], m.datum,
+                self.reported)
+
+    def restore_model_state(self, state):
+        m = self.model
+        y, m.girder, m.f_input, m.f_drive, events, m.datum, self.reported = state
+        m.y = list(y)
+        m.contacts.events = [list(e) for e in events]
