@@ -1,1 +1,30 @@
-"""placeholder"""
+"""cosim_master: a generic FMI 2.0 co-simulation master on fmpy.
+
+    from cosim_master import load_scenario, run_scenario
+    scenario = load_scenario("scenarios/paper/bang-bang-12m.toml", step=0.0025)
+    results = run_scenario(scenario)            # {"base": RunResult, "rigid": RunResult, ...}
+    theta = results["base"].data["payload.theta"]
+
+System description (scenario), algorithm (algorithms, adaptive), execution and recording
+(execution, results, plotting) are separate modules.
+"""
+from .errors import CosimError, Interrupted, ScenarioError, SlaveError
+from .execution import RunResult, run
+from .results import output_folder, read_csv, write_results
+from .scenario import BASE_RUN, Scenario, load_scenario, parse_scenario
+
+
+def run_scenario(scenario, runs=None, progress=None, log=None):
+    """Run the base run and every variant (or the named ``runs``); returns {run: RunResult}.
+    A failed run stops the rest; its partial result is included."""
+    results = {}
+    for name in runs or scenario.runs():
+        results[name] = run(scenario, name, progress=(lambda f, t, n=name: progress(n, f, t)) if progress else None,
+                            log=log)
+        if not results[name].completed:
+            break
+    return results
+
+
+__all__ = ["BASE_RUN", "CosimError", "Interrupted", "RunResult", "Scenario", "ScenarioError", "SlaveError",
+           "load_scenario", "output_folder", "parse_scenario", "read_csv", "run", "run_scenario", "write_results"]

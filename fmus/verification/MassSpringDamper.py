@@ -1,0 +1,58 @@
+"""MassSpringDamper: the cart of the verification system (Newmark-β) as an FMI 2.0 CS slave.
+
+Equations: coupled_oscillators/__init__.py and ../shared/docs/MODEL.md §6.
+"""
+from dataclasses import fields
+
+from coupled_oscillators import CartNewmark, OscillatorParameters
+from fmu_support import ModelSlave, StepRejected, Var
+from pythonfmu import DefaultExperiment
+
+_UNITS = {"M": ("kg", "cart mass"), "k": ("N/m", "spring stiffness"), "c": ("N.s/m", "damper"),
+          "F0": ("N", "drive amplitude F0 of F0 sin(Omega t)"), "Omega": ("rad/s", "drive frequency"),
+          "x0": ("m", "initial position"), "v0": ("m/s", "initial velocity")}
+
+
+class MassSpringDamper(ModelSlave):
+    """Cart on a spring and damper, driven by F0 sin(Omega t) plus an external force."""
+
+    description = "Mass-spring-damper cart (Newmark-beta), verification system of the paper"
+    author = "gantry-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.005)
+
+    PARAMETERS = tuple(Var(f.name, _UNITS[f.name][0], f.default, _UNITS[f.name][1])
+                       for f in fields(OscillatorParameters))
+    INPUTS = (Var("F_ext", "N", 0.0, "external horizontal force on the cart"),)
+    OUTPUTS = (Var("x", "m", description="cart position", depends=("F_ext",)),
+               Var("v", "m/s", description="cart velocity", depends=("F_ext",)),
+               Var("a", "m/s2", description="cart acceleration", depends=("F_ext",)),
+               Var("energy", "J", description="kinetic + spring energy", depends=("F_ext",)),
+               Var("dissipated", "J", description="energy dissipated by the damper", depends=("F_ext",)))
+
+    def build(self):
+        params = OscillatorParameters(**{f.name: self.values[f.name] for f in fields(OscillatorParameters)})
+        problems = params.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+        self.model = CartNewmark(params)
+
+    def initialize(self):
+        self.model.x, self.model.v, self.model.dissipated = self.model.p.x0, self.model.p.v0, 0.0
+        self.model.initialize(self.values["F_ext"])
+
+    def advance(self, t, h):
+        self.model.step(t, h, self.values["F_ext"])
+        if abs(self.model.x) > 1e6:
+            raise StepRejected(f"x = {self.model.x:.6g} m at t = {t + h:.9g} s: the cart diverged")
+
+    def outputs(self):
+        m = self.model
+        return {"x": m.x, "v": m.v, "a": m.a, "energy": m.energy, "dissipated": m.dissipated}
+
+    def model_state(self):
+        m = self.model
+        return m.x, m.v, m.a, m.dissipated
+
+    def restore_model_state(self, state):
+        m = self.model
+        m.x, m.v, m.a, m.dissipated = state

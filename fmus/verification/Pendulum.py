@@ -1,0 +1,53 @@
+"""Pendulum: the pendulum of the verification system (RK4) as an FMI 2.0 CS slave.
+
+Equations: coupled_oscillators/__init__.py and ../shared/docs/MODEL.md §6.
+"""
+from dataclasses import fields
+
+from coupled_oscillators import PendulumParameters, PendulumRK4
+from fmu_support import ModelSlave, StepRejected, Var
+from pythonfmu import DefaultExperiment
+
+_UNITS = {"m": ("kg", "bob mass"), "l": ("m", "rod length"), "g": ("m/s2", "gravitational acceleration"),
+          "theta0": ("rad", "initial angle"), "omega0": ("rad/s", "initial angular velocity")}
+
+
+class Pendulum(ModelSlave):
+    """Pendulum on a horizontally accelerated pivot; outputs the rod's pull on the pivot."""
+
+    description = "Pendulum on a moving pivot (RK4), verification system of the paper"
+    author = "gantry-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.005)
+
+    PARAMETERS = tuple(Var(f.name, _UNITS[f.name][0], f.default, _UNITS[f.name][1])
+                       for f in fields(PendulumParameters)) + (
+        Var("max_step", "s", 0.0, "largest internal RK4 step; <= 0: the communication step"),)
+    INPUTS = (Var("a_pivot", "m/s2", 0.0, "horizontal pivot (cart) acceleration"),)
+    OUTPUTS = (Var("theta", "rad", description="angle from the downward vertical", depends=()),
+               Var("omega", "rad/s", description="angular velocity", depends=()),
+               Var("F_x", "N", description="horizontal force of the rod on the pivot", depends=("a_pivot",)))
+
+    def build(self):
+        params = PendulumParameters(**{f.name: self.values[f.name] for f in fields(PendulumParameters)})
+        problems = params.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+        self.model = PendulumRK4(params, self.values["max_step"])
+
+    def initialize(self):
+        self.model.theta, self.model.omega = self.model.p.theta0, self.model.p.omega0
+
+    def advance(self, t, h):
+        self.model.step(h, self.values["a_pivot"])
+        if abs(self.model.omega) > 1e6:
+            raise StepRejected(f"omega = {self.model.omega:.6g} rad/s at t = {t + h:.9g} s: diverged")
+
+    def outputs(self):
+        m = self.model
+        return {"theta": m.theta, "omega": m.omega, "F_x": m.pull(self.values["a_pivot"])}
+
+    def model_state(self):
+        return self.model.theta, self.model.omega
+
+    def restore_model_state(self, state):
+        self.model.theta, self.model.omega = state

@@ -1,0 +1,185 @@
+"""gantry-cosim: build the FMUs, inspect the frame, run scenarios (see README.md)."""
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+SCENARIOS = REPOSITORY / "scenarios"
+
+
+def _value(text):
+    """Parse a --set value: number, true/false, else the string itself."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _settings(items):
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set {item!r}: expected instance.variable=value")
+        out[key.strip()] = _value(value)
+    return out
+
+
+class Progress:
+    """A one-line progress bar on stderr (a line per 10 % when not a terminal)."""
+
+    def __init__(self, stream=sys.stderr):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.last = -1
+        self.started = time.perf_counter()
+
+    def __call__(self, run, fraction, t):
+        if self.tty:
+            bar = "#" * int(30 * fraction)
+            self.stream.write(f"\r  {run:<10} [{bar:<30}] {100 * fraction:5.1f} %  t = {t:8.3f} s")
+            if fraction >= 1:
+                self.stream.write("\n")
+            self.stream.flush()
+        elif int(10 * fraction) != self.last:
+            self.last = int(10 * fraction)
+            self.stream.write(f"  {run}: {100 * fraction:.0f} % (t = {t:.3f} s)\n")
+
+
+def _log(instance, status, message):
+    if status in ("discard", "error", "fatal"):
+        sys.stderr.write(f"\n  {instance} [{status}] {message}\n")
+
+
+def cmd_build_fmus(args):
+    from .fmus import build_all
+    build_all(args.out)
+    return 0
+
+
+def cmd_frame_info(args):
+    import numpy as np
+    from crane_frame import FrameModel, GantryGeometry
+
+    geometry = GantryGeometry(n_girder=args.n_girder, n_leg=args.n_leg)
+    model = FrameModel(geometry.mesh(), m_T=args.m_T)
+    mesh = model.mesh
+    load = (args.m_T + args.m_p) * 9.81
+    deflection = model.static_deflection(geometry.span / 2, [0.0, -load, 0.0])
+    lengths = model.matrices.length
+    mass = sum(mesh.sections[s].rho * mesh.sections[s].A * L for s, L in zip(mesh.section, lengths))
+    freqs = model.frequencies_hz(10)
+    print(f"nodes {len(mesh.nodes)}, elements {len(mesh.elements)} ({geometry.n_girder} girder, "
+          f"{4 * geometry.n_leg} legs), free DOFs {model.n_modes}, frame mass {mass:.1f} kg")
+    print("first natural frequencies [Hz]: " + ", ".join(f"{f:.3f}" for f in freqs))
+    print(f"static midpoint deflection under m_T + m_p = {args.m_T + args.m_p:g} kg at midspan: "
+          f"v = {deflection[1] * 1e3:.4f} mm")
+    if args.json:
+        data = mesh.to_json(frequencies_hz=freqs)
+        data["static_midpoint_deflection"] = {"load_N": [0.0, -load, 0.0], "at_x": geometry.span / 2,
+                                              "v_m": float(deflection[1])}
+        Path(args.json).write_text(json.dumps(data, indent=1))
+        print(f"mesh written to {args.json}")
+    return 0 if np.isfinite(freqs).all() else 1
+
+
+def cmd_list(args):
+    from cosim_master import ScenarioError, load_scenario
+    for path in sorted(SCENARIOS.rglob("*.toml")):
+        try:
+            s = load_scenario(path)
+            detail = f"{s.description}  [{s.simulation.algorithm}, h = {s.simulation.step:g} s, runs: {', '.join(s.runs())}]"
+        except ScenarioError as error:
+            detail = f"(not runnable: {error.problems[0]})"
+        print(f"{path.relative_to(REPOSITORY)}\n    {detail}")
+    return 0
+
+
+def cmd_run(args):
+    from cosim_master import CosimError, ScenarioError, load_scenario, output_folder, run_scenario, write_results
+    status = 0
+    for path in args.scenarios:
+        try:
+            scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=_settings(args.set),
+                                     extrapolation=args.extrapolation)
+        except ScenarioError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        try:
+            folder = output_folder(scenario.name, Path(args.out) / scenario.name if args.out and len(args.scenarios) > 1
+                                   else args.out, overwrite=args.overwrite)
+        except CosimError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        print(f"{scenario.name}: {scenario.simulation.algorithm}, h = {scenario.simulation.step:g} s, "
+              f"{scenario.simulation.steps} steps, runs {', '.join(scenario.runs())} -> {folder}")
+        try:
+            results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=_log)
+        except ScenarioError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        summary = write_results(scenario, results, folder, plots=not args.no_plots)
+        for name, result in results.items():
+            state = "completed" if result.completed else f"INCOMPLETE: {result.error}"
+            rtf = (scenario.simulation.stop - scenario.simulation.start) / result.stepping_time \
+                if result.stepping_time else float("nan")
+            print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
+                  f"{result.stepping_time:.3f} s ({rtf:.0f}x real time), {len(result.warnings)} warnings: {state}")
+        print(f"  wrote {', '.join(summary['files'])}")
+        if not summary["completed"]:
+            status = 1
+    return status
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="gantry-cosim", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("build-fmus", help="build every FMU (pythonfmu)")
+    p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.set_defaults(func=cmd_build_fmus)
+
+    p = sub.add_parser("frame-info", help="summary of the default gantry mesh; --json writes it")
+    p.add_argument("--json", help="write the mesh (nodes, elements, sections, supports) as JSON")
+    p.add_argument("--n-girder", type=int, default=24)
+    p.add_argument("--n-leg", type=int, default=8)
+    p.add_argument("--m-T", type=float, default=50.0, dest="m_T", help="trolley mass [kg]")
+    p.add_argument("--m-p", type=float, default=1200.0, dest="m_p", help="payload mass [kg]")
+    p.set_defaults(func=cmd_frame_info)
+
+    p = sub.add_parser("list", help="show the shipped scenarios")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("run", help="run scenario files; write CSV, JSON summary and plots")
+    p.add_argument("scenarios", nargs="+", help="scenario TOML files")
+    p.add_argument("--step", type=float, help="communication step [s]")
+    p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel", "iterative", "adaptive"])
+    p.add_argument("--extrapolation", type=int, choices=[0, 1, 2])
+    p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",
+                   help="override a parameter (or simulation.KEY, or a shared parameter NAME=VALUE)")
+    p.add_argument("--out", help="result folder (default results/NAME, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty --out")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""Co-simulation algorithms behind one interface: ``step(system, t, h) -> StepInfo``.
+
+Call order (as libcosim documents it): the execution sets up and initialises the slaves,
+commits the coupling outputs at t0, then calls ``step`` once per communication step; the
+algorithm sets inputs, steps every slave and commits the outputs at t + h.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import CosimError
+
+
+@dataclass
+class StepInfo:
+    iterations: int = 1
+    converged: bool = True
+    residual: float = 0.0
+
+
+class Jacobi:
+    """Every slave steps with the inputs from the previous communication point."""
+    name = "jacobi"
+    needs_state = False
+
+    def step(self, system, t, h):
+        for name in system.order:
+            system.set_inputs(name, t, h)
+        for name in system.order:
+            system.slaves[name].do_step(t, h)
+        system.commit(t + h, {n: system.read(n, t + h) for n in system.outputs})
+        return StepInfo()
+
+
+class GaussSeidel:
+    """Slaves step one after the other; later ones see the earlier ones' values at t + h."""
+    name = "gauss-seidel"
+    needs_state = False
+
+    def step(self, system, t, h):
+        pending = {}
+        for name in system.order:
+            system.set_inputs(name, t, h, pending)
+            system.slaves[name].do_step(t, h)
+            if name in system.outputs:
+                pending[name] = (t + h, system.read(name, t + h))
+        system.commit(t + h, {n: v for n, (_, v) in pending.items()})
+        return StepInfo()
+
+
+class Iterative:
+    """Strong coupling: each step is repeated from saved FMU states until the coupling outputs
+    at t + h agree with the values the inputs were computed from, |Δy| ≤ abs_tol + rel_tol |y|.
+    Relaxation: a constant factor, or Aitken's dynamic factor (Küttler & Wall 2008)."""
+    name = "iterative"
+    needs_state = True
+
+    def __init__(self, options, warn=None):
+        self.options = options
+        self.warn = warn or (lambda message: None)
+
+    def step(self, system, t, h):
+        opts = self.options
+        states = {n: s.get_state() for n, s in system.slaves.items()}
+        try:
+            guess = system.vector({n: system.source_value(n, t + h) for n in system.outputs})
+            omega = 1.0 if opts.relaxation == "aitken" else float(opts.relaxation)
+            previous_residual = None
+            for iteration in range(1, opts.max_iterations + 1):
+                pending = {n: (t + h, v) for n, v in system.split(guess).items()}
+                for name in system.order:
+                    system.set_inputs(name, t, h, pending)
+                    system.slaves[name].do_step(t, h)
+                result = system.vector({n: system.read(n, t + h) for n in system.outputs})
+                residual = result - guess
+                limit = opts.abs_tol + opts.rel_tol * np.abs(result)
+                worst = float(np.max(np.abs(residual) / limit)) if residual.size else 0.0
+                if worst <= 1.0:
+                    break
+                if iteration == opts.max_iterations:
+                    self.warn(f"t = {t + h:.9g} s: coupling not converged after {iteration} iterations "
+                              f"(residual {worst:.3g} × tolerance)")
+                    break
+                if opts.relaxation == "aitken" and previous_residual is not None:
+                    change = residual - previous_residual
+                    denominator = float(change @ change)
+                    if denominator > 0:
+                        omega = -omega * float(previous_residual @ change) / denominator
+                previous_residual = residual
+                guess = guess + omega * residual
+                for name, slave in system.slaves.items():
+                    slave.set_state(states[name])
+        finally:
+            for name, slave in system.slaves.items():
+                slave.free_state(states[name])
+        system.commit(t + h, system.split(result))
+        return StepInfo(iterations=iteration, converged=worst <= 1.0, residual=worst)
+
+
+def make_algorithm(simulation, warn=None):
+    """The algorithm named in a scenario's [simulation] table."""
+    if simulation.algorithm == "jacobi":
+        return Jacobi()
+    if simulation.algorithm == "gauss-seidel":
+        return GaussSeidel()
+    if simulation.algorithm == "iterative":
+        return Iterative(simulation.iteration, warn)
+    if simulation.algorithm == "adaptive":
+        from .adaptive import AdaptiveStepping
+        return AdaptiveStepping(simulation.adaptive, warn)
+    raise CosimError(f"unknown algorithm {simulation.algorithm!r}")

@@ -1,0 +1,240 @@
+"""Run a scenario: instantiate, initialise (coupled), step with an algorithm, record.
+
+Time is counted in steps: t_k = start + k·h. A failure or an interrupt ends the run with the
+rows recorded so far, marked incomplete; every FMU is terminated and freed (except after
+fmi2Fatal, when FMI forbids any further call on it).
+"""
+import signal
+import time as clock
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .algorithms import make_algorithm
+from .errors import CosimError, Interrupted, ScenarioError
+from .scenario import BASE_RUN
+from .slave import FmuSlave
+from .system import CoupledSystem
+
+
+@dataclass
+class RunResult:
+    """One run of a scenario. ``data`` is a structured array with a ``time`` column."""
+    scenario: str
+    run: str
+    data: np.ndarray
+    units: dict
+    completed: bool
+    error: str = None
+    warnings: list = field(default_factory=list)
+    steps: int = 0
+    iterations: int = 0
+    rejected: int = 0
+    wall_time: float = 0.0
+    stepping_time: float = 0.0
+    algorithm: str = ""
+    step: float = 0.0
+    extrapolation: int = 0
+
+    def summary(self):
+        return {"scenario": self.scenario, "run": self.run, "algorithm": self.algorithm, "step": self.step,
+                "extrapolation": self.extrapolation, "completed": self.completed, "error": self.error,
+                "steps": self.steps, "iterations": self.iterations, "rejected_steps": self.rejected,
+                "wall_time_s": round(self.wall_time, 6), "stepping_wall_time_s": round(self.stepping_time, 6),
+                "warnings": self.warnings, "columns": self.units}
+
+
+class Recorder:
+    """Recorded outputs at every communication point, one row each."""
+
+    def __init__(self, slaves, names, capacity):
+        self.names = list(names)
+        self.groups = {}
+        for i, full in enumerate(self.names):
+            inst, var = full.split(".", 1)
+            self.groups.setdefault(inst, ([], []))
+            self.groups[inst][0].append(i)
+            self.groups[inst][1].append(var)
+        self.refs = {inst: (np.array(idx), slaves[inst].refs(vars_)) for inst, (idx, vars_) in self.groups.items()}
+        self.slaves = slaves
+        self.rows = np.empty((max(capacity, 1), len(self.names) + 1))
+        self.count = 0
+
+    def record(self, t):
+        if self.count == len(self.rows):
+            self.rows = np.concatenate([self.rows, np.empty_like(self.rows)])
+        row = self.rows[self.count]
+        row[0] = t
+        for inst, (idx, refs) in self.refs.items():
+            row[idx + 1] = self.slaves[inst].get_real(refs, t)
+        self.count += 1
+
+    def drop_last(self):
+        self.count -= 1
+
+    def result(self):
+        dtype = [("time", float)] + [(n, float) for n in self.names]
+        return np.rec.fromarrays(self.rows[:self.count].T.copy(), dtype=dtype) if self.count else np.zeros(0, dtype)
+
+
+def gauss_seidel_order(scenario):
+    """The scenario's order, else one derived from the connections: a topological order of
+    "source before target", where a cycle is broken by taking first the instance whose
+    connected outputs have the fewest direct dependencies on inputs (declared in
+    ModelStructure), ties in file order."""
+    if scenario.simulation.order:
+        return list(scenario.simulation.order)
+    names = list(scenario.fmus)
+    edges = {(c.source[0], c.target[0]) for c in scenario.connections}
+
+    def feedthrough(name):
+        model = scenario.fmus[name].model
+        index = {v.name: i for i, v in enumerate(model.modelVariables)}
+        outputs = {u.variable.name: u.dependencies for u in model.outputs}
+        used = {c.source[1] for c in scenario.connections if c.source[0] == name}
+        return sum(1 for v in used if v in index and (outputs.get(v) is None or outputs.get(v)))
+
+    order, remaining = [], list(names)
+    while remaining:
+        free = [n for n in remaining if not any((m, n) in edges for m in remaining if m != n)]
+        pick = free[0] if free else min(remaining, key=lambda n: (feedthrough(n), names.index(n)))
+        order.append(pick)
+        remaining.remove(pick)
+    return order
+
+
+class _InterruptFlag:
+    """Turns Ctrl-C into a flag checked between steps (never inside an FMU call)."""
+
+    def __init__(self):
+        self.raised = False
+        self._previous = None
+
+    def __enter__(self):
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        except ValueError:        # not the main thread: no handler, Ctrl-C behaves as usual
+            self._previous = None
+        return self
+
+    def _handler(self, signum, frame):
+        self.raised = True
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+def _initialize(system, scenario, slaves, parameters, log_warning):
+    sim = scenario.simulation
+    for name, slave in slaves.items():
+        slave.setup(sim.start, sim.stop)
+        if parameters[name]:
+            slave.set_start_values(parameters[name], sim.start)
+        slave.enter_initialization(sim.start)
+    # coupled initialisation: exchange at t0 until connected values agree
+    previous = None
+    for sweep in range(50):
+        for name in system.order:
+            feeds = system.feeds[name]
+            if feeds:
+                values = np.concatenate([system.read(src, sim.start)[index] for src, index, _ in feeds])
+                slaves[name].set_real(system.input_refs[name], values.tolist(), sim.start)
+        current = system.vector({n: system.read(n, sim.start) for n in system.outputs})
+        if previous is not None and np.all(np.abs(current - previous)
+                                           <= sim.initialization_tolerance * (1 + np.abs(current))):
+            break
+        previous = current
+    else:
+        log_warning(f"coupled initialisation did not settle in 50 sweeps")
+    for name in system.order:
+        slaves[name].exit_initialization(sim.start)
+    _check_shared(scenario, slaves)
+
+
+def _check_shared(scenario, slaves):
+    """Refuse FMUs whose copies of a shared parameter disagree (naming both values)."""
+    problems = []
+    for shared in scenario.shared:
+        values = {f"{i}.{v}": slaves[i].get_values([v])[v] for i, v in shared.targets}
+        first = next(iter(values.items()), None)
+        for key, value in values.items():
+            if value != first[1]:
+                problems.append(f"parameters.{shared.name}: {first[0]} = {first[1]!r} but {key} = {value!r}")
+    if problems:
+        raise ScenarioError(problems, scenario.source)
+
+
+def run(scenario, run_name=BASE_RUN, progress=None, log=None):
+    """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
+
+    progress(fraction, t) is called about a hundred times; log(instance, status, message)
+    receives every FMU message and the master's warnings (instance "master").
+    """
+    sim = scenario.simulation
+    warnings = []
+
+    def warn(message):
+        warnings.append(message)
+        if log:
+            log("master", "warning", message)
+
+    def fmu_log(instance, status, message):
+        message = message.removeprefix(f"{instance}: ")
+        if status in ("warning", "discard", "error", "fatal"):
+            warnings.append(f"{instance} [{status}]: {message}")
+        if log:
+            log(instance, status, message)
+
+    algorithm = make_algorithm(sim, warn)
+    parameters = scenario.parameters_for(run_name)
+    slaves, recorder, error, t = {}, None, None, sim.start
+    n_steps, iterations, rejected = sim.steps, 0, 0
+    started = clock.perf_counter()
+    t0 = None
+    try:
+        for name, spec in scenario.fmus.items():
+            slaves[name] = FmuSlave(spec.path, name, spec.model, fmu_log)
+        if algorithm.needs_state:
+            missing = [n for n, s in slaves.items() if not s.can_get_state]
+            if missing:
+                raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
+                                     f"which {', '.join(missing)} lack(s)"], scenario.source)
+        system = CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), sim.extrapolation)
+        recorder = Recorder(slaves, scenario.outputs, n_steps + 1)
+        _initialize(system, scenario, slaves, parameters, warn)
+        system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})
+        recorder.record(sim.start)
+        with _InterruptFlag() as interrupt:
+            t0 = clock.perf_counter()
+            if hasattr(algorithm, "run"):
+                iterations, rejected = algorithm.run(system, recorder, sim, interrupt, progress)
+            else:
+                every = max(1, n_steps // 100)
+                for k in range(n_steps):
+                    if interrupt.raised:
+                        raise Interrupted(f"interrupted by the user at t = {t:.9g} s")
+                    t = sim.start + k * sim.step
+                    iterations += algorithm.step(system, t, sim.step).iterations
+                    t = sim.start + (k + 1) * sim.step
+                    recorder.record(t)
+                    if progress and (k + 1) % every == 0:
+                        progress((k + 1) / n_steps, t)
+    except ScenarioError:
+        raise
+    except CosimError as caught:
+        error = str(caught)
+    finally:
+        stepping = clock.perf_counter() - t0 if t0 is not None else 0.0
+        for slave in slaves.values():
+            slave.close()
+    data = recorder.result() if recorder else np.zeros(0)
+    units = {"time": "s"}
+    for full in scenario.outputs:
+        inst, var = full.split(".", 1)
+        variable = next(v for v in scenario.fmus[inst].model.modelVariables if v.name == var)
+        units[full] = variable.unit or (variable.declaredType.unit if variable.declaredType else "") or ""
+    return RunResult(scenario=scenario.name, run=run_name, data=data, units=units, completed=error is None,
+                     error=error, warnings=warnings, steps=max(len(data) - 1, 0), iterations=iterations,
+                     rejected=rejected, wall_time=clock.perf_counter() - started, stepping_time=stepping,
+                     algorithm=sim.algorithm, step=sim.step, extrapolation=sim.extrapolation)

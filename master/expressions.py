@@ -1,0 +1,83 @@
+"""Arithmetic on recorded columns for derived results, e.g. "payload.theta - rigid:payload.theta".
+
+A column is "instance.variable" (base run) or "run:instance.variable"; a derived column by its
+name. Allowed: numbers, + - * / **, unary minus, and the functions below (``initial(x)`` is
+the column's first value, e.g. for an energy drift ``E - initial(E)``). Nothing else is
+evaluated (no attribute access, no calls outside the list).
+"""
+import ast
+import re
+
+import numpy as np
+
+FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan": np.tan,
+             "arctan": np.arctan, "degrees": np.degrees, "hypot": np.hypot, "exp": np.exp,
+             "initial": lambda a: np.full_like(np.asarray(a, float), np.asarray(a, float)[0])}
+_COLUMN = re.compile(r"(?:[A-Za-z_]\w*:)?[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+")
+_ALLOWED = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
+            ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
+
+
+class Expression:
+    """A parsed expression: ``columns`` it reads, ``evaluate(lookup)`` with lookup(column) → array."""
+
+    def __init__(self, text, tree, columns):
+        self.text, self._tree, self.columns = text, tree, columns
+
+    def evaluate(self, lookup):
+        names = {f"_c{i}": lookup(c) for i, c in enumerate(self.columns)}
+        return _eval(self._tree.body, names)
+
+
+def parse_expression(text, known):
+    """Parse ``text``; every column it names must be in ``known`` (raises ValueError)."""
+    if not isinstance(text, str):
+        raise ValueError("expected a string")
+    columns = []
+
+    def placeholder(match):
+        name = match.group(0)
+        if name not in columns:
+            columns.append(name)
+        return f"_c{columns.index(name)}"
+
+    try:
+        tree = ast.parse(_COLUMN.sub(placeholder, " ".join(text.split())), mode="eval")
+    except SyntaxError as error:
+        raise ValueError(f"not an arithmetic expression ({error.msg})") from None
+    for node in ast.walk(tree):
+        if not isinstance(node, _ALLOWED):
+            raise ValueError(f"'{type(node).__name__}' is not allowed")
+        if isinstance(node, ast.Name) and not (node.id.startswith("_c") or node.id in FUNCTIONS):
+            raise ValueError(f"unknown name '{node.id}'")
+        if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
+            raise ValueError("only the functions " + ", ".join(FUNCTIONS) + " may be called")
+        if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float)):
+            raise ValueError(f"constant {node.value!r} is not a number")
+    unknown = [c for c in columns if c not in known]
+    if unknown:
+        raise ValueError(f"unknown column(s) {', '.join(unknown)}")
+    return Expression(text, tree, columns)
+
+
+def _eval(node, names):
+    if isinstance(node, ast.Constant):
+        return node.value
+    if isinstance(node, ast.Name):
+        return names[node.id]
+    if isinstance(node, ast.UnaryOp):
+        value = _eval(node.operand, names)
+        return -value if isinstance(node.op, ast.USub) else value
+    if isinstance(node, ast.Call):
+        return FUNCTIONS[node.func.id](*(_eval(a, names) for a in node.args))
+    left, right = _eval(node.left, names), _eval(node.right, names)
+    op = type(node.op)
+    if op is ast.Add:
+        return left + right
+    if op is ast.Sub:
+        return left - right
+    if op is ast.Mult:
+        return left * right
+    if op is ast.Div:
+        return left / right
+    return left ** right

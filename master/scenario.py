@@ -1,0 +1,494 @@
+"""Scenario files (TOML) parsed into typed objects and validated as a whole before anything runs.
+
+Every problem is collected and reported together; each names the file, the key and the
+value. Nothing here knows about cranes: FMUs, parameters, connections, outputs, variants
+(runs beside the base one with other parameters), derived columns and figures are generic.
+"""
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import fmpy
+
+from .errors import ScenarioError
+from .expressions import parse_expression
+
+ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
+BASE_RUN = "base"
+
+
+@dataclass
+class Iteration:
+    """Strong coupling per step: convergence when |Δy| ≤ abs_tol + rel_tol |y| for every
+    coupling output; relaxation a constant factor or "aitken"."""
+    abs_tol: float = 1e-10
+    rel_tol: float = 1e-8
+    max_iterations: int = 30
+    relaxation: object = "aitken"
+
+
+@dataclass
+class Adaptive:
+    """Error-controlled communication step (step doubling): tolerances of the weighted RMS
+    norm, safety factor and step bounds [s]."""
+    abs_tol: float = 1e-6
+    rel_tol: float = 1e-4
+    safety: float = 0.9
+    min_step: float = 1e-5
+    max_step: float = 0.05
+    variables: list = field(default_factory=list)   # error-controlled outputs; default: coupling outputs
+
+
+@dataclass
+class Simulation:
+    start: float = 0.0
+    stop: float = 1.0
+    step: float = 0.01
+    algorithm: str = "gauss-seidel"
+    order: list = None
+    extrapolation: int = 0
+    initialization_tolerance: float = 1e-12
+    iteration: Iteration = field(default_factory=Iteration)
+    adaptive: Adaptive = field(default_factory=Adaptive)
+
+    @property
+    def steps(self):
+        return int(round((self.stop - self.start) / self.step))
+
+
+@dataclass
+class FmuSpec:
+    name: str
+    path: Path
+    parameters: dict = field(default_factory=dict)
+    model: object = None                 # fmpy ModelDescription, read during validation
+
+
+@dataclass
+class Connection:
+    source: tuple                        # (instance, variable)
+    target: tuple
+
+    def __str__(self):
+        return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
+
+
+@dataclass
+class SharedParameter:
+    """One value set once for several FMU parameters (e.g. a mass both FMUs need)."""
+    name: str
+    value: object
+    targets: list
+
+
+@dataclass
+class Derived:
+    name: str
+    expression: str
+    unit: str = ""
+    tree: object = None
+
+
+@dataclass
+class Series:
+    y: str
+    x: str = "time"
+    run: str = BASE_RUN
+    label: str = ""
+    style: str = "-"
+
+
+@dataclass
+class Figure:
+    file: str
+    title: str = ""
+    ylabel: str = ""
+    xlabel: str = "time [s]"
+    series: list = field(default_factory=list)
+
+
+@dataclass
+class Scenario:
+    name: str
+    source: Path
+    description: str = ""
+    simulation: Simulation = field(default_factory=Simulation)
+    fmus: dict = field(default_factory=dict)
+    connections: list = field(default_factory=list)
+    shared: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
+    variants: dict = field(default_factory=dict)      # name → {"instance.variable": value}
+    derived: list = field(default_factory=list)
+    figures: list = field(default_factory=list)
+    raw: dict = field(default=None, repr=False)
+
+    def runs(self):
+        """Run names: the base run, then every variant."""
+        return [BASE_RUN] + list(self.variants)
+
+    def parameters_for(self, run):
+        """{instance: {variable: value}} for one run: shared values, FMU parameters, variant."""
+        values = {name: dict(spec.parameters) for name, spec in self.fmus.items()}
+        for shared in self.shared:
+            for inst, var in shared.targets:
+                values[inst].setdefault(var, shared.value)
+        if run != BASE_RUN:
+            for key, value in self.variants[run].items():
+                inst, var = key.split(".", 1)
+                values[inst][var] = value
+        return values
+
+    def with_overrides(self, step=None, algorithm=None, settings=None, stop=None, extrapolation=None):
+        """A validated copy with CLI/API overrides; ``settings`` maps "instance.variable" or
+        "simulation.key" to values."""
+        raw = copy.deepcopy(self.raw)
+        sim = raw.setdefault("simulation", {})
+        for key, value in (("step", step), ("algorithm", algorithm), ("stop", stop),
+                           ("extrapolation", extrapolation)):
+            if value is not None:
+                sim[key] = value
+        for key, value in (settings or {}).items():
+            head, _, tail = key.partition(".")
+            if head == "simulation":
+                sim[tail] = value
+            elif head in raw.get("fmus", {}):
+                raw["fmus"][head].setdefault("parameters", {})[tail] = value
+            elif head in raw.get("parameters", {}):
+                raw["parameters"][head]["value"] = value
+            else:
+                raise ScenarioError([f"--set {key}: '{head}' is neither an FMU instance, a shared "
+                                     "parameter nor 'simulation'"], self.source)
+        return parse_scenario(raw, self.source)
+
+
+def load_scenario(path, **overrides):
+    """Read and validate a scenario file; raises ScenarioError listing every problem.
+
+    A file may start from another with ``extends = "base.toml"``: tables are merged key by key,
+    other values (arrays included) replaced; FMU paths stay relative to the file naming them.
+    """
+    path = Path(path)
+    scenario = parse_scenario(_read(path, ()), path)
+    return scenario.with_overrides(**overrides) if overrides else scenario
+
+
+def _read(path, chain):
+    if path.resolve() in chain:
+        raise ScenarioError([f"extends: circular chain {' -> '.join(str(p) for p in chain + (path,))}"], path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (FileNotFoundError, IsADirectoryError):
+        raise ScenarioError(["scenario file not found"], path) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ScenarioError([f"not valid TOML: {error}"], path) from None
+    for spec in raw.get("fmus", {}).values():
+        if isinstance(spec, dict) and isinstance(spec.get("path"), str):
+            spec["path"] = str((path.parent / spec["path"]).resolve())
+    base = raw.pop("extends", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str):
+        raise ScenarioError([f"extends = {base!r}: expected the path of a scenario file"], path)
+    return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw)
+
+
+def _merge(base, override):
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = _merge(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
+    return out
+
+
+class _Problems(list):
+    def unknown(self, table, allowed, where):
+        for key in table:
+            if key not in allowed:
+                self.append(f"{where}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _number(problems, table, key, where, default, kind=float, positive=False, minimum=None):
+    value = table.get(key, default)
+    ok_types = (int, float) if kind is float else (int,)
+    if isinstance(value, bool) or not isinstance(value, ok_types) or (kind is float and not math.isfinite(value)):
+        problems.append(f"{where}{key} = {value!r}: expected a {'number' if kind is float else 'integer'}")
+        return default
+    if positive and not value > 0:
+        problems.append(f"{where}{key} = {value!r}: must be > 0")
+    if minimum is not None and value < minimum:
+        problems.append(f"{where}{key} = {value!r}: must be ≥ {minimum}")
+    return kind(value)
+
+
+def _reference(problems, text, where, fmus, causalities=None):
+    """Split "instance.variable" and check it exists (with one of ``causalities``)."""
+    if not isinstance(text, str) or "." not in text:
+        problems.append(f"{where} = {text!r}: expected \"instance.variable\"")
+        return None
+    inst, var = text.split(".", 1)
+    if inst not in fmus:
+        problems.append(f"{where} = {text!r}: no FMU instance '{inst}' (instances: {', '.join(fmus) or 'none'})")
+        return None
+    model = fmus[inst].model
+    if model is None:
+        return inst, var
+    variables = {v.name: v for v in model.modelVariables}
+    if var not in variables:
+        problems.append(f"{where} = {text!r}: {fmus[inst].path.name} has no variable '{var}'")
+        return None
+    if causalities and variables[var].causality not in causalities:
+        problems.append(f"{where} = {text!r}: '{var}' is {variables[var].causality}, expected "
+                        + " or ".join(causalities))
+        return None
+    return inst, var
+
+
+def _parse_simulation(problems, raw):
+    where = "simulation."
+    table = raw.get("simulation", {})
+    if not isinstance(table, dict):
+        problems.append(f"simulation = {table!r}: expected a table")
+        return Simulation()
+    problems.unknown(table, {"start", "stop", "step", "algorithm", "order", "extrapolation",
+                             "initialization_tolerance", "iteration", "adaptive"}, where)
+    sim = Simulation(
+        start=_number(problems, table, "start", where, 0.0),
+        stop=_number(problems, table, "stop", where, 1.0),
+        step=_number(problems, table, "step", where, 0.01, positive=True),
+        algorithm=table.get("algorithm", "gauss-seidel"),
+        order=table.get("order"),
+        extrapolation=_number(problems, table, "extrapolation", where, 0, kind=int),
+        initialization_tolerance=_number(problems, table, "initialization_tolerance", where, 1e-12, positive=True))
+    if sim.algorithm not in ALGORITHMS:
+        problems.append(f"{where}algorithm = {sim.algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
+    if sim.extrapolation not in (0, 1, 2):
+        problems.append(f"{where}extrapolation = {sim.extrapolation!r}: expected 0, 1 or 2")
+    if not sim.stop > sim.start:
+        problems.append(f"{where}stop = {sim.stop!r}: must exceed start = {sim.start!r}")
+    elif sim.step > 0:
+        n = (sim.stop - sim.start) / sim.step
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            problems.append(f"{where}step = {sim.step!r}: does not divide [{sim.start}, {sim.stop}] into whole "
+                            f"steps ({n:.6g}); e.g. step = {(sim.stop - sim.start) / max(1, round(n)):.9g}")
+    iteration = table.get("iteration", {})
+    if isinstance(iteration, dict):
+        w = where + "iteration."
+        problems.unknown(iteration, {"abs_tol", "rel_tol", "max_iterations", "relaxation"}, w)
+        relaxation = iteration.get("relaxation", "aitken")
+        if relaxation != "aitken" and (isinstance(relaxation, bool) or not isinstance(relaxation, (int, float))
+                                       or not 0 < relaxation <= 1):
+            problems.append(f"{w}relaxation = {relaxation!r}: expected \"aitken\" or a factor in (0, 1]")
+        sim.iteration = Iteration(abs_tol=_number(problems, iteration, "abs_tol", w, 1e-10, positive=True),
+                                  rel_tol=_number(problems, iteration, "rel_tol", w, 1e-8, minimum=0.0),
+                                  max_iterations=_number(problems, iteration, "max_iterations", w, 30, kind=int,
+                                                         positive=True),
+                                  relaxation=relaxation)
+    adaptive = table.get("adaptive", {})
+    if isinstance(adaptive, dict):
+        w = where + "adaptive."
+        problems.unknown(adaptive, {"abs_tol", "rel_tol", "safety", "min_step", "max_step", "variables"}, w)
+        sim.adaptive = Adaptive(abs_tol=_number(problems, adaptive, "abs_tol", w, 1e-6, positive=True),
+                                rel_tol=_number(problems, adaptive, "rel_tol", w, 1e-4, minimum=0.0),
+                                safety=_number(problems, adaptive, "safety", w, 0.9, positive=True),
+                                min_step=_number(problems, adaptive, "min_step", w, 1e-5, positive=True),
+                                max_step=_number(problems, adaptive, "max_step", w, 0.05, positive=True),
+                                variables=list(adaptive.get("variables", [])))
+        if sim.adaptive.min_step > sim.adaptive.max_step:
+            problems.append(f"{w}min_step = {sim.adaptive.min_step!r}: exceeds max_step = {sim.adaptive.max_step!r}")
+    return sim
+
+
+def _parse_fmus(problems, raw, base):
+    fmus = {}
+    table = raw.get("fmus", {})
+    if not isinstance(table, dict) or not table:
+        problems.append("fmus: at least one [fmus.NAME] table with a path is required")
+        return fmus
+    for name, spec in table.items():
+        where = f"fmus.{name}."
+        if not isinstance(spec, dict):
+            problems.append(f"fmus.{name} = {spec!r}: expected a table")
+            continue
+        problems.unknown(spec, {"path", "parameters"}, where)
+        if "path" not in spec or not isinstance(spec["path"], str):
+            problems.append(f"{where}path: required, the FMU file relative to the scenario file")
+            continue
+        path = (base / spec["path"]).resolve()
+        params = spec.get("parameters", {})
+        if not isinstance(params, dict):
+            problems.append(f"{where}parameters = {params!r}: expected a table")
+            params = {}
+        fmu = FmuSpec(name=name, path=path, parameters=dict(params))
+        if not path.is_file():
+            hint = " (build it with: gantry-cosim build-fmus)" if "build" in path.parts else ""
+            problems.append(f"{where}path = {spec['path']!r}: no such file {path}{hint}")
+        else:
+            try:
+                fmu.model = fmpy.read_model_description(str(path))
+            except Exception as error:  # a corrupt archive or model description
+                problems.append(f"{where}path = {spec['path']!r}: not a readable FMU ({error})")
+        fmus[name] = fmu
+    for name, fmu in fmus.items():
+        if fmu.model is None:
+            continue
+        variables = {v.name: v for v in fmu.model.modelVariables}
+        for key, value in fmu.parameters.items():
+            _check_start_value(problems, f"fmus.{name}.parameters.{key}", variables, key, value)
+    return fmus
+
+
+def _check_start_value(problems, where, variables, key, value):
+    v = variables.get(key)
+    if v is None:
+        problems.append(f"{where} = {value!r}: the FMU has no variable '{key}'")
+    elif v.causality not in ("parameter", "input") or v.variability == "constant":
+        problems.append(f"{where} = {value!r}: '{key}' is {v.causality} ({v.variability}), not a settable "
+                        "parameter or input")
+    else:
+        expected = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}[v.type]
+        if isinstance(value, bool) and v.type != "Boolean" or not isinstance(value, expected):
+            problems.append(f"{where} = {value!r}: '{key}' is of type {v.type}")
+        elif v.type == "Real" and not math.isfinite(value):
+            problems.append(f"{where} = {value!r}: must be finite")
+
+
+def parse_scenario(raw, source):
+    """Validate a parsed TOML document; returns a Scenario or raises ScenarioError."""
+    source = Path(source)
+    problems = _Problems()
+    problems.unknown(raw, {"name", "description", "simulation", "fmus", "parameters", "connections",
+                           "output", "variants", "derived", "figures"}, "")
+    sim = _parse_simulation(problems, raw)
+    fmus = _parse_fmus(problems, raw, source.parent)
+    scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
+                        description=str(raw.get("description", "")), simulation=sim, fmus=fmus)
+    if sim.order is not None:
+        if not isinstance(sim.order, list) or sorted(sim.order) != sorted(fmus):
+            problems.append(f"simulation.order = {sim.order!r}: must list every FMU instance once "
+                            f"({', '.join(fmus)})")
+    _parse_shared(problems, raw, scenario)
+    _parse_connections(problems, raw, scenario)
+    _parse_output(problems, raw, scenario)
+    if problems:
+        raise ScenarioError(problems, source)
+    scenario.raw = raw
+    return scenario
+
+
+def _parse_shared(problems, raw, scenario):
+    table = raw.get("parameters", {})
+    if not isinstance(table, dict):
+        problems.append(f"parameters = {table!r}: expected a table of shared parameters")
+        return
+    for name, spec in table.items():
+        where = f"parameters.{name}"
+        if not isinstance(spec, dict) or "value" not in spec or not isinstance(spec.get("to"), list):
+            problems.append(f"{where} = {spec!r}: expected {{ value = ..., to = [\"instance.variable\", ...] }}")
+            continue
+        problems.unknown(spec, {"value", "to"}, where + ".")
+        targets = [_reference(problems, t, f"{where}.to", scenario.fmus) for t in spec["to"]]
+        targets = [t for t in targets if t is not None]
+        for inst, var in targets:
+            fmu = scenario.fmus[inst]
+            if fmu.model is not None:
+                _check_start_value(problems, f"{where} (to {inst}.{var})",
+                                   {v.name: v for v in fmu.model.modelVariables}, var, spec["value"])
+            if var in fmu.parameters and fmu.parameters[var] != spec["value"]:
+                problems.append(f"fmus.{inst}.parameters.{var} = {fmu.parameters[var]!r} disagrees with the "
+                                f"shared {where} = {spec['value']!r}: set it once, in [parameters]")
+        scenario.shared.append(SharedParameter(name=name, value=spec["value"], targets=targets))
+
+
+def _parse_connections(problems, raw, scenario):
+    seen = {}
+    connections = raw.get("connections", [])
+    if not isinstance(connections, list):
+        problems.append(f"connections = {connections!r}: expected an array of tables [[connections]]")
+        return
+    for i, c in enumerate(connections):
+        where = f"connections[{i}]"
+        if not isinstance(c, dict) or set(c) != {"from", "to"}:
+            problems.append(f"{where} = {c!r}: expected exactly the keys 'from' and 'to'")
+            continue
+        src = _reference(problems, c["from"], f"{where}.from", scenario.fmus, ("output",))
+        dst = _reference(problems, c["to"], f"{where}.to", scenario.fmus, ("input",))
+        if src is None or dst is None:
+            continue
+        if src[0] == dst[0]:
+            problems.append(f"{where}: {c['from']} -> {c['to']} connects an FMU to itself")
+        ms, md = scenario.fmus[src[0]].model, scenario.fmus[dst[0]].model
+        if ms is not None and md is not None:
+            ts = next(v.type for v in ms.modelVariables if v.name == src[1])
+            td = next(v.type for v in md.modelVariables if v.name == dst[1])
+            if ts != td:
+                problems.append(f"{where}: {c['from']} ({ts}) -> {c['to']} ({td}): incompatible types")
+            elif ts != "Real":
+                problems.append(f"{where}: {c['from']} is {ts}; only Real connections are supported")
+        if dst in seen:
+            problems.append(f"{where}.to = {c['to']!r}: already driven by connections[{seen[dst]}]")
+        seen[dst] = i
+        scenario.connections.append(Connection(source=src, target=dst))
+
+
+def _parse_output(problems, raw, scenario):
+    out = raw.get("output", {})
+    if not isinstance(out, dict):
+        problems.append(f"output = {out!r}: expected a table")
+        return
+    problems.unknown(out, {"variables"}, "output.")
+    names = out.get("variables", [])
+    if not isinstance(names, list):
+        problems.append(f"output.variables = {names!r}: expected a list of \"instance.variable\"")
+        names = []
+    for name in names:
+        if _reference(problems, name, "output.variables", scenario.fmus) is not None:
+            scenario.outputs.append(name)
+    variants = raw.get("variants", {})
+    for vname, spec in (variants.items() if isinstance(variants, dict) else []):
+        where = f"variants.{vname}"
+        if vname == BASE_RUN or not isinstance(spec, dict) or set(spec) - {"parameters"}:
+            problems.append(f"{where} = {spec!r}: expected {{ parameters = {{ \"instance.variable\" = value }} }}"
+                            + (" ('base' is reserved)" if vname == BASE_RUN else ""))
+            continue
+        values = spec.get("parameters", {})
+        for key, value in values.items():
+            ref = _reference(problems, key, f"{where}.parameters", scenario.fmus)
+            if ref and scenario.fmus[ref[0]].model is not None:
+                _check_start_value(problems, f"{where}.parameters.{key}",
+                                   {v.name: v for v in scenario.fmus[ref[0]].model.modelVariables}, ref[1], value)
+        scenario.variants[vname] = dict(values)
+    columns = {f"{run}:{name}" for run in scenario.runs() for name in scenario.outputs} | set(scenario.outputs)
+    for i, d in enumerate(raw.get("derived", [])):
+        where = f"derived[{i}]"
+        if not isinstance(d, dict) or "name" not in d or "expression" not in d:
+            problems.append(f"{where} = {d!r}: expected {{ name = ..., expression = ..., unit = ... }}")
+            continue
+        try:
+            tree = parse_expression(d["expression"], columns)
+        except ValueError as error:
+            problems.append(f"{where}.expression = {d['expression']!r}: {error}")
+            continue
+        scenario.derived.append(Derived(name=d["name"], expression=d["expression"], unit=d.get("unit", ""),
+                                        tree=tree))
+    known = columns | {d.name for d in scenario.derived} | {"time"}
+    for i, f in enumerate(raw.get("figures", [])):
+        where = f"figures[{i}]"
+        if not isinstance(f, dict) or "file" not in f:
+            problems.append(f"{where} = {f!r}: expected a table with at least 'file' and [[figures.series]]")
+            continue
+        series = []
+        for j, s in enumerate(f.get("series", [])):
+            try:
+                item = Series(**s)
+            except TypeError:
+                problems.append(f"{where}.series[{j}] = {s!r}: keys are y, x, run, label, style")
+                continue
+            for axis in (item.x, item.y):
+                if axis not in known and f"{item.run}:{axis}" not in known:
+                    problems.append(f"{where}.series[{j}]: '{axis}' is not a recorded or derived column")
+            if item.run not in scenario.runs():
+                problems.append(f"{where}.series[{j}].run = {item.run!r}: no such run ({', '.join(scenario.runs())})")
+            series.append(item)
+        scenario.figures.append(Figure(file=f["file"], title=f.get("title", ""), ylabel=f.get("ylabel", ""),
+                                       xlabel=f.get("xlabel", "time [s]"), series=series))

@@ -1,0 +1,162 @@
+"""An FMI 2.0 co-simulation FMU driven through fmpy, behind the small interface the
+algorithms use (``set``, ``get``, ``do_step``, ``get_state``/``set_state``/``free_state``).
+
+Every call's status is checked here; the FMU's log messages are collected per instance so
+that an error names what the FMU said. After fmi2Fatal nothing more is called on the
+instance (FMI 2.0 §2.1.3), not even terminate or free.
+"""
+import shutil
+from ctypes import byref
+
+import fmpy
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.logging import addLoggerProxy
+
+from .errors import SlaveError
+
+_STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+_LIVE = {}        # instance name → FmuSlave receiving its messages
+
+
+def _dispatch(component, instance, status, category, message):
+    slave = _LIVE.get(instance.decode("utf-8", "replace"))
+    if slave is not None:
+        slave.receive(status, message.decode("utf-8", "replace"))
+
+
+# fmpy's logger proxy keeps one process-wide pointer to the Python logger, so there is one
+# logger for every instance, alive as long as the process, dispatching by instance name.
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_dispatch)
+_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+addLoggerProxy(byref(_CALLBACKS))
+
+
+class FmuSlave:
+    """One instance of an FMU. ``model`` is fmpy's ModelDescription; values are set and read
+    by variable name. ``log`` receives (instance, status, message) of every FMU message."""
+
+    def __init__(self, path, name, model=None, log=None):
+        self.path, self.name = str(path), name
+        self.model = model or fmpy.read_model_description(self.path)
+        if self.model.coSimulation is None:
+            raise SlaveError(name, "load", None, [f"{path} is not a co-simulation FMU"])
+        self.variables = {v.name: v for v in self.model.modelVariables}
+        self.capabilities = self.model.coSimulation
+        self.messages = []
+        self.dead = False
+        self._log = log
+        self._unzipped = fmpy.extract(self.path)
+        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
+                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=name)
+        _LIVE[name] = self
+        self._instantiated = False
+        try:
+            self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
+        except SlaveError:
+            self.close()
+            raise
+        self._instantiated = True
+        self._refs = {}
+
+    def receive(self, status, text):
+        self.messages.append((status, text))
+        if self._log is not None:
+            self._log(self.name, _STATUS[status] if status < len(_STATUS) else str(status), text)
+
+    def _call(self, call, time, function, *args, **kwargs):
+        if self.dead:
+            raise SlaveError(self.name, call, time, ["the instance stopped after a fatal error"], fatal=True)
+        first = len(self.messages)
+        try:
+            return function(*args, **kwargs)
+        except FMICallException as error:
+            fatal = error.status >= 4
+            self.dead = self.dead or fatal
+            said = [m for s, m in self.messages[first:] if s >= 2] or [m for _, m in self.messages[first:]]
+            raise SlaveError(self.name, call, time, said or [str(error)], fatal=fatal) from None
+        except Exception as error:             # instantiate raises a plain Exception
+            raise SlaveError(self.name, call, time, [str(error)]) from None
+
+    # --- variables --------------------------------------------------------------------------
+    def refs(self, names):
+        """Value references of ``names`` (cached per tuple of names)."""
+        key = tuple(names)
+        refs = self._refs.get(key)
+        if refs is None:
+            refs = self._refs[key] = [self.variables[n].valueReference for n in names]
+        return refs
+
+    def set_start_values(self, values, time=None):
+        """Set parameters or inputs of any type by name (before or during initialisation)."""
+        for name, value in values.items():
+            v = self.variables[name]
+            setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
+                      "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
+            value = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[v.type](value)
+            self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
+
+    def get_values(self, names):
+        """Values of any type by name, as a dict."""
+        out = {}
+        for name in names:
+            v = self.variables[name]
+            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
+                      "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[v.type]
+            out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
+        return out
+
+    def set_real(self, refs, values, time=None):
+        self._call("fmi2SetReal", time, self._fmu.setReal, refs, values)
+
+    def get_real(self, refs, time=None):
+        return self._call("fmi2GetReal", time, self._fmu.getReal, refs)
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def setup(self, start, stop=None):
+        self._call("fmi2SetupExperiment", start, self._fmu.setupExperiment, startTime=start, stopTime=stop)
+
+    def enter_initialization(self, time):
+        self._call("fmi2EnterInitializationMode", time, self._fmu.enterInitializationMode)
+
+    def exit_initialization(self, time):
+        self._call("fmi2ExitInitializationMode", time, self._fmu.exitInitializationMode)
+
+    def do_step(self, t, h):
+        """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
+        self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
+
+    @property
+    def can_get_state(self):
+        return bool(self.capabilities.canGetAndSetFMUstate)
+
+    def get_state(self):
+        return self._call("fmi2GetFMUstate", None, self._fmu.getFMUState)
+
+    def set_state(self, state):
+        self._call("fmi2SetFMUstate", None, self._fmu.setFMUState, state)
+
+    def free_state(self, state):
+        self._call("fmi2FreeFMUstate", None, self._fmu.freeFMUState, state)
+
+    def serialize_state(self, state):
+        return bytes(self._call("fmi2SerializeFMUstate", None, self._fmu.serializeFMUstate, state))
+
+    def deserialize_state(self, data):
+        return self._call("fmi2DeSerializeFMUstate", None, self._fmu.deSerializeFMUstate, data)
+
+    def close(self):
+        """Terminate and free the instance (skipped after a fatal error) and remove its files."""
+        if self._instantiated and not self.dead:
+            try:
+                self._fmu.terminate()
+            except FMICallException:
+                pass
+            self._fmu.freeInstance()
+        self._instantiated = False
+        if _LIVE.get(self.name) is self:
+            del _LIVE[self.name]
+        shutil.rmtree(self._unzipped, ignore_errors=True)

@@ -1,0 +1,98 @@
+"""Coupled system: slaves and connections resolved to value references, the coupling outputs'
+history at communication points, and the input values an algorithm sets for a step.
+
+Inputs are held by the FMUs over a step. With extrapolation order p the value set for the
+step [t, t + h] is the polynomial through the last p + 1 communication-point values of the
+source output, evaluated at t + h/2 (MODEL.md §4). Values a source already produced for
+t + h in the same step (Gauss–Seidel, iterations) count as the newest point.
+"""
+import numpy as np
+
+
+def lagrange(times, values, t):
+    """Value at t of the polynomial through (times[i], values[i]) (values: (k, n))."""
+    if len(times) == 1:
+        return values[0]
+    out = np.zeros_like(values[0])
+    for i, ti in enumerate(times):
+        weight = 1.0
+        for j, tj in enumerate(times):
+            if j != i:
+                weight *= (t - tj) / (ti - tj)
+        out = out + weight * values[i]
+    return out
+
+
+class CoupledSystem:
+    """``slaves``: name → object with get_real/set_real/refs/do_step (FmuSlave or a mock);
+    ``connections``: list of Connection; ``order``: names in Gauss–Seidel order."""
+
+    def __init__(self, slaves, connections, order, extrapolation=0):
+        self.slaves = slaves
+        self.order = list(order)
+        self.extrapolation = extrapolation
+        self.outputs = {}            # source name → connected output names
+        for c in connections:
+            names = self.outputs.setdefault(c.source[0], [])
+            if c.source[1] not in names:
+                names.append(c.source[1])
+        self.output_refs = {n: slaves[n].refs(names) for n, names in self.outputs.items()}
+        self.feeds = {n: [] for n in slaves}  # target → [(source, index array, target input names)]
+        grouped = {}
+        for c in connections:
+            grouped.setdefault((c.target[0], c.source[0]), []).append(c)
+        for (target, source), items in grouped.items():
+            index = np.array([self.outputs[source].index(c.source[1]) for c in items])
+            self.feeds[target].append((source, index, [c.target[1] for c in items]))
+        self.input_refs = {n: slaves[n].refs([name for _, _, names in self.feeds[n] for name in names])
+                           for n in slaves}
+        self.history = {n: [] for n in self.outputs}   # source → [(t, values)], newest last, ≤ 3 kept
+
+    def coupling_names(self):
+        """Every connected output as "instance.variable", in the order of ``vector``."""
+        return [f"{n}.{v}" for n in self.outputs for v in self.outputs[n]]
+
+    def read(self, name, t=None):
+        """Current values of ``name``'s connected outputs."""
+        return np.array(self.slaves[name].get_real(self.output_refs[name], t))
+
+    def commit(self, t, values):
+        """Accept the coupling outputs ``values`` (name → array) at communication point t."""
+        for name, v in values.items():
+            history = self.history[name]
+            history.append((t, v))
+            if len(history) > 3:
+                del history[0]
+
+    def rewind(self, count=1):
+        """Forget the newest ``count`` communication points (rejected adaptive steps)."""
+        for history in self.history.values():
+            del history[len(history) - count:]
+
+    def source_value(self, source, t_eval, pending=None):
+        """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval."""
+        points = self.history[source]
+        if pending and source in pending:
+            points = points + [pending[source]]
+        points = points[-(self.extrapolation + 1):]
+        return lagrange([p[0] for p in points], [p[1] for p in points], t_eval)
+
+    def set_inputs(self, name, t, h, pending=None):
+        """Set every connected input of ``name`` for the step [t, t + h]."""
+        feeds = self.feeds[name]
+        if not feeds:
+            return
+        values = np.concatenate([self.source_value(src, t + 0.5 * h, pending)[index] for src, index, _ in feeds])
+        self.slaves[name].set_real(self.input_refs[name], values.tolist(), t)
+
+    def vector(self, values):
+        """Concatenate per-source values (name → array) in ``coupling_names`` order."""
+        return np.concatenate([values[n] for n in self.outputs]) if self.outputs else np.zeros(0)
+
+    def split(self, vector):
+        """Inverse of ``vector``."""
+        out, start = {}, 0
+        for n, names in self.outputs.items():
+            out[n] = vector[start:start + len(names)]
+            start += len(names)
+        return out

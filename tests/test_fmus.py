@@ -1,0 +1,154 @@
+"""The built FMUs through fmpy: validation, units, state rollback and serialization, bad input."""
+import math
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from cosim_master import SlaveError
+from fmu_driver import instance, reals, step
+
+pytestmark = pytest.mark.fmu
+CRANE = ("FlexibleFrame", "TrolleyPayload")
+ALL = CRANE + ("MassSpringDamper", "Pendulum")
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_fmu_passes_fmpy_validation(fmus, name):
+    assert validate_fmu(str(fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_fmu_passes_fmu_manipulation_toolbox_check(fmus, name):
+    fmutool = Path(sys.executable).with_name("fmutool")
+    out = subprocess.run([str(fmutool), "-input", str(fmus[name]), "-check"], capture_output=True, text=True)
+    text = out.stdout + out.stderr
+    assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
+    assert "ERROR" not in text, text
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_every_real_has_a_unit_and_outputs_declare_dependencies(fmus, name):
+    root = ET.fromstring(zipfile.ZipFile(fmus[name]).read("modelDescription.xml"))
+    units = {u.get("name") for u in root.find("UnitDefinitions")}
+    reals_ = [v for v in root.find("ModelVariables") if v.find("Real") is not None]
+    assert reals_ and all(v.find("Real").get("unit") in units for v in reals_)
+    outputs = root.find("ModelStructure").find("Outputs")
+    assert all(u.get("dependencies") is not None for u in outputs)
+
+
+def test_payload_cable_force_has_no_feedthrough_and_frame_a0_has(fmus):
+    def deps(name):
+        root = ET.fromstring(zipfile.ZipFile(fmus[name]).read("modelDescription.xml"))
+        names = [v.get("name") for v in root.find("ModelVariables")]
+        return {names[int(u.get("index")) - 1]: {names[int(i) - 1] for i in u.get("dependencies").split()}
+                for u in root.find("ModelStructure").find("Outputs")}
+    payload, frame = deps("TrolleyPayload"), deps("FlexibleFrame")
+    assert payload["F_c_y"] == set() and payload["x_T"] == set()
+    assert {"a0_u", "a0_v", "a0_w"} <= payload["xdd_T"]
+    assert {"F_c_x", "F_c_y", "F_c_z", "xdd_T"} <= frame["a0_v"]
+
+
+def drive(slave, steps, h=0.005, t0=0.0, inputs=None):
+    for k in range(steps):
+        step(slave, t0 + k * h, h, inputs)
+
+
+@pytest.mark.parametrize("name, inputs, watch", [
+    ("TrolleyPayload", None, ["x_T", "theta", "phi", "delta", "energy"]),
+    ("FlexibleFrame", {"x_T": 6.0, "F_c_y": -1.2e4}, ["s_v", "sd_v", "a0_v", "cp_v", "energy"]),
+])
+def test_rollback_reproduces_the_run_bit_for_bit(fmus, name, inputs, watch):
+    slave = instance(fmus[name], parameters={"profile": 2} if name == "TrolleyPayload" else None)
+    slave_inputs = dict(inputs or {})
+    if name == "FlexibleFrame":
+        slave.set_real(slave.refs(["F_c_y"]), [-1.5e4])           # a step load: the frame vibrates
+    drive(slave, 50, inputs=slave_inputs)
+    state = slave.get_state()
+    drive(slave, 100, t0=0.25, inputs=slave_inputs)
+    first = reals(slave, watch)
+    slave.set_state(state)
+    drive(slave, 100, t0=0.25, inputs=slave_inputs)
+    assert reals(slave, watch) == first
+    data = slave.serialize_state(state)
+    slave.free_state(state)
+    fresh = instance(fmus[name], name="fresh")
+    restored = fresh.deserialize_state(data)
+    fresh.set_state(restored)
+    drive(fresh, 100, t0=0.25, inputs=slave_inputs)
+    assert reals(fresh, watch) == first
+    for s in (slave, fresh):
+        s.close()
+
+
+def test_payload_standalone_bang_bang_on_a_rigid_girder(fmus):
+    slave = instance(fmus["TrolleyPayload"], parameters={"profile": 1, "bb_distance": 6.0})
+    drive(slave, 4000)
+    x, theta = reals(slave, ["x_T", "theta"])
+    assert 5.5 < x < 6.5 and abs(theta) < 0.2
+    slave.close()
+
+
+def test_frame_standalone_holds_its_static_deflection(fmus):
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    v0 = reals(slave, ["cp_v"])[0]
+    drive(slave, 400)
+    assert v0 < 0 and reals(slave, ["cp_v"])[0] == pytest.approx(v0, rel=1e-9)
+    slave.close()
+
+
+@pytest.mark.parametrize("name, parameters, message", [
+    ("TrolleyPayload", {"m_p": -5.0}, "m_p = -5.0 must be > 0"),
+    ("TrolleyPayload", {"profile": 7}, "profile = 7"),
+    ("TrolleyPayload", {"k": math.inf}, "k = inf is not finite"),
+    ("FlexibleFrame", {"E": 0.0}, "girder.E = 0.0 must be > 0"),
+    ("FlexibleFrame", {"L_b": -1.0}, "span = -1.0 must be > 0"),
+    ("FlexibleFrame", {"n_girder": 0}, "n_girder = 0"),
+    ("FlexibleFrame", {"leg_Iz": 0.0}, "leg.Iz = 0.0"),
+])
+def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, parameters, message):
+    slave = instance(fmus[name], parameters=parameters, initialize=False)
+    with pytest.raises(SlaveError) as caught:
+        slave.exit_initialization(0.0)
+    assert message in str(caught.value) and caught.value.fatal
+    slave.close()                                   # after fatal: no further FMI call, no crash
+
+
+@pytest.mark.parametrize("name, inputs, message", [
+    ("FlexibleFrame", {"F_c_y": math.nan}, "input F_c_y = nan"),
+    ("FlexibleFrame", {"x_T": 12.5}, "x_T = 12.5 m"),
+    ("TrolleyPayload", {"a0_v": math.inf}, "input a0_v = inf"),
+    ("TrolleyPayload", {"a0_v": -40.0}, "cable slack"),
+])
+def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, message):
+    slave = instance(fmus[name], inputs={"x_T": 6.0} if name == "FlexibleFrame" else None)
+    drive(slave, 2)
+    before = reals(slave, [slave.model.outputs[0].variable.name])
+    with pytest.raises(SlaveError) as caught:
+        drive(slave, 200, t0=0.01, inputs=inputs)
+    assert message in str(caught.value) and not caught.value.fatal
+    assert reals(slave, [slave.model.outputs[0].variable.name]) != [] and before
+    slave.close()
+
+
+def test_parameter_change_after_initialisation_is_refused(fmus):
+    slave = instance(fmus["TrolleyPayload"])
+    with pytest.raises(SlaveError, match="parameter m_p is fixed"):
+        slave.set_start_values({"m_p": 100.0})
+    slave.close()
+
+
+def test_two_instances_in_one_process_are_independent(fmus):
+    a = instance(fmus["TrolleyPayload"], name="a", parameters={"profile": 1, "bb_distance": 3.0})
+    b = instance(fmus["TrolleyPayload"], name="b", parameters={"profile": 1, "bb_distance": 12.0})
+    drive(a, 1000)
+    drive(b, 1000)
+    alone = instance(fmus["TrolleyPayload"], name="c", parameters={"profile": 1, "bb_distance": 3.0})
+    drive(alone, 1000)
+    assert reals(a, ["x_T"]) == reals(alone, ["x_T"]) != reals(b, ["x_T"])
+    for s in (a, b, alone):
+        s.close()
