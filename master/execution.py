@@ -165,6 +165,24 @@ def _check_shared(scenario, slaves):
         raise ScenarioError(problems, scenario.source)
 
 
+def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None):
+    """Advance an initialised ``system`` from sim.start to sim.stop, recording every
+    communication point; returns (iterations, rejected steps)."""
+    if hasattr(algorithm, "run"):
+        return algorithm.run(system, recorder, sim, interrupt, progress)
+    n_steps, iterations = sim.steps, 0
+    every = max(1, n_steps // 100)
+    for k in range(n_steps):
+        t = sim.start + k * sim.step
+        if interrupt is not None and interrupt.raised:
+            raise Interrupted(f"interrupted by the user at t = {t:.9g} s")
+        iterations += algorithm.step(system, t, sim.step).iterations
+        recorder.record(sim.start + (k + 1) * sim.step)
+        if progress and (k + 1) % every == 0:
+            progress((k + 1) / n_steps, sim.start + (k + 1) * sim.step)
+    return iterations, 0
+
+
 def run(scenario, run_name=BASE_RUN, progress=None, log=None):
     """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
 
@@ -188,8 +206,8 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
 
     algorithm = make_algorithm(sim, warn)
     parameters = scenario.parameters_for(run_name)
-    slaves, recorder, error, t = {}, None, None, sim.start
-    n_steps, iterations, rejected = sim.steps, 0, 0
+    slaves, recorder, error = {}, None, None
+    iterations, rejected = 0, 0
     started = clock.perf_counter()
     t0 = None
     try:
@@ -201,25 +219,13 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
                 raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
                                      f"which {', '.join(missing)} lack(s)"], scenario.source)
         system = CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), sim.extrapolation)
-        recorder = Recorder(slaves, scenario.outputs, n_steps + 1)
+        recorder = Recorder(slaves, scenario.outputs, sim.steps + 1)
         _initialize(system, scenario, slaves, parameters, warn)
         system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})
         recorder.record(sim.start)
         with _InterruptFlag() as interrupt:
             t0 = clock.perf_counter()
-            if hasattr(algorithm, "run"):
-                iterations, rejected = algorithm.run(system, recorder, sim, interrupt, progress)
-            else:
-                every = max(1, n_steps // 100)
-                for k in range(n_steps):
-                    if interrupt.raised:
-                        raise Interrupted(f"interrupted by the user at t = {t:.9g} s")
-                    t = sim.start + k * sim.step
-                    iterations += algorithm.step(system, t, sim.step).iterations
-                    t = sim.start + (k + 1) * sim.step
-                    recorder.record(t)
-                    if progress and (k + 1) % every == 0:
-                        progress((k + 1) / n_steps, t)
+            iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress)
     except ScenarioError:
         raise
     except CosimError as caught:

@@ -77,6 +77,7 @@ class FmuSlave:
             fatal = error.status >= 4
             self.dead = self.dead or fatal
             said = [m for s, m in self.messages[first:] if s >= 2] or [m for _, m in self.messages[first:]]
+            said = [m.removeprefix(f"{self.name}: ") for m in said]
             raise SlaveError(self.name, call, time, said or [str(error)], fatal=fatal) from None
         except Exception as error:             # instantiate raises a plain Exception
             raise SlaveError(self.name, call, time, [str(error)]) from None

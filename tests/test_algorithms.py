@@ -1,0 +1,73 @@
+"""Algorithms on mock slaves (no FMU): errors against the exact solution of a two-mass
+oscillator and the convergence orders theory gives."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from cosim_master.algorithms import GaussSeidel, Iterative, Jacobi
+from cosim_master.execution import Recorder, step_loop
+from cosim_master.scenario import Iteration, Simulation
+from cosim_master.system import CoupledSystem, lagrange
+from mock_units import two_mass_oscillator
+
+T = 2.0
+
+
+def simulate(algorithm, h, p, order=("a", "b")):
+    units, connections, A, x0 = two_mass_oscillator()
+    system = CoupledSystem(units, connections, order, extrapolation=p)
+    system.commit(0.0, {n: system.read(n) for n in system.outputs})
+    recorder = Recorder(units, ["a.x1", "b.x2"], int(T / h) + 1)
+    recorder.record(0.0)
+    sim = Simulation(start=0.0, stop=T, step=h)
+    iterations, _ = step_loop(system, algorithm, recorder, sim)
+    data = recorder.result()
+    exact = np.array([(expm(A * t) @ x0)[0] for t in data["time"]])
+    return np.max(np.abs(data["a.x1"] - exact)), iterations
+
+
+def orders(algorithm, p, steps=(0.004, 0.002, 0.001)):
+    errors = [simulate(algorithm, h, p)[0] for h in steps]
+    return np.log2(np.array(errors[:-1]) / np.array(errors[1:])), errors
+
+
+@pytest.mark.parametrize("make, p, expected", [
+    (Jacobi, 0, 1), (Jacobi, 1, 2), (Jacobi, 2, 2),
+    (GaussSeidel, 0, 1), (GaussSeidel, 1, 2),
+])
+def test_convergence_orders_match_theory(make, p, expected):
+    """Held inputs: order 1 with constant extrapolation, 2 with linear; quadratic extrapolation
+    evaluated at the step midpoint still gives 2 (MODEL.md §4)."""
+    observed, errors = orders(make(), p)
+    assert np.all(np.abs(observed - expected) < 0.25), (observed, errors)
+
+
+def test_iterative_coupling_converges_to_the_small_step_answer():
+    """Each step is iterated to a fixed point (more than one iteration per step), and the
+    result converges to the exact solution: order 1 with end-of-step inputs (p = 0, an
+    implicit exchange), order 2 with midpoint inputs (p = 1)."""
+    it = Iterative(Iteration(abs_tol=1e-13, rel_tol=1e-12, max_iterations=50))
+    for p, expected in ((0, 1), (1, 2)):
+        observed, errors = orders(it, p)
+        assert np.all(np.abs(observed - expected) < 0.25), (p, observed, errors)
+    error, iterations = simulate(it, 0.001, 1)
+    assert error < 2e-5 and iterations > 2 * int(T / 0.001)
+
+
+def test_iterative_with_constant_relaxation_reaches_the_same_fixed_point():
+    aitken = simulate(Iterative(Iteration(abs_tol=1e-13, rel_tol=1e-12)), 0.002, 1)[0]
+    constant = simulate(Iterative(Iteration(abs_tol=1e-13, rel_tol=1e-12, max_iterations=200,
+                                            relaxation=0.5)), 0.002, 1)[0]
+    assert constant == pytest.approx(aitken, rel=1e-6)
+
+
+def test_gauss_seidel_order_changes_the_answer_but_not_the_order():
+    a = simulate(GaussSeidel(), 0.002, 0, order=("a", "b"))[0]
+    b = simulate(GaussSeidel(), 0.002, 0, order=("b", "a"))[0]
+    assert a != b
+
+
+def test_lagrange_extrapolation_is_exact_for_polynomials():
+    times = [0.0, 0.1, 0.2]
+    values = [np.array([t**2 - 3 * t + 1.0]) for t in times]
+    assert lagrange(times, values, 0.25)[0] == pytest.approx(0.25**2 - 0.75 + 1.0, rel=1e-12)

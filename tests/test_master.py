@@ -1,0 +1,151 @@
+"""The master end to end on built FMUs: scenario validation, verification system, failures."""
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from cosim_master import (CosimError, ScenarioError, load_scenario, output_folder, read_csv, run_scenario,
+                          write_results)
+from coupled_oscillators import OscillatorParameters, PendulumParameters, monolithic
+from conftest import REPOSITORY
+
+pytestmark = pytest.mark.fmu
+MSD = REPOSITORY / "scenarios" / "paper" / "msd-pendulum.toml"
+CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
+
+
+def write(tmp_path, text, fmus):
+    """A scenario file in tmp_path; {msd}, {pendulum}, {payload}, {frame} become FMU paths."""
+    path = tmp_path / "scenario.toml"
+    paths = {"msd": fmus["MassSpringDamper"], "pendulum": fmus["Pendulum"], "payload": fmus["TrolleyPayload"],
+             "frame": fmus["FlexibleFrame"]}
+    for key, value in paths.items():
+        text = text.replace("{" + key + "}", str(value))
+    path.write_text(text)
+    return path
+
+
+GOOD = textwrap.dedent("""
+    [simulation]
+    stop = 1.0
+    step = 0.01
+    [fmus.cart]
+    path = "{msd}"
+    [fmus.pendulum]
+    path = "{pendulum}"
+    [[connections]]
+    from = "cart.a"
+    to = "pendulum.a_pivot"
+    [[connections]]
+    from = "pendulum.F_x"
+    to = "cart.F_ext"
+    [output]
+    variables = ["cart.x", "pendulum.theta"]
+""")
+
+
+def test_msd_pendulum_cosimulation_agrees_with_monolithic_rk45(fmus):
+    """Paper Fig 6. Gauss–Seidel, Newmark-β + RK4 at 5 ms; measured 1.2e-3 m on x (peak 0.074 m)
+    and 0.031 rad on θ (peak 1.30 rad), first order in h (feedthrough of the rod pull)."""
+    errors = []
+    for h in (0.005, 0.0025):
+        data = run_scenario(load_scenario(MSD, step=h))["base"].data
+        ref = monolithic(OscillatorParameters(), PendulumParameters(), data["time"])
+        errors.append((np.abs(data["cart.x"] - ref[:, 0]).max(), np.abs(data["pendulum.theta"] - ref[:, 2]).max()))
+    assert errors[0][0] < 2e-3 and errors[0][1] < 0.05
+    ratio = np.array(errors[0]) / np.array(errors[1])
+    assert np.all((ratio > 1.8) & (ratio < 2.2)), ratio
+
+
+def test_results_are_written_with_units_and_summary(fmus, tmp_path):
+    scenario = load_scenario(write(tmp_path, GOOD, fmus))
+    results = run_scenario(scenario)
+    folder = output_folder(scenario.name, tmp_path / "out")
+    summary = write_results(scenario, results, folder)
+    data = read_csv(folder / "results.csv")
+    assert len(data) == 101 and data["time"][-1] == pytest.approx(1.0)
+    assert (folder / "results.csv").read_text().splitlines()[0] == "time [s],cart.x [m],pendulum.theta [rad]"
+    saved = json.loads((folder / "summary.json").read_text())
+    assert saved["completed"] and saved["runs"]["base"]["steps"] == 100 and (folder / "recorded.png").exists()
+    assert summary["runs"]["base"]["algorithm"] == "gauss-seidel"
+    with pytest.raises(CosimError, match="already holds results"):
+        output_folder(scenario.name, folder)
+    first = output_folder("again", root=tmp_path)
+    (first / "results.csv").write_text("")
+    assert output_folder("again", root=tmp_path) == tmp_path / "again-2"
+
+
+def test_every_scenario_problem_is_reported_at_once(fmus, tmp_path):
+    bad = GOOD.replace("stop = 1.0", "stop = 1.0\nstpe = 2").replace("step = 0.01", "step = 0.003") \
+        .replace('from = "cart.a"', 'from = "cart.F_ext"').replace('"pendulum.theta"]', '"pendulum.nothing"]')
+    bad += '\n[fmus.ghost]\npath = "missing.fmu"\n'
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(write(tmp_path, bad, fmus))
+    text = str(caught.value)
+    for expected in ("simulation.stpe: unknown key", "step = 0.003: does not divide",
+                     "'F_ext' is input, expected output", "no variable 'nothing'", "fmus.ghost.path",
+                     "scenario.toml"):
+        assert expected in text, text
+    assert len(caught.value.problems) >= 5
+
+
+@pytest.mark.parametrize("change, message", [
+    (("step = 0.01", "step = -0.01"), "step = -0.01: must be > 0"),
+    (("stop = 1.0", "stop = 0.0"), "stop = 0.0: must exceed start"),
+    (('to = "pendulum.a_pivot"', 'to = "nobody.a_pivot"'), "no FMU instance 'nobody'"),
+    (('to = "cart.F_ext"', 'to = "pendulum.a_pivot"'), "already driven by connections[0]"),
+    (("[fmus.cart]", '[fmus.cart]\nparameters = { M = "heavy" }'), "'M' is of type Real"),
+    (("[fmus.cart]", "[simulation.iteration]\nrelaxation = 2.0\n[fmus.cart]"), "relaxation = 2.0"),
+])
+def test_scenario_errors_name_key_and_value(fmus, tmp_path, change, message):
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_scenario(write(tmp_path, GOOD.replace(*change), fmus))
+
+
+def test_shared_parameter_overridden_per_fmu_is_refused_naming_both_values():
+    with pytest.raises(ScenarioError, match=r"payload.parameters.m_T = 60.0 disagrees .*parameters.m_T = 50.0"):
+        load_scenario(CRANE, settings={"payload.m_T": 60.0})
+    scenario = load_scenario(CRANE, settings={"m_T": 60.0})
+    assert scenario.parameters_for("base")["frame"]["m_T"] == 60.0 == scenario.parameters_for("base")["payload"]["m_T"]
+
+
+def test_failure_mid_run_keeps_partial_results_marked_incomplete(fmus, tmp_path):
+    """A drive for 60 m slams the trolley into the end buffer: the cable goes slack (or the
+    trolley leaves the girder); the step is refused with the value and the time named."""
+    scenario = load_scenario(CRANE, settings={"payload.bb_distance": 60.0})
+    result = run_scenario(scenario, runs=["base"])["base"]
+    assert not result.completed and result.error.startswith("payload: fmi2DoStep failed at t = ")
+    assert "cable slack" in result.error or "left the girder" in result.error, result.error
+    assert 100 < len(result.data) < 4001
+    folder = tmp_path / "out"
+    summary = write_results(scenario, {"base": result}, folder, plots=False)
+    assert not summary["completed"] and (folder / "results.incomplete.csv").exists()
+    assert not (folder / "results.csv").exists()
+    assert len(read_csv(folder / "results.incomplete.csv")) == len(result.data)
+
+
+def test_iterative_algorithm_refuses_fmus_without_state_handling(fmus, tmp_path, monkeypatch):
+    from cosim_master.slave import FmuSlave
+    monkeypatch.setattr(FmuSlave, "can_get_state", property(lambda self: False))
+    with pytest.raises(ScenarioError, match="needs canGetAndSetFMUstate"):
+        run_scenario(load_scenario(write(tmp_path, GOOD, fmus), algorithm="iterative"))
+
+
+def test_crane_flexible_and_rigid_runs_with_derived_columns(fmus, tmp_path):
+    scenario = load_scenario(CRANE, stop=3.0)
+    results = run_scenario(scenario)
+    assert set(results) == {"base", "rigid"} and all(r.completed for r in results.values())
+    rigid = results["rigid"].data
+    assert np.all(rigid["frame.cp_v"] == 0.0) and np.any(results["base"].data["frame.cp_v"] < -1e-5)
+    summary = write_results(scenario, results, tmp_path / "crane", plots=False)
+    derived = read_csv(tmp_path / "crane" / "derived.csv")
+    np.testing.assert_allclose(derived["delta_theta"], results["base"].data["payload.theta"] - rigid["payload.theta"])
+    assert summary["completed"]
+
+
+def test_crane_iterative_coupling_runs_with_implicit_trolley_inertia(fmus):
+    scenario = load_scenario(CRANE, stop=1.0, algorithm="iterative", extrapolation=1,
+                             settings={"frame.implicit_trolley_x": True})
+    result = run_scenario(scenario, runs=["base"])["base"]
+    assert result.completed and result.iterations > result.steps
