@@ -41,8 +41,13 @@ def plot_figures(scenario, results, derived, folder):
     """The scenario's [[figures]]: each a PNG of the listed series; returns the paths."""
     paths = []
     for figure in scenario.figures:
+        if not any(s.y in derived or (s.run in results and s.y in results[s.run].data.dtype.names)
+                   for s in figure.series):
+            continue
         fig, ax = plt.subplots(figsize=(7, 3.6))
         for s in figure.series:
+            if s.y not in derived and s.run not in results:
+                continue
             columns = derived if s.y in derived else results[s.run].data
             x = derived["time"] if s.y in derived else columns[s.x]
             ax.plot(x, columns[s.y], s.style, lw=1.2, label=s.label or f"{s.run}: {s.y}")

@@ -59,19 +59,24 @@ def read_csv(path):
     return np.rec.fromarrays(values.T, names=names)
 
 
+def _runs_of(expression):
+    return {column.rpartition(":")[0] or BASE_RUN for column in expression.columns}
+
+
 def derived_columns(scenario, results):
-    """Derived columns on the base run's time grid (runs must share it)."""
-    if not scenario.derived:
+    """Derived columns on the base run's time grid (runs must share it); a column whose runs
+    did not all run (a failure stopped them) is left out."""
+    usable = [d for d in scenario.derived if _runs_of(d.tree) <= set(results)]
+    if not usable or BASE_RUN not in results:
         return {}
-    base = results[BASE_RUN].data
     n = min(len(r.data) for r in results.values())
 
     def lookup(column):
         run, _, name = column.rpartition(":")
         return results[run or BASE_RUN].data[name][:n]
 
-    out = {"time": base["time"][:n]}
-    for d in scenario.derived:
+    out = {"time": results[BASE_RUN].data["time"][:n]}
+    for d in usable:
         out[d.name] = np.asarray(d.tree.evaluate(lookup), float) * np.ones(n)
     return out
 
