@@ -17,8 +17,9 @@ fmus: $(STAMP)
 	$(BIN)/gantry-cosim build-fmus
 
 demo: fmus
-	$(BIN)/gantry-cosim run scenarios/paper/*.toml --overwrite --out results/paper
-	@echo "results and figures: results/paper/"
+	$(BIN)/gantry-cosim run scenarios/paper/*.toml --quiet --overwrite --out results/paper
+	$(BIN)/gantry-cosim paper-figures results/paper
+	@echo "results: results/paper/NAME/, the paper's figures: results/paper/figures/"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

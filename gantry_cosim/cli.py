@@ -138,6 +138,15 @@ def cmd_run(args):
     return status
 
 
+def cmd_paper_figures(args):
+    from .paper import paper_figures
+    paths = paper_figures(args.results, args.out)
+    if not paths:
+        print(f"error: no paper scenario results under {args.results}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="gantry-cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -169,6 +178,10 @@ def build_parser():
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
+    p.add_argument("results", help="folder holding one result folder per paper scenario")
+    p.add_argument("--out", help="figure folder (default RESULTS/figures)")
+    p.set_defaults(func=cmd_paper_figures)
     return parser
 
 

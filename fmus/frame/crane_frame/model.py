@@ -129,10 +129,15 @@ class FrameModel:
     def frequencies_hz(self, count=10):
         return self.omega[:count] / (2 * np.pi)
 
+    def static_state(self, x, load):
+        """Static equilibrium under a point load (global 3-vector [N]) at girder coordinate x."""
+        state = ModalState.zeros(self.n_modes)
+        state.x[0] = self.integrator.static(self.shapes(x), np.asarray(load, float))
+        return state
+
     def static_deflection(self, x, load):
         """Static girder displacement at x under a point load (global 3-vector [N]) at x."""
-        shapes = self.shapes(x)
-        return shapes[0:3] @ self.integrator.static(shapes, np.asarray(load, float))
+        return self.point_rows(x) @ self.static_state(x, load).eta
 
 
 def _point_polynomial(t, length):
