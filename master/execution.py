@@ -218,7 +218,8 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
             if missing:
                 raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
                                      f"which {', '.join(missing)} lack(s)"], scenario.source)
-        system = CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), sim.extrapolation)
+        system = CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), sim.extrapolation,
+                               {n: 1.0 if f.inputs_at == "end" else 0.5 for n, f in scenario.fmus.items()})
         recorder = Recorder(slaves, scenario.outputs, sim.steps + 1)
         _initialize(system, scenario, slaves, parameters, warn)
         system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})

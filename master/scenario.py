@@ -42,6 +42,17 @@ class Adaptive:
 
 
 @dataclass
+class Validation:
+    """What a step-size study compares: ``reference`` names a reference solver known to the
+    tool running the study (none: Richardson estimates only), ``variables`` the compared
+    outputs, ``energy`` an expression whose drift from its initial value is reported."""
+    reference: str = ""
+    variables: list = field(default_factory=list)
+    energy: str = ""
+    energy_tree: object = None
+
+
+@dataclass
 class Simulation:
     start: float = 0.0
     stop: float = 1.0
@@ -60,9 +71,13 @@ class Simulation:
 
 @dataclass
 class FmuSpec:
+    """One FMU instance. inputs_at: where in a step [t, t + h] the FMU applies its held inputs,
+    "middle" (held constant over the step, e.g. explicit RK) or "end" (applied at t + h, e.g.
+    an implicit Newmark-β load): extrapolated inputs are evaluated there."""
     name: str
     path: Path
     parameters: dict = field(default_factory=dict)
+    inputs_at: str = "middle"
     model: object = None                 # fmpy ModelDescription, read during validation
 
 
@@ -122,6 +137,7 @@ class Scenario:
     variants: dict = field(default_factory=dict)      # name → {"instance.variable": value}
     derived: list = field(default_factory=list)
     figures: list = field(default_factory=list)
+    validation: Validation = field(default_factory=Validation)
     raw: dict = field(default=None, repr=False)
 
     def runs(self):
@@ -310,7 +326,10 @@ def _parse_fmus(problems, raw, base):
         if not isinstance(spec, dict):
             problems.append(f"fmus.{name} = {spec!r}: expected a table")
             continue
-        problems.unknown(spec, {"path", "parameters"}, where)
+        problems.unknown(spec, {"path", "parameters", "inputs_at"}, where)
+        inputs_at = spec.get("inputs_at", "middle")
+        if inputs_at not in ("middle", "end"):
+            problems.append(f"{where}inputs_at = {inputs_at!r}: expected \"middle\" or \"end\"")
         if "path" not in spec or not isinstance(spec["path"], str):
             problems.append(f"{where}path: required, the FMU file relative to the scenario file")
             continue
@@ -319,7 +338,7 @@ def _parse_fmus(problems, raw, base):
         if not isinstance(params, dict):
             problems.append(f"{where}parameters = {params!r}: expected a table")
             params = {}
-        fmu = FmuSpec(name=name, path=path, parameters=dict(params))
+        fmu = FmuSpec(name=name, path=path, parameters=dict(params), inputs_at=inputs_at)
         if not path.is_file():
             hint = " (build it with: gantry-cosim build-fmus)" if "build" in path.parts else ""
             problems.append(f"{where}path = {spec['path']!r}: no such file {path}{hint}")
@@ -358,7 +377,7 @@ def parse_scenario(raw, source):
     source = Path(source)
     problems = _Problems()
     problems.unknown(raw, {"name", "description", "simulation", "fmus", "parameters", "connections",
-                           "output", "variants", "derived", "figures"}, "")
+                           "output", "variants", "derived", "figures", "validation"}, "")
     sim = _parse_simulation(problems, raw)
     fmus = _parse_fmus(problems, raw, source.parent)
     scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
@@ -370,6 +389,7 @@ def parse_scenario(raw, source):
     _parse_shared(problems, raw, scenario)
     _parse_connections(problems, raw, scenario)
     _parse_output(problems, raw, scenario)
+    _parse_validation(problems, raw, scenario)
     if problems:
         raise ScenarioError(problems, source)
     scenario.raw = raw
@@ -492,3 +512,22 @@ def _parse_output(problems, raw, scenario):
             series.append(item)
         scenario.figures.append(Figure(file=f["file"], title=f.get("title", ""), ylabel=f.get("ylabel", ""),
                                        xlabel=f.get("xlabel", "time [s]"), series=series))
+
+
+def _parse_validation(problems, raw, scenario):
+    table = raw.get("validation", {})
+    if not isinstance(table, dict):
+        problems.append(f"validation = {table!r}: expected a table")
+        return
+    problems.unknown(table, {"reference", "variables", "energy"}, "validation.")
+    v = Validation(reference=str(table.get("reference", "")), variables=list(table.get("variables", [])),
+                   energy=str(table.get("energy", "")))
+    for name in v.variables:
+        if name not in scenario.outputs:
+            problems.append(f"validation.variables: {name!r} is not in output.variables")
+    if v.energy:
+        try:
+            v.energy_tree = parse_expression(v.energy, set(scenario.outputs))
+        except ValueError as error:
+            problems.append(f"validation.energy = {v.energy!r}: {error}")
+    scenario.validation = v

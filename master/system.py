@@ -3,8 +3,10 @@ history at communication points, and the input values an algorithm sets for a st
 
 Inputs are held by the FMUs over a step. With extrapolation order p the value set for the
 step [t, t + h] is the polynomial through the last p + 1 communication-point values of the
-source output, evaluated at t + h/2 (MODEL.md §4). Values a source already produced for
-t + h in the same step (Gauss–Seidel, iterations) count as the newest point.
+source output, evaluated where the target applies it: at t + h/2 for an FMU that holds it
+constant over the step (MODEL.md §4), at t + h for one that applies it at the end of the step
+(an implicit Newmark-β load). Values a source already produced for t + h in the same step
+(Gauss–Seidel, iterations) count as the newest point.
 """
 import numpy as np
 
@@ -25,10 +27,12 @@ def lagrange(times, values, t):
 
 class CoupledSystem:
     """``slaves``: name → object with get_real/set_real/refs/do_step (FmuSlave or a mock);
-    ``connections``: list of Connection; ``order``: names in Gauss–Seidel order."""
+    ``connections``: list of Connection; ``order``: names in Gauss–Seidel order;
+    ``input_points``: name → fraction of the step where that slave applies its inputs (0.5)."""
 
-    def __init__(self, slaves, connections, order, extrapolation=0):
+    def __init__(self, slaves, connections, order, extrapolation=0, input_points=None):
         self.slaves = slaves
+        self.input_points = {n: (input_points or {}).get(n, 0.5) for n in slaves}
         self.order = list(order)
         self.extrapolation = extrapolation
         self.outputs = {}            # source name → connected output names
@@ -82,7 +86,8 @@ class CoupledSystem:
         feeds = self.feeds[name]
         if not feeds:
             return
-        values = np.concatenate([self.source_value(src, t + 0.5 * h, pending)[index] for src, index, _ in feeds])
+        t_eval = t + self.input_points[name] * h
+        values = np.concatenate([self.source_value(src, t_eval, pending)[index] for src, index, _ in feeds])
         self.slaves[name].set_real(self.input_refs[name], values.tolist(), t)
 
     def vector(self, values):

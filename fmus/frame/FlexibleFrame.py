@@ -3,7 +3,7 @@
 Equations and conventions: fmus/frame/README.md and ../shared/docs/MODEL.md §2, §4.
 """
 import numpy as np
-from crane_frame import FrameModel, GantryGeometry, Section
+from crane_frame import frame_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 
@@ -66,14 +66,7 @@ class FlexibleFrame(ModelSlave):
                   Var("dissipated", "J", description="energy dissipated by damping", depends=_INPUT_NAMES)))
 
     def build(self):
-        v = self.values
-        material = dict(E=v["E"], G=v["G"], rho=v["rho"])
-        geometry = GantryGeometry(
-            span=v["L_b"], height=v["H_F"], base=v["base"], n_girder=v["n_girder"], n_leg=v["n_leg"],
-            girder=Section(A=v["girder_A"], Iy=v["girder_Iy"], Iz=v["girder_Iz"], J=v["girder_J"], **material),
-            leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
-            clamped_feet=v["clamped_feet"])
-        self.model = FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"])
+        self.model = frame_from_parameters(self.values)
         self.state = None
 
     def _inputs(self, t):

@@ -4,7 +4,7 @@ Equations and conventions: fmus/payload/README.md and ../shared/docs/MODEL.md §
 """
 from dataclasses import fields
 
-from crane_payload import GirderPoint, PayloadParameters, StepFailure, TrolleyPayload as Unit
+from crane_payload import GirderPoint, PayloadParameters, StepFailure, unit_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -78,9 +78,7 @@ class TrolleyPayload(ModelSlave):
     )
 
     def build(self):
-        v = self.values
-        params = PayloadParameters(**{f.name: v[f.name] for f in fields(PayloadParameters)})
-        self.model = Unit(params, height=v["H_F"])          # raises ValueError naming bad values
+        self.model = unit_from_parameters(self.values)      # raises ValueError naming bad values
         self.reported = 0
 
     def _girder(self):

@@ -10,7 +10,10 @@ from pythonfmu import DefaultExperiment
 
 _UNITS = {"M": ("kg", "cart mass"), "k": ("N/m", "spring stiffness"), "c": ("N.s/m", "damper"),
           "F0": ("N", "drive amplitude F0 of F0 sin(Omega t)"), "Omega": ("rad/s", "drive frequency"),
-          "x0": ("m", "initial position"), "v0": ("m/s", "initial velocity")}
+          "x0": ("m", "initial position"), "v0": ("m/s", "initial velocity"),
+          "k_c": ("N/m", "coupling spring to another body at x_c (0: none)"),
+          "d_c": ("N.s/m", "coupling damper to another body moving at v_c (0: none)")}
+_INPUTS = ("F_ext", "x_c", "v_c")
 
 
 class MassSpringDamper(ModelSlave):
@@ -22,12 +25,14 @@ class MassSpringDamper(ModelSlave):
 
     PARAMETERS = tuple(Var(f.name, _UNITS[f.name][0], f.default, _UNITS[f.name][1])
                        for f in fields(OscillatorParameters))
-    INPUTS = (Var("F_ext", "N", 0.0, "external horizontal force on the cart"),)
-    OUTPUTS = (Var("x", "m", description="cart position", depends=("F_ext",)),
-               Var("v", "m/s", description="cart velocity", depends=("F_ext",)),
-               Var("a", "m/s2", description="cart acceleration", depends=("F_ext",)),
-               Var("energy", "J", description="kinetic + spring energy", depends=("F_ext",)),
-               Var("dissipated", "J", description="energy dissipated by the damper", depends=("F_ext",)))
+    INPUTS = (Var("F_ext", "N", 0.0, "external horizontal force on the cart"),
+              Var("x_c", "m", 0.0, "position of the body the coupling spring ties the cart to"),
+              Var("v_c", "m/s", 0.0, "velocity of that body"))
+    OUTPUTS = (Var("x", "m", description="cart position", depends=_INPUTS),
+               Var("v", "m/s", description="cart velocity", depends=_INPUTS),
+               Var("a", "m/s2", description="cart acceleration", depends=_INPUTS),
+               Var("energy", "J", description="kinetic + own spring energy", depends=_INPUTS),
+               Var("dissipated", "J", description="energy dissipated by the damper", depends=_INPUTS))
 
     def build(self):
         params = OscillatorParameters(**{f.name: self.values[f.name] for f in fields(OscillatorParameters)})
@@ -38,10 +43,12 @@ class MassSpringDamper(ModelSlave):
 
     def initialize(self):
         self.model.x, self.model.v, self.model.dissipated = self.model.p.x0, self.model.p.v0, 0.0
-        self.model.initialize(self.values["F_ext"])
+        v = self.values
+        self.model.initialize(v["F_ext"], x_c=v["x_c"], v_c=v["v_c"])
 
     def advance(self, t, h):
-        self.model.step(t, h, self.values["F_ext"])
+        v = self.values
+        self.model.step(t, h, v["F_ext"], x_c=v["x_c"], v_c=v["v_c"])
         if abs(self.model.x) > 1e6:
             raise StepRejected(f"x = {self.model.x:.6g} m at t = {t + h:.9g} s: the cart diverged")
 

@@ -1,8 +1,8 @@
 """Finite-element model of the gantry crane framework (plain numpy/scipy, no FMI)."""
 from .assembly import assemble, modes, rayleigh
 from .mesh import GantryGeometry, Mesh, Section, beam_mesh
-from .model import FrameModel, TrolleyPoint
+from .model import FrameModel, TrolleyPoint, frame_from_parameters
 from .newmark import ModalState, MovingMassNewmark, newmark_coefficients
 
-__all__ = ["FrameModel", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassNewmark", "Section",
+__all__ = ["FrameModel", "frame_from_parameters", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassNewmark", "Section",
            "TrolleyPoint", "newmark_coefficients"]

@@ -152,3 +152,15 @@ def _point_polynomial(t, length):
                        for xi in samples])                                  # (4, 9, 12)
     vandermonde = samples[:, None] ** np.arange(4)
     return np.linalg.solve(vandermonde, values.reshape(4, -1)).reshape(4, 9, 12)
+
+
+def frame_from_parameters(v):
+    """FrameModel from the FlexibleFrame FMU's parameter values (a dict keyed by FMU names)."""
+    from .mesh import GantryGeometry, Section
+    material = dict(E=v["E"], G=v["G"], rho=v["rho"])
+    geometry = GantryGeometry(
+        span=v["L_b"], height=v["H_F"], base=v["base"], n_girder=v["n_girder"], n_leg=v["n_leg"],
+        girder=Section(A=v["girder_A"], Iy=v["girder_Iy"], Iz=v["girder_Iz"], J=v["girder_J"], **material),
+        leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
+        clamped_feet=v["clamped_feet"])
+    return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"])

@@ -95,3 +95,10 @@ class TrolleyPayload:
         _, v_t, _, v_p = positions(self.p, self.y, self.girder, self.height)
         return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
 
+
+
+def unit_from_parameters(values):
+    """TrolleyPayload from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names)."""
+    from dataclasses import fields
+    params = PayloadParameters(**{f.name: values[f.name] for f in fields(PayloadParameters)})
+    return TrolleyPayload(params, height=values["H_F"])

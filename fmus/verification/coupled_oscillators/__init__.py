@@ -30,10 +30,12 @@ class OscillatorParameters:
     Omega: float = 5.0      # drive frequency [rad/s]
     x0: float = 0.0         # [m]
     v0: float = 0.0         # [m/s]
+    k_c: float = 0.0        # coupling spring to another body at x_c [N/m]
+    d_c: float = 0.0        # coupling damper to another body moving at v_c [N s/m]
 
     def problems(self):
         return [f"{n} = {getattr(self, n)!r} must be > 0" for n in ("M", "k") if not getattr(self, n) > 0] + \
-               [f"c = {self.c!r} must be ≥ 0"] * (not self.c >= 0)
+               [f"{n} = {getattr(self, n)!r} must be ≥ 0" for n in ("c", "k_c", "d_c") if not getattr(self, n) >= 0]
 
 
 @dataclass
@@ -49,7 +51,12 @@ class PendulumParameters:
 
 
 class CartNewmark:
-    """Mass–spring–damper cart, Newmark-β (β = 1/4, γ = 1/2); external force held over a step."""
+    """Mass–spring–damper cart, Newmark-β (β = 1/4, γ = 1/2); external force held over a step.
+
+    An optional coupling spring–damper (k_c, d_c) ties the cart to another body at (x_c, v_c)
+    (inputs held over a step): two carts so coupled are the classic two-mass benchmark.
+    The coupling is part of the cart's own stiffness and damping: k + k_c, c + d_c, with
+    k_c x_c + d_c v_c on the load side."""
 
     def __init__(self, p):
         self.p = p
@@ -60,16 +67,18 @@ class CartNewmark:
     def drive(self, t):
         return self.p.F0 * sin(self.p.Omega * t)
 
-    def initialize(self, f_ext, t=0.0):
+    def initialize(self, f_ext, x_c=0.0, v_c=0.0, t=0.0):
         p = self.p
-        self.a = (self.drive(t) + f_ext - p.c * self.v - p.k * self.x) / p.M
+        self.a = (self.drive(t) + f_ext + p.k_c * x_c + p.d_c * v_c - (p.c + p.d_c) * self.v
+                  - (p.k + p.k_c) * self.x) / p.M
 
-    def step(self, t, h, f_ext):
+    def step(self, t, h, f_ext, x_c=0.0, v_c=0.0):
         p = self.p
+        k, c = p.k + p.k_c, p.c + p.d_c
         a0, a1 = 4.0 / (h * h), 2.0 / h
-        f = self.drive(t + h) + f_ext
-        rhs = f + p.M * (a0 * self.x + 4.0 / h * self.v + self.a) + p.c * (a1 * self.x + self.v)
-        x = rhs / (p.k + a0 * p.M + a1 * p.c)
+        f = self.drive(t + h) + f_ext + p.k_c * x_c + p.d_c * v_c
+        rhs = f + p.M * (a0 * self.x + 4.0 / h * self.v + self.a) + c * (a1 * self.x + self.v)
+        x = rhs / (k + a0 * p.M + a1 * c)
         a = a0 * (x - self.x) - 4.0 / h * self.v - self.a
         v = self.v + 0.5 * h * (self.a + a)
         self.dissipated += h * p.c * (0.5 * (self.v + v)) ** 2
@@ -77,6 +86,7 @@ class CartNewmark:
 
     @property
     def energy(self):
+        """Kinetic plus own-spring energy [J] (the coupling spring is shared, not included)."""
         return 0.5 * self.p.M * self.v**2 + 0.5 * self.p.k * self.x**2
 
 

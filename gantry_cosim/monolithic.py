@@ -1,0 +1,131 @@
+"""Monolithic references: the coupled equations solved as one system, for step-size studies.
+
+Crane: frame (Newmark-β) and trolley–payload (RK4) advanced together, the exchange iterated
+to convergence inside every step (|Δ| ≤ 1e-12 relative on every exchanged value), with the
+frame's moving-mass terms all at t + Δt (MODEL.md §2, literally) and the girder motion held
+by the payload at its step-midpoint value. At convergence this is one second-order
+monolithic scheme (no coupling delay left); run at a small step h_ref its own error is
+checked by halving h_ref (``reference_error``). A stiff implicit integrator on the assembled
+668-state system would be the alternative; its axial and torsional modes (up to ~4e4 rad/s)
+make it far slower for the same accuracy.
+
+Verification system: RK45 at rtol 1e-11 (``coupled_oscillators.monolithic``).
+"""
+import numpy as np
+
+from crane_frame import frame_from_parameters
+from crane_payload import GirderPoint, unit_from_parameters
+
+PAYLOAD_OUTPUTS = ("x_T", "xd_T", "theta", "phi", "delta", "tension", "energy", "drive_work", "buffer_work")
+
+
+def _girder(point):
+    return GirderPoint(tuple(point.s), tuple(point.sd), tuple(point.a0), tuple(point.slope))
+
+
+def _vector(point):
+    return np.concatenate([point.s, point.sd, point.a0, point.slope])
+
+
+def _from_vector(v):
+    return GirderPoint(tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]))
+
+
+def _midpoint(a, b):
+    return GirderPoint(*(tuple(0.5 * (p + q) for p, q in zip(u, v)) for u, v in
+                         ((a.s, b.s), (a.sd, b.sd), (a.a0, b.a0), (a.slope, b.slope))))
+
+
+class MonolithicCrane:
+    """Frame + trolley + payload as one system. ``frame_values``/``payload_values``: complete
+    parameter dicts keyed by the FMU parameter names."""
+
+    def __init__(self, frame_values, payload_values, tolerance=1e-12, max_iterations=60):
+        self.frame = frame_from_parameters(frame_values)
+        self.payload = unit_from_parameters(payload_values)
+        self.static_start = not frame_values.get("undeformed_start", False)
+        self.tolerance, self.max_iterations = tolerance, max_iterations
+        self.iterations = 0
+        self._initialize()
+
+    def _exchange(self):
+        p = self.payload
+        return np.concatenate([[p.y[0], p.y[4], p.acceleration], p.cable_force])
+
+    def _initialize(self):
+        p, previous = self.payload, None
+        for _ in range(self.max_iterations):
+            x, xd, xdd, *f_c = self._exchange()
+            self.state = self.frame.initial_state(x, xd, xdd, np.array(f_c), static=self.static_start)
+            self.point = self.frame.trolley_point(self.state, x, xd)
+            p.girder = _girder(self.point)
+            now = self._exchange()
+            if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
+                break
+            previous = now
+        p.set_datum()
+
+    def step(self, t, h):
+        """Advance by h [s] from t, iterating the exchange to a fixed point."""
+        p = self.payload
+        y0, contacts0, f0 = list(p.y), [list(e) for e in p.contacts.events], p.f_drive
+        start_girder = p.girder
+        guess = _vector(self.point)
+        previous = residual_old = None
+        omega = 1.0
+        for iteration in range(1, self.max_iterations + 1):
+            p.y, p.f_drive = list(y0), f0
+            p.contacts.events = [list(e) for e in contacts0]
+            p.girder = _midpoint(start_girder, _from_vector(guess))
+            p.step(t, h)
+            p.girder = _from_vector(guess)             # ẍ_T at t + h with the girder motion at t + h
+            x, xd, xdd, *f_c = self._exchange()
+            state, end_point = self.frame.step(self.state, h, x, xd, xdd, np.array(f_c))
+            now = np.concatenate([[x, xd, xdd], f_c, _vector(end_point)])
+            if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
+                break
+            previous = now
+            residual = _vector(end_point) - guess          # Aitken-relaxed fixed point on the girder motion
+            if residual_old is not None:
+                change = residual - residual_old
+                if change @ change > 0:
+                    omega = -omega * float(residual_old @ change) / float(change @ change)
+            residual_old = residual
+            guess = guess + omega * residual
+        self.iterations += iteration
+        p.girder = _girder(end_point)
+        self.state, self.point = state, end_point
+
+    def outputs(self):
+        """Values under the FMU output names ("payload.theta", "frame.cp_v", ...)."""
+        p = self.payload
+        y = p.y
+        values = {"x_T": y[0], "xd_T": y[4], "theta": y[1], "phi": y[2], "delta": y[3], "tension": p.tension,
+                  "energy": p.energy, "drive_work": y[8], "buffer_work": y[9], "f_drive": p.f_drive,
+                  "xdd_T": p.acceleration}
+        out = {f"payload.{k}": v for k, v in values.items()}
+        cp = self.frame.midpoint(self.state)
+        out.update({"frame.cp_u": cp[0], "frame.cp_v": cp[1], "frame.cp_w": cp[2], "frame.s_v": self.point.s[1],
+                    "frame.energy": self.frame.energy(self.state), "frame.dissipated": self.state.dissipated})
+        return out
+
+
+def crane_run(frame_values, payload_values, h, t_end, every=1, columns=None, progress=None):
+    """Run the monolithic crane at step h to t_end, recording every ``every`` steps.
+
+    Returns a structured array with ``time`` and the requested output columns.
+    """
+    crane = MonolithicCrane(frame_values, payload_values)
+    n = int(round(t_end / h))
+    first = crane.outputs()
+    columns = list(columns or first)
+    rows = [[0.0] + [first[c] for c in columns]]
+    for k in range(n):
+        crane.step(k * h, h)
+        if (k + 1) % every == 0:
+            out = crane.outputs()
+            rows.append([(k + 1) * h] + [out[c] for c in columns])
+        if progress and (k + 1) % max(1, n // 50) == 0:
+            progress((k + 1) / n)
+    data = np.array(rows)
+    return np.rec.fromarrays(data.T, names=["time"] + columns)

@@ -1,0 +1,106 @@
+"""gantry-cosim validate-steps: which communication step is safe, with evidence."""
+import itertools
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cosim_master import load_scenario
+from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, evaluate, run_ladder,
+                                     study_report)
+
+from .references import REFERENCES
+
+
+def _reference_job(name, path, step, stop):
+    """Worker: the reference at ``step`` (its own process)."""
+    scenario = load_scenario(path)
+    return REFERENCES[name][0](scenario, step, stop)
+
+
+def variants_of(algorithms, extrapolations):
+    out = []
+    for algorithm, p in itertools.product(algorithms, extrapolations):
+        if algorithm == "adaptive":
+            if p == extrapolations[0]:
+                out.append(Variant("adaptive", 0))
+        else:
+            out.append(Variant(algorithm, p))
+    return out
+
+
+def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seidel"), extrapolations=(0,),
+                   tolerance=1e-2, stop=None, processes=2, reference_step=None, out="results/validation",
+                   log=print):
+    """Run the study and write its report into ``out``; returns the report dict."""
+    out = Path(out)
+    scenario = load_scenario(path, stop=stop)
+    steps = sorted(steps, reverse=True)
+    variants = variants_of(list(algorithms), list(extrapolations))
+    check_study(steps, variants, tolerance, scenario)
+    stop = scenario.simulation.stop
+    name = scenario.validation.reference
+    variables = scenario.validation.variables or list(scenario.outputs)
+    extra, info = [], {"name": name or None}
+    if name:
+        if name not in REFERENCES:
+            raise SystemExit(f"{path}: validation.reference = {name!r}: unknown ({', '.join(REFERENCES)})")
+        provider, description, own_order, fraction = REFERENCES[name]
+        h_ref = reference_step or min(steps) * fraction
+        info.update(description=description, step=h_ref)
+        extra.append(("reference", _reference_job, (name, str(path), h_ref, stop)))
+        if own_order is not None:
+            extra.append(("reference_coarse", _reference_job, (name, str(path), 2 * h_ref, stop)))
+    fixed = [v for v in variants if v.algorithm != "adaptive"]
+    adaptive = [v for v in variants if v.algorithm == "adaptive"]
+    log(f"{scenario.name}: {len(fixed)} variant(s) × {len(steps)} steps"
+        + (" + adaptive" if adaptive else "") + (f" + reference ({name})" if name else "")
+        + f", {processes} processes")
+
+    def progress(done, total, kind, key):
+        what = "reference" if kind == "extra" else f"{key[0].label} h = {key[1]:g} s"
+        log(f"  [{done}/{total}] {what}")
+
+    runs, extras, wall = run_ladder(path, steps, fixed, stop=stop, processes=processes, extra_jobs=extra,
+                                    progress=progress)
+    if adaptive:
+        more, _, wall_adaptive = run_ladder(path, [scenario.simulation.step], adaptive, stop=stop,
+                                            processes=1, progress=progress)
+        runs += more
+        wall += wall_adaptive
+    reference = extras.get("reference")
+    if reference is not None and "reference_coarse" in extras:
+        coarse = extras["reference_coarse"]
+        info["own_error"] = {v: float(np.max(np.abs(np.interp(reference["time"], coarse["time"], coarse[v])
+                                                        - reference[v]))) for v in variables}
+        info["own_error_note"] = (f"max |ref(2h) - ref(h)| at h = {info['step']:g} s: an upper estimate of the "
+                                  "reference's own error at h for an order ≥ 1 scheme")
+    evaluate(runs, reference, variables, scenario.validation.energy_tree)
+    for r in runs:
+        if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
+            r.step = float(np.mean(np.diff(r.data["time"])))
+    serial = sum(r.wall_time for r in runs if math.isfinite(r.wall_time))
+    report = study_report(scenario, runs, variables, tolerance, info, wall, serial, out)
+    log((out / "study.md").read_text())
+    return report
+
+
+def main_validate(args):
+    try:
+        steps = [float(s) for s in args.steps.split(",")] if args.steps else list(DEFAULT_LADDER)
+        extrapolations = [int(p) for p in args.extrapolation.split(",")]
+        tolerance = float(args.tol)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    from cosim_master import ScenarioError
+    out = Path(args.out) if args.out else Path("results") / "validation" / Path(args.scenario).stem
+    try:
+        validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
+                       args.processes, args.reference_step, out)
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"report: {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
+    return 0

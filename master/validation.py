@@ -1,0 +1,296 @@
+"""Step-size study: is a communication step small enough, and what does a smaller one cost?
+
+A scenario's base run is repeated over a ladder of steps for several algorithms (in parallel
+processes). Each run is compared with a reference solution (max and RMS error per variable,
+relative to the reference's largest magnitude), the observed order between neighbouring
+steps is computed, and a Richardson estimate gives an error without any reference:
+e(h/2) ≈ |y_h − y_{h/2}| / (2^p − 1). Energy drift, cost and stability are reported, and for
+each algorithm the largest step that meets the tolerance is recommended.
+"""
+import json
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ScenarioError
+from .execution import run
+from .scenario import ALGORITHMS, load_scenario
+
+DEFAULT_LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625)
+
+
+@dataclass
+class Variant:
+    algorithm: str
+    extrapolation: int = 0
+
+    @property
+    def label(self):
+        return f"{self.algorithm} (p={self.extrapolation})" if self.algorithm != "adaptive" else "adaptive"
+
+
+@dataclass
+class LadderRun:
+    variant: Variant
+    step: float
+    completed: bool
+    error: str
+    wall_time: float
+    stepping_time: float
+    iterations: int
+    rejected: int
+    data: np.ndarray = None
+    metrics: dict = field(default_factory=dict)    # variable → {max, rms, relative}
+    energy_drift: float = float("nan")
+    unstable: bool = False
+
+
+def check_study(steps, variants, tolerance, scenario):
+    """Problems with a study's request, all at once (raises ScenarioError before anything runs)."""
+    problems = []
+    if len(steps) < 3:
+        problems.append(f"--steps: {len(steps)} step(s) given; a ladder needs at least three to show an order")
+    problems += [f"--steps: {h!r} must be > 0" for h in steps if not h > 0]
+    if not tolerance > 0:
+        problems.append(f"--tol = {tolerance!r}: must be > 0")
+    for v in variants:
+        if v.algorithm not in ALGORITHMS:
+            problems.append(f"--algorithms: unknown algorithm {v.algorithm!r} ({', '.join(ALGORITHMS)})")
+        if v.extrapolation not in (0, 1, 2):
+            problems.append(f"--extrapolation: {v.extrapolation!r} must be 0, 1 or 2")
+        if v.algorithm in ("iterative", "adaptive"):
+            lacking = [n for n, f in scenario.fmus.items()
+                       if f.model is not None and not f.model.coSimulation.canGetAndSetFMUstate]
+            if lacking:
+                problems.append(f"--algorithms: {v.algorithm} needs FMU state rollback, which "
+                                f"{', '.join(lacking)} cannot do (canGetAndSetFMUstate=false)")
+    span = scenario.simulation.stop - scenario.simulation.start
+    for h in steps:
+        if h > 0 and abs(span / h - round(span / h)) > 1e-9 * span / h:
+            problems.append(f"--steps: {h!r} does not divide the interval [{scenario.simulation.start}, "
+                            f"{scenario.simulation.stop}]")
+    if problems:
+        raise ScenarioError(problems, scenario.source)
+
+
+def _one_run(path, step, variant, stop, settings):
+    """Worker: one run of the ladder (its own process)."""
+    scenario = load_scenario(path, step=step, algorithm=variant.algorithm, extrapolation=variant.extrapolation,
+                             stop=stop, settings=settings)
+    result = run(scenario)
+    return LadderRun(variant=variant, step=step, completed=result.completed, error=result.error,
+                     wall_time=result.wall_time, stepping_time=result.stepping_time, iterations=result.iterations,
+                     rejected=result.rejected, data=result.data)
+
+
+def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, extra_jobs=(), progress=None):
+    """Run every (variant, step); ``extra_jobs`` are (key, callable, args) run in the same pool
+    (e.g. a reference solver). Returns (ladder runs, {key: extra result}, wall time [s])."""
+    jobs = [(v, h) for v in variants for h in steps]
+    started = time.perf_counter()
+    runs, extras = [], {}
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=processes, mp_context=context) as pool:
+        futures = {pool.submit(fn, *args): ("extra", key) for key, fn, args in extra_jobs}
+        futures.update({pool.submit(_one_run, str(path), h, v, stop, settings): ("run", (v, h)) for v, h in jobs})
+        total = len(futures)
+        for done, future in enumerate(as_completed(futures), start=1):
+            kind, key = futures[future]
+            if kind == "extra":
+                extras[key] = future.result()
+            else:
+                try:
+                    runs.append(future.result())
+                except Exception as error:   # a crash of the worker is an unstable or broken run
+                    runs.append(LadderRun(variant=key[0], step=key[1], completed=False, error=str(error),
+                                          wall_time=float("nan"), stepping_time=float("nan"), iterations=0,
+                                          rejected=0))
+            if progress:
+                progress(done, total, kind, key)
+    return runs, extras, time.perf_counter() - started
+
+
+def _on_grid(data, times, column):
+    return np.interp(times, data["time"], data[column])
+
+
+def evaluate(runs, reference, variables, energy_tree=None, blowup=10.0):
+    """Fill each run's metrics against ``reference`` (structured array with ``time``), its
+    energy drift and its stability flag. A run is unstable if it failed, produced non-finite
+    values or an error above ``blowup`` times the variable's reference magnitude."""
+    for r in runs:
+        if r.data is None or len(r.data) < 2:
+            r.unstable = True
+            continue
+        t = r.data["time"]
+        finite = all(np.all(np.isfinite(r.data[v])) for v in variables)
+        for v in variables:
+            if reference is not None:
+                ref = _on_grid(reference, t, v)
+                scale = float(np.max(np.abs(reference[v]))) or 1.0
+                diff = r.data[v] - ref
+                r.metrics[v] = {"max": float(np.max(np.abs(diff))), "rms": float(np.sqrt(np.mean(diff**2))),
+                                "relative": float(np.max(np.abs(diff)) / scale), "scale": scale}
+        if energy_tree is not None:
+            energy = np.asarray(energy_tree.evaluate(lambda c: r.data[c]), float)
+            r.energy_drift = float(np.max(np.abs(energy - energy[0])))
+        diverged = any(m["relative"] > blowup for m in r.metrics.values())
+        r.unstable = (not r.completed) or (not finite) or diverged
+
+
+def observed_orders(runs, variables):
+    """{label: {step: {variable: order}}}: log(e(h)/e(h')) / log(h/h') between neighbours."""
+    out = {}
+    for label, items in _by_variant(runs).items():
+        items = [r for r in items if r.metrics and not r.unstable]
+        orders = {}
+        for a, b in zip(items, items[1:]):
+            orders[b.step] = {v: _order(a.metrics[v]["max"], b.metrics[v]["max"], a.step, b.step)
+                              for v in variables if v in a.metrics}
+        out[label] = orders
+    return out
+
+
+def _order(e1, e2, h1, h2):
+    if not (e1 > 0 and e2 > 0):
+        return float("nan")
+    return math.log(e1 / e2) / math.log(h1 / h2)
+
+
+def richardson(runs, variables):
+    """{label: {step: {variable: estimated max error}}} from neighbouring steps only."""
+    out = {}
+    for label, items in _by_variant(runs).items():
+        items = [r for r in items if r.data is not None and r.completed]
+        est = {}
+        diffs = []
+        for a, b in zip(items, items[1:]):
+            t = a.data["time"]
+            diffs.append((b.step, {v: float(np.max(np.abs(a.data[v] - _on_grid(b.data, t, v)))) for v in variables}))
+        for i, (step, d) in enumerate(diffs):
+            est[step] = {}
+            for v in variables:
+                p = _order(diffs[i - 1][1][v], d[v], 2 * step, step) if i > 0 else float("nan")
+                p = p if math.isfinite(p) and p > 0.3 else 1.0
+                est[step][v] = d[v] / (2 ** p - 1)
+        out[label] = est
+    return out
+
+
+def _by_variant(runs):
+    groups = {}
+    for r in sorted(runs, key=lambda r: (r.variant.label, -r.step)):
+        groups.setdefault(r.variant.label, []).append(r)
+    return groups
+
+
+def recommend(runs, variables, tolerance):
+    """For each variant the largest step whose every compared variable has a max error at most
+    ``tolerance`` × its reference magnitude (stable, completed); and the cheapest overall."""
+    per_variant = {}
+    for label, items in _by_variant(runs).items():
+        ok = [r for r in items if not r.unstable and r.metrics
+              and all(r.metrics[v]["relative"] <= tolerance for v in variables)]
+        per_variant[label] = max(ok, key=lambda r: r.step) if ok else None
+    candidates = [r for r in per_variant.values() if r is not None]
+    cheapest = min(candidates, key=lambda r: r.wall_time) if candidates else None
+    return per_variant, cheapest
+
+
+def study_report(scenario, runs, variables, tolerance, reference_info, wall_time, serial_time, folder):
+    """Write study.json, study.md and study.png into ``folder``; returns the JSON dict."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    orders = observed_orders(runs, variables)
+    estimates = richardson(runs, variables)
+    per_variant, cheapest = recommend(runs, variables, tolerance)
+    table = []
+    for r in sorted(runs, key=lambda r: (r.variant.label, -r.step)):
+        table.append({"algorithm": r.variant.algorithm, "extrapolation": r.variant.extrapolation, "step": r.step,
+                      "completed": r.completed, "unstable": r.unstable, "error": r.error,
+                      "wall_time_s": r.wall_time, "stepping_time_s": r.stepping_time, "iterations": r.iterations,
+                      "rejected_steps": r.rejected, "energy_drift_J": r.energy_drift, "metrics": r.metrics,
+                      "observed_order": orders.get(r.variant.label, {}).get(r.step, {}),
+                      "richardson_error": estimates.get(r.variant.label, {}).get(r.step, {})})
+    result = {
+        "scenario": scenario.name, "source": str(scenario.source), "tolerance": tolerance,
+        "tolerance_meaning": "max |y - y_ref| <= tol * max |y_ref| for every compared variable",
+        "variables": variables, "reference": reference_info, "runs": table,
+        "recommended": {label: (None if r is None else {"step": r.step, "wall_time_s": r.wall_time,
+                                                        "energy_drift_J": r.energy_drift})
+                        for label, r in per_variant.items()},
+        "cheapest": None if cheapest is None else {"variant": cheapest.variant.label, "step": cheapest.step,
+                                                  "wall_time_s": cheapest.wall_time},
+        "wall_time_parallel_s": wall_time, "wall_time_serial_sum_s": serial_time,
+    }
+    (folder / "study.json").write_text(json.dumps(result, indent=1, default=_json_default))
+    (folder / "study.md").write_text(_markdown(result))
+    _plot(runs, variables, folder / "study.png", tolerance)
+    return result
+
+
+def _json_default(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return float(value)
+
+
+def _markdown(result):
+    lines = [f"# Step-size study: {result['scenario']}", "",
+             f"Tolerance: {result['tolerance']:g} ({result['tolerance_meaning']}).",
+             f"Reference: {result['reference'].get('description', 'none')}", ""]
+    head = "| algorithm | step [s] | status | wall [s] | energy drift [J] | " + \
+           " | ".join(f"{v} rel. err / order" for v in result["variables"]) + " |"
+    lines += [head, "|" + "---|" * (5 + len(result["variables"]))]
+    for r in result["runs"]:
+        status = "unstable" if r["unstable"] else ("ok" if r["completed"] else "failed")
+        cells = []
+        for v in result["variables"]:
+            m = r["metrics"].get(v)
+            order = r["observed_order"].get(v)
+            cells.append("–" if m is None else f"{m['relative']:.2e}" + (f" / {order:.2f}" if order is not None
+                                                                      and math.isfinite(order) else ""))
+        drift = r["energy_drift_J"]
+        lines.append(f"| {r['algorithm']} p={r['extrapolation']} | {r['step']:g} | {status} | {r['wall_time_s']:.2f} | "
+                     f"{'–' if drift is None or not math.isfinite(drift) else f'{drift:.3g}'} | " + " | ".join(cells) + " |")
+    lines += ["", "## Recommendation", ""]
+    for label, rec in result["recommended"].items():
+        lines.append(f"- {label}: " + ("no step of the ladder meets the tolerance" if rec is None else
+                                       f"largest step meeting the tolerance: **{rec['step']:g} s** "
+                                       f"(wall time {rec['wall_time_s']:.2f} s)"))
+    if result["cheapest"]:
+        c = result["cheapest"]
+        lines.append(f"\nCheapest way to meet it: **{c['variant']} at {c['step']:g} s** ({c['wall_time_s']:.2f} s).")
+    lines.append(f"\nLadder wall time: {result['wall_time_parallel_s']:.1f} s in parallel against "
+                 f"{result['wall_time_serial_sum_s']:.1f} s summed over the runs.")
+    return "\n".join(lines) + "\n"
+
+
+def _plot(runs, variables, path, tolerance):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for label, items in _by_variant(runs).items():
+        good = [r for r in items if r.metrics and not r.unstable]
+        if good:
+            worst = [max(r.metrics[v]["relative"] for v in variables) for r in good]
+            ax1.loglog([r.step for r in good], worst, "o-", label=label)
+        finished = [r for r in items if math.isfinite(r.wall_time)]
+        ax2.loglog([r.step for r in finished], [r.wall_time for r in finished], "s-", label=label)
+    ax1.axhline(tolerance, color="k", lw=0.8, ls="--", label="tolerance")
+    ax1.set_xlabel("communication step [s]")
+    ax1.set_ylabel("largest relative error over the compared variables")
+    ax2.set_xlabel("communication step [s]")
+    ax2.set_ylabel("wall time [s]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
