@@ -188,6 +188,7 @@ def build_parser():
     p.add_argument("--stop", type=float, help="shorter end time [s]")
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--reference-step", type=float, help="reference step [s] (default per reference)")
+    p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.add_argument("--out", help="report folder (default results/validation/NAME)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
 

@@ -13,9 +13,9 @@ from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, evalu
 from .references import REFERENCES
 
 
-def _reference_job(name, path, step, stop):
+def _reference_job(name, path, step, stop, settings=None):
     """Worker: the reference at ``step`` (its own process)."""
-    scenario = load_scenario(path)
+    scenario = load_scenario(path, settings=settings)
     return REFERENCES[name][0](scenario, step, stop)
 
 
@@ -32,10 +32,10 @@ def variants_of(algorithms, extrapolations):
 
 def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seidel"), extrapolations=(0,),
                    tolerance=1e-2, stop=None, processes=2, reference_step=None, out="results/validation",
-                   log=print):
+                   settings=None, log=print):
     """Run the study and write its report into ``out``; returns the report dict."""
     out = Path(out)
-    scenario = load_scenario(path, stop=stop)
+    scenario = load_scenario(path, stop=stop, settings=settings)
     steps = sorted(steps, reverse=True)
     variants = variants_of(list(algorithms), list(extrapolations))
     check_study(steps, variants, tolerance, scenario)
@@ -49,9 +49,9 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
         provider, description, own_order, fraction = REFERENCES[name]
         h_ref = reference_step or min(steps) * fraction
         info.update(description=description, step=h_ref)
-        extra.append(("reference", _reference_job, (name, str(path), h_ref, stop)))
+        extra.append(("reference", _reference_job, (name, str(path), h_ref, stop, settings)))
         if own_order is not None:
-            extra.append(("reference_coarse", _reference_job, (name, str(path), 2 * h_ref, stop)))
+            extra.append(("reference_coarse", _reference_job, (name, str(path), 2 * h_ref, stop, settings)))
     fixed = [v for v in variants if v.algorithm != "adaptive"]
     adaptive = [v for v in variants if v.algorithm == "adaptive"]
     log(f"{scenario.name}: {len(fixed)} variant(s) × {len(steps)} steps"
@@ -62,11 +62,11 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
         what = "reference" if kind == "extra" else f"{key[0].label} h = {key[1]:g} s"
         log(f"  [{done}/{total}] {what}")
 
-    runs, extras, wall = run_ladder(path, steps, fixed, stop=stop, processes=processes, extra_jobs=extra,
-                                    progress=progress)
+    runs, extras, wall = run_ladder(path, steps, fixed, stop=stop, settings=settings, processes=processes,
+                                    extra_jobs=extra, progress=progress)
     if adaptive:
         more, _, wall_adaptive = run_ladder(path, [scenario.simulation.step], adaptive, stop=stop,
-                                            processes=1, progress=progress)
+                                            settings=settings, processes=1, progress=progress)
         runs += more
         wall += wall_adaptive
     reference = extras.get("reference")
@@ -97,8 +97,9 @@ def main_validate(args):
     from cosim_master import ScenarioError
     out = Path(args.out) if args.out else Path("results") / "validation" / Path(args.scenario).stem
     try:
+        from .cli import _settings
         validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
-                       args.processes, args.reference_step, out)
+                       args.processes, args.reference_step, out, settings=_settings(args.set))
     except ScenarioError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -163,7 +163,9 @@ def _order(e1, e2, h1, h2):
 
 
 def richardson(runs, variables):
-    """{label: {step: {variable: estimated max error}}} from neighbouring steps only."""
+    """{label: {step: {variable: estimated max error}}} from neighbouring steps only: the
+    difference of the runs at 2h and h, divided by 2^p − 1 with p the order observed between
+    the nearest pair of such differences (1 when it cannot be observed)."""
     out = {}
     for label, items in _by_variant(runs).items():
         items = [r for r in items if r.data is not None and r.completed]
@@ -174,8 +176,10 @@ def richardson(runs, variables):
             diffs.append((b.step, {v: float(np.max(np.abs(a.data[v] - _on_grid(b.data, t, v)))) for v in variables}))
         for i, (step, d) in enumerate(diffs):
             est[step] = {}
+            j = i if i > 0 else i + 1                     # order from the nearest pair of differences
             for v in variables:
-                p = _order(diffs[i - 1][1][v], d[v], 2 * step, step) if i > 0 else float("nan")
+                p = (_order(diffs[j - 1][1][v], diffs[j][1][v], diffs[j - 1][0], diffs[j][0])
+                     if j < len(diffs) else float("nan"))
                 p = p if math.isfinite(p) and p > 0.3 else 1.0
                 est[step][v] = d[v] / (2 ** p - 1)
         out[label] = est

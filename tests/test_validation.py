@@ -1,0 +1,123 @@
+"""Step-size study: known orders, recommendations that hold, the monolithic reference,
+adaptive stepping, bad requests, unstable runs."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from cosim_master import ScenarioError, load_scenario, run_scenario
+from conftest import REPOSITORY
+from gantry_cosim.references import parameter_values
+from gantry_cosim.monolithic import crane_run
+from gantry_cosim.validate import validate_steps
+
+pytestmark = pytest.mark.fmu
+TWO_MASS = REPOSITORY / "scenarios" / "two-mass.toml"
+CRANE = REPOSITORY / "scenarios" / "crane.toml"
+
+
+def exact_two_mass(times, kc=100.0, dc=1.0):
+    A = np.array([[0, 1, 0, 0], [-(10 + kc), -dc, kc, dc], [0, 0, 0, 1], [kc, dc, -(1000 + kc), -dc]])
+    return np.array([expm(A * t) @ np.array([1.0, 0, 0, 0]) for t in times])
+
+
+def by(report, algorithm, p):
+    return {r["step"]: r for r in report["runs"] if r["algorithm"] == algorithm and r["extrapolation"] == p}
+
+
+def test_study_recovers_known_orders_and_its_recommendation_holds(fmus, tmp_path):
+    report = validate_steps(TWO_MASS, steps=(0.004, 0.002, 0.001), algorithms=("jacobi",), extrapolations=(0, 1),
+                            tolerance=0.01, out=tmp_path, log=lambda m: None)
+    for p, expected in ((0, 1.0), (1, 2.0)):
+        orders = [r["observed_order"]["left.x"] for r in by(report, "jacobi", p).values() if r["observed_order"]]
+        assert np.allclose(orders, expected, atol=0.1), (p, orders)
+        est = by(report, "jacobi", p)[0.002]["richardson_error"]["left.x"]
+        true = by(report, "jacobi", p)[0.002]["metrics"]["left.x"]["max"]
+        assert 0.5 < est / true < 2.0                        # Richardson estimate without a reference
+    step = report["recommended"]["jacobi (p=1)"]["step"]
+    data = run_scenario(load_scenario(TWO_MASS, step=step, algorithm="jacobi", extrapolation=1))["base"].data
+    ref = exact_two_mass(data["time"])
+    for k, name in ((0, "left.x"), (2, "right.x")):
+        assert np.max(np.abs(data[name] - ref[:, k])) <= 0.01 * np.max(np.abs(ref[:, k]))
+    assert (tmp_path / "study.md").exists() and (tmp_path / "study.png").exists()
+
+
+def test_unstable_runs_are_reported_not_raised(fmus, tmp_path):
+    """A 1e4 N/m coupling spring makes the delayed Jacobi exchange diverge at 20 and 10 ms."""
+    report = validate_steps(TWO_MASS, steps=(0.02, 0.01, 0.00025), algorithms=("jacobi",), tolerance=0.05,
+                            out=tmp_path, settings={"k_c": 1e4}, log=lambda m: None)
+    runs = by(report, "jacobi", 0)
+    assert runs[0.02]["unstable"] and runs[0.01]["unstable"] and "diverged" in runs[0.02]["error"]
+    assert not runs[0.00025]["unstable"]
+    assert "unstable" in (tmp_path / "study.md").read_text()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(steps=(0.01, 0.005)), "needs at least three"),
+    (dict(steps=(0.01, -0.005, 0.001)), "-0.005 must be > 0"),
+    (dict(tolerance=0.0), "--tol = 0.0"),
+    (dict(algorithms=("leapfrog",)), "unknown algorithm 'leapfrog'"),
+    (dict(steps=(0.01, 0.003, 0.001)), "0.003 does not divide"),
+])
+def test_bad_study_requests_fail_before_anything_runs(fmus, tmp_path, kwargs, message):
+    args = dict(steps=(0.004, 0.002, 0.001), out=tmp_path, log=lambda m: None) | kwargs
+    with pytest.raises(ScenarioError, match=message):
+        validate_steps(TWO_MASS, **args)
+    assert not (tmp_path / "study.json").exists()
+
+
+def test_iteration_needs_state_handling(fmus, tmp_path, monkeypatch):
+    from cosim_master.validation import Variant, check_study
+    scenario = load_scenario(TWO_MASS)
+    monkeypatch.setattr(scenario.fmus["left"].model.coSimulation, "canGetAndSetFMUstate", False)
+    with pytest.raises(ScenarioError, match="iterative needs FMU state rollback.*left"):
+        check_study((0.004, 0.002, 0.001), [Variant("iterative")], 0.01, scenario)
+
+
+def crane_values(**payload):
+    scenario = load_scenario(CRANE)
+    fv = parameter_values(scenario, "FlexibleFrame")[1]
+    pv = parameter_values(scenario, "TrolleyPayload")[1] | payload
+    return fv, pv
+
+
+def test_monolithic_crane_conserves_energy_without_drive_or_damping():
+    fv, pv = crane_values(profile=0, x_T0=4.0)
+    data = crane_run(fv, pv, 0.001, 2.0, every=10)
+    energy = data["payload.energy"] + data["frame.energy"]
+    swing = 0.5 * pv["m_p"] * (pv["l_p"] * 3.0 * pv["theta0"]) ** 2        # ~ swing kinetic energy scale
+    # measured 1.1e-5 J over 2 s (iteration tolerance 1e-12 and Newmark's exact energy balance)
+    assert np.ptp(energy) < 1e-4 * swing
+
+
+def test_monolithic_crane_converges_and_cosimulation_approaches_it(fmus):
+    """Its own difference halves with h (order ≥ 1: element crossings make N'' jump), and the
+    co-simulation's error against it falls as the communication step shrinks."""
+    fv, pv = crane_values()
+    t_end = 2.0
+    refs = {h: crane_run(fv, pv, h, t_end, every=int(round(0.01 / h))) for h in (0.001, 0.0005, 0.00025)}
+    d1 = np.abs(refs[0.001]["payload.theta"] - refs[0.0005]["payload.theta"]).max()
+    d2 = np.abs(refs[0.0005]["payload.theta"] - refs[0.00025]["payload.theta"]).max()
+    assert np.log2(d1 / d2) > 0.9
+    errors = []
+    for h in (0.01, 0.005, 0.0025):
+        data = run_scenario(load_scenario(CRANE, step=h, stop=t_end), runs=["base"])["base"].data
+        ref = refs[0.00025]                            # compared on its 10 ms grid (common points)
+        errors.append(np.abs(np.interp(ref["time"], data["time"], data["payload.theta"]) - ref["payload.theta"]).max())
+    assert errors[0] > errors[1] > errors[2] and errors[2] > 10 * d2
+
+
+def test_adaptive_stepping_controls_the_error_of_a_known_solution(fmus):
+    results = {}
+    for rel_tol in (1e-3, 1e-4):
+        scenario = load_scenario(TWO_MASS, algorithm="adaptive",
+                                 settings={"simulation.adaptive": {"rel_tol": rel_tol, "abs_tol": 1e-7,
+                                                                   "max_step": 0.05}})
+        r = run_scenario(scenario)["base"]
+        ref = exact_two_mass(r.data["time"])
+        results[rel_tol] = (np.max(np.abs(r.data["left.x"] - ref[:, 0])), len(r.data), r.rejected)
+    (e_loose, n_loose, rej_loose), (e_tight, n_tight, _) = results[1e-3], results[1e-4]
+    # the global error is a few tens of local tolerances (measured 1.3e-2 and 6.1e-3); tightening
+    # the tolerance 10× costs more steps and cuts it by 2.2× (√10 ≈ 3.2 asymptotically for a
+    # first-order exchange with h ∝ tol^½)
+    assert e_loose < 0.05 and e_tight < 0.01
+    assert e_tight < e_loose / 1.8 and n_tight > n_loose and rej_loose > 0
