@@ -5,13 +5,21 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow fmus clean
+.PHONY: demo test test-slow fmus clean system-deps
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test,interop]'
 	touch $(STAMP)
+
+# ecos (an interop engine) needs Debian's libtbb12: installed when run as root (CI), else a hint
+system-deps:
+	@if ! ldconfig -p | grep -q 'libtbb.so.12'; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && apt-get install -y -qq libtbb12 >/dev/null; \
+	  else echo "note: ecos needs libtbb12 (sudo apt-get install -y libtbb12); its test is skipped without it"; fi; \
+	fi
 
 fmus: $(STAMP)
 	$(BIN)/gantry-cosim build-fmus
@@ -21,10 +29,10 @@ demo: fmus
 	$(BIN)/gantry-cosim paper-figures results/paper
 	@echo "results: results/paper/NAME/, the paper's figures: results/paper/figures/"
 
-test: $(STAMP)
+test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
 
-test-slow: $(STAMP)
+test-slow: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q -m slow
 
 clean:

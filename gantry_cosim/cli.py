@@ -138,6 +138,24 @@ def cmd_run(args):
     return status
 
 
+def cmd_export(args):
+    from cosim_master import ScenarioError, load_scenario
+    from cosim_master.export import write_osp, write_ssp
+    if not args.ssp and not args.osp:
+        print("error: give --ssp FILE and/or --osp DIR", file=sys.stderr)
+        return 2
+    try:
+        scenario = load_scenario(args.scenario, step=args.step, settings=_settings(args.set))
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if args.ssp:
+        print(f"wrote {write_ssp(scenario, args.ssp)} (parameter set '{'scenario'}')")
+    if args.osp:
+        print(f"wrote {write_osp(scenario, args.osp)} and the FMUs beside it")
+    return 0
+
+
 def cmd_paper_figures(args):
     from .paper import paper_figures
     paths = paper_figures(args.results, args.out)
@@ -191,6 +209,14 @@ def build_parser():
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.add_argument("--out", help="report folder (default results/validation/NAME)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
+
+    p = sub.add_parser("export", help="write the scenario as an SSP archive and/or an OSP system structure")
+    p.add_argument("scenario")
+    p.add_argument("--ssp", help="SSP file to write (SystemStructure.ssd + resources/*.fmu)")
+    p.add_argument("--osp", help="folder for OspSystemStructure.xml and copies of the FMUs")
+    p.add_argument("--step", type=float, help="communication step [s]")
+    p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
     p.add_argument("results", help="folder holding one result folder per paper scenario")

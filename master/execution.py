@@ -125,14 +125,14 @@ class _InterruptFlag:
             signal.signal(signal.SIGINT, self._previous)
 
 
-def _initialize(system, scenario, slaves, parameters, log_warning):
+def _exchange_initial_values(system, scenario, slaves, parameters, log_warning):
+    """Set up and enter initialisation, then exchange at t0 until connected values agree."""
     sim = scenario.simulation
     for name, slave in slaves.items():
         slave.setup(sim.start, sim.stop)
         if parameters[name]:
             slave.set_start_values(parameters[name], sim.start)
         slave.enter_initialization(sim.start)
-    # coupled initialisation: exchange at t0 until connected values agree
     previous = None
     for sweep in range(50):
         for name in system.order:
@@ -146,10 +146,37 @@ def _initialize(system, scenario, slaves, parameters, log_warning):
             break
         previous = current
     else:
-        log_warning(f"coupled initialisation did not settle in 50 sweeps")
+        log_warning("coupled initialisation did not settle in 50 sweeps")
+
+
+def _initialize(system, scenario, slaves, parameters, log_warning):
+    _exchange_initial_values(system, scenario, slaves, parameters, log_warning)
     for name in system.order:
-        slaves[name].exit_initialization(sim.start)
+        slaves[name].exit_initialization(scenario.simulation.start)
     _check_shared(scenario, slaves)
+
+
+def _system(scenario, slaves):
+    return CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), scenario.simulation.extrapolation,
+                         {n: 1.0 if f.inputs_at == "end" else 0.5 for n, f in scenario.fmus.items()})
+
+
+def coupled_initial_inputs(scenario, run_name=BASE_RUN):
+    """{instance: {input: value}} of every connected input after the coupled initialisation
+    (the fixed point an exported system starts from)."""
+    slaves = {}
+    try:
+        for name, spec in scenario.fmus.items():
+            slaves[name] = FmuSlave(spec.path, name, spec.model)
+        system = _system(scenario, slaves)
+        _exchange_initial_values(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
+        out = {name: {} for name in slaves}
+        for c in scenario.connections:
+            out[c.target[0]][c.target[1]] = slaves[c.target[0]].get_values([c.target[1]])[c.target[1]]
+        return out
+    finally:
+        for slave in slaves.values():
+            slave.close()
 
 
 def _check_shared(scenario, slaves):
@@ -218,8 +245,7 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
             if missing:
                 raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
                                      f"which {', '.join(missing)} lack(s)"], scenario.source)
-        system = CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), sim.extrapolation,
-                               {n: 1.0 if f.inputs_at == "end" else 0.5 for n, f in scenario.fmus.items()})
+        system = _system(scenario, slaves)
         recorder = Recorder(slaves, scenario.outputs, sim.steps + 1)
         _initialize(system, scenario, slaves, parameters, warn)
         system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})

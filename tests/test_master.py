@@ -145,7 +145,16 @@ def test_crane_flexible_and_rigid_runs_with_derived_columns(fmus, tmp_path):
 
 
 def test_crane_iterative_coupling_runs_with_implicit_trolley_inertia(fmus):
-    scenario = load_scenario(CRANE, stop=1.0, algorithm="iterative", extrapolation=1,
-                             settings={"frame.implicit_trolley_x": True})
+    scenario = load_scenario(CRANE, stop=1.0, algorithm="iterative", extrapolation=1)
+    assert scenario.parameters_for("base")["frame"]["trolley_x_lag"] == 0
     result = run_scenario(scenario, runs=["base"])["base"]
     assert result.completed and result.iterations > result.steps
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_crane_one_step_exchange_is_stable_at_small_steps(fmus, algorithm):
+    """The trolley inertia along the girder uses the girder motion the trolley unit held
+    (trolley_x_lag per algorithm): the 20 s, 12 m run completes at 5 and 1.25 ms."""
+    for h in (0.005, 0.00125):
+        result = run_scenario(load_scenario(CRANE, step=h, algorithm=algorithm), runs=["base"])["base"]
+        assert result.completed, (h, result.error)

@@ -45,9 +45,10 @@ class FlexibleFrame(ModelSlave):
         Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
         Var("undeformed_start", start=False,
             description="start undeformed (else in static equilibrium under the initial inputs)", kind=bool),
-        Var("implicit_trolley_x", start=False, kind=bool,
-            description="trolley inertia along the girder in the t+dt matrices (for iterated coupling); "
-                        "else with the girder motion of the previous step (stable one-step exchange)"),
+        Var("trolley_x_lag", start=1, kind=int,
+            description="trolley inertia along the girder: 0 all in the t+dt matrices (iterated coupling); "
+                        "1 with the girder motion reported at the start of the step (trolley unit steps first: "
+                        "Gauss-Seidel); 2 with the one reported a step earlier (Jacobi)"),
     )
     INPUTS = (
         Var("x_T", "m", 6.0, "trolley position along the girder"),
@@ -78,20 +79,25 @@ class FlexibleFrame(ModelSlave):
         return x, v["xd_T"], v["xdd_T"], np.array([v["F_c_x"], v["F_c_y"], v["F_c_z"]])
 
     def initialize(self):
+        if self.values["trolley_x_lag"] not in (0, 1, 2):
+            raise ValueError(f"trolley_x_lag = {self.values['trolley_x_lag']!r} must be 0, 1 or 2")
         try:
             x, xd, xdd, f_c = self._inputs(0.0)
         except StepRejected as error:
             raise ValueError(str(error)) from None
         self.state = self.model.initial_state(x, xd, xdd, f_c, static=not self.values["undeformed_start"])
         self.point = self.model.trolley_point(self.state, x, xd)
+        self.points = [self.point, self.point]        # reported at the last two communication points
 
     def advance(self, t, h):
         x, xd, xdd, f_c = self._inputs(t)
-        previous = None if self.values["implicit_trolley_x"] else self.point
+        lag = self.values["trolley_x_lag"]
+        previous = None if lag == 0 else self.points[-lag]
         state, point = self.model.step(self.state, h, x, xd, xdd, f_c, previous)
         if not np.isfinite(state.x).all():
             raise StepRejected(f"frame state not finite at t = {t + h:.9g} s")
         self.state, self.point = state, point
+        self.points = [self.points[-1], point]
 
     def outputs(self):
         p = self.point
@@ -104,8 +110,9 @@ class FlexibleFrame(ModelSlave):
         return out
 
     def model_state(self):
-        return self.state.copy(), self.point
+        return self.state.copy(), self.point, list(self.points)
 
     def restore_model_state(self, state):
-        self.state, self.point = state
+        self.state, self.point, points = state
         self.state = self.state.copy()
+        self.points = list(points)

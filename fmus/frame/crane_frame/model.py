@@ -88,13 +88,14 @@ class FrameModel:
     def step(self, state, h, x, xd, xdd, f_c, previous=None):
         """Advance by h [s] with the trolley inputs held at their t + h values.
 
-        ``previous``: the trolley point this frame reported at the start of the step, the
-        girder motion the trolley unit held over it. When given, the trolley's inertia along
-        the girder is evaluated with it (MODEL.md §2 equation, lagged in that one term), so
-        the girder feels m_T(ẍ_T + a⁰_x) − F_c,x = f_x + F_b exactly as the trolley computed
-        it. With a one-step exchange, the implicit form of that term, which the trolley unit
-        cannot see, leaves a force −m_T Δa⁰_x on the girder that drives its stiff modes
-        unstable as Δt shrinks (added-mass effect). None: every term implicit.
+        ``previous``: the trolley point the trolley unit held over the step in which it
+        computed the ẍ_T now received (with the trolley unit stepping first, the point this
+        frame reported at the start of the step; with Jacobi, the one before). When given,
+        the trolley's inertia along the girder is evaluated with it (MODEL.md §2 equation,
+        lagged in that one term), so the girder feels m_T(ẍ_T + a⁰_x) − F_c,x = f_x + F_b
+        exactly as the trolley computed it. Under a one-step exchange any other choice leaves
+        a force −m_T Δa⁰_x on the girder that drives its stiff modes unstable as Δt shrinks
+        (added-mass effect). None: every term implicit (for iterated coupling).
         Returns the new state and the trolley point at x.
         """
         if self.rigid:

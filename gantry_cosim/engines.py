@@ -1,0 +1,65 @@
+"""Run exported systems in other co-simulation engines: libcosim (libcosimpy) and ecos (ecospy).
+
+Both are Jacobi engines with a fixed step. ``variables`` are "instance.variable" names; each
+function returns a structured array with ``time`` and those columns, one row per step from
+t0 + h to the end (libcosim's observers hold no value before the first step). Requires the extra ``interop``
+(pip install -e '.[interop]'); ecos also needs Debian's libtbb12.
+"""
+import numpy as np
+
+
+def _table(times, rows, variables):
+    data = np.column_stack([times, np.array(rows)])
+    return np.rec.fromarrays(data.T, names=["time"] + list(variables))
+
+
+def run_libcosim(path, variables, steps, step=None):
+    """An OspSystemStructure.xml or .ssp file in libcosim, ``steps`` steps."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    path = str(path)
+    if path.endswith(".ssp"):
+        execution = CosimExecution.from_ssp_file(ssp_path=path, step_size=int(round(step * 1e9)))  # ns
+    else:
+        execution = CosimExecution.from_osp_config_file(osp_path=path)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    refs = []
+    for full in variables:
+        instance, name = full.split(".", 1)
+        index = execution.slave_index_from_instance_name(instance)
+        reference = next(v.reference for v in execution.slave_variables(slave_index=index)
+                         if v.name.decode() == name)
+        refs.append((index, reference))
+    rows, times = [], []
+    for _ in range(steps):
+        execution.step()
+        rows.append([observer.last_real_values(slave_index=i, variable_references=[r])[0] for i, r in refs])
+        times.append(execution.status().current_time * 1e-9)
+    return _table(times, rows, variables)
+
+
+def run_ecos(path, variables, steps, step, parameter_set="scenario"):
+    """An .ssp file in ecos, ``steps`` steps of ``step`` seconds, with its parameter set."""
+    from ecospy.EcosSimulation import EcosSimulation
+
+    rows, times = [], []
+    with EcosSimulation(ssp_path=str(path), step_size=step) as sim:
+        sim.init(parameter_set=parameter_set)
+        identifiers = [v.replace(".", "::", 1) for v in variables]
+        for _ in range(steps):
+            sim.step()
+            rows.append([sim.get_real(i) for i in identifiers])
+            times.append(sim.get_time())
+        sim.terminate()
+    return _table(times, rows, variables)
+
+
+def agreement(data, reference, variables):
+    """max |a − b| / max |b| per variable over the times both hold (ISSUE-NOTES definition)."""
+    ta = np.round(np.asarray(data["time"]) * 1e9).astype(np.int64)
+    tb = np.round(np.asarray(reference["time"]) * 1e9).astype(np.int64)
+    _, ia, ib = np.intersect1d(ta, tb, return_indices=True)
+    return {v: float(np.max(np.abs(data[v][ia] - reference[v][ib])) / np.max(np.abs(reference[v][ib])))
+            for v in variables}

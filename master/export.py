@@ -1,0 +1,115 @@
+"""Export a scenario to other FMI tools: an SSP 1.0 archive or an OSP system structure.
+
+Both carry the FMUs, their connections and one parameter set with the scenario's base-run
+values. They also carry the **initial values of the connected inputs**, taken from this
+master's coupled initialisation (the fixed point of the exchange at t0). Engines that do a
+fixed number of Jacobi transfers during initialisation (libcosim, ecos) then start from the
+same consistent state as this master, so a Jacobi run agrees to round-off.
+"""
+import shutil
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
+
+from .execution import coupled_initial_inputs
+from .scenario import BASE_RUN
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+PARAMETER_SET = "scenario"
+
+
+def start_values(scenario, run=BASE_RUN):
+    """{instance: {variable: value}}: the run's parameters for Jacobi (the algorithm of the
+    engines these files are for) plus the coupled initial inputs."""
+    values = scenario.parameters_for(run, "jacobi")
+    for name, inputs in coupled_initial_inputs(scenario, run).items():
+        values[name].update(inputs)
+    return values
+
+
+def _typed(model, name, value):
+    kind = next(v.type for v in model.modelVariables if v.name == name)
+    text = repr(float(value)) if kind == "Real" else (str(bool(value)).lower() if kind == "Boolean"
+                                                      else str(int(value)) if kind == "Integer" else str(value))
+    return kind, text
+
+
+def _fmu_file(spec):
+    return f"{spec.model.modelName}.fmu"
+
+
+def write_ssp(scenario, path, run=BASE_RUN):
+    """Write an SSP archive (SystemStructure.ssd + resources/*.fmu) to ``path``."""
+    values = start_values(scenario, run)
+    sim = scenario.simulation
+    root = Element("ssd:SystemStructureDescription", {
+        "xmlns:ssd": SSD, "xmlns:ssc": SSC, "xmlns:ssv": SSV, "xmlns:osp": OSP, "version": "1.0", "name": scenario.name,
+        "generationTool": "gantry-cosim"})
+    system = SubElement(root, "ssd:System", name=scenario.name, description=scenario.description)
+    elements = SubElement(system, "ssd:Elements")
+    used = {(c.source[0], c.source[1]) for c in scenario.connections} | \
+           {(c.target[0], c.target[1]) for c in scenario.connections}
+    for name, spec in scenario.fmus.items():
+        component = SubElement(elements, "ssd:Component", name=name, source=f"resources/{_fmu_file(spec)}",
+                               type="application/x-fmu-sharedlibrary")
+        connectors = SubElement(component, "ssd:Connectors")
+        for v in spec.model.modelVariables:
+            if (name, v.name) in used or name + "." + v.name in scenario.outputs:
+                connector = SubElement(connectors, "ssd:Connector", name=v.name, kind=v.causality)
+                SubElement(connector, f"ssc:{v.type}", {"unit": v.unit} if v.unit else {})
+        bindings = SubElement(component, "ssd:ParameterBindings")
+        parameter_set = SubElement(SubElement(SubElement(bindings, "ssd:ParameterBinding"), "ssd:ParameterValues"),
+                                   "ssv:ParameterSet", version="1.0", name=PARAMETER_SET)
+        parameters = SubElement(parameter_set, "ssv:Parameters")
+        for key, value in values[name].items():
+            kind, text = _typed(spec.model, key, value)
+            SubElement(SubElement(parameters, "ssv:Parameter", name=key), f"ssv:{kind}", value=text)
+    connections = SubElement(system, "ssd:Connections")
+    for c in scenario.connections:
+        SubElement(connections, "ssd:Connection", startElement=c.source[0], startConnector=c.source[1],
+                   endElement=c.target[0], endConnector=c.target[1])
+    experiment = SubElement(root, "ssd:DefaultExperiment", startTime=repr(sim.start), stopTime=repr(sim.stop))
+    annotation = SubElement(SubElement(experiment, "ssd:Annotations"), "ssc:Annotation",
+                            type="com.opensimulationplatform")
+    SubElement(SubElement(annotation, "osp:Algorithm"), "osp:FixedStepAlgorithm",
+               baseStepSize=repr(sim.step))
+    indent(root)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root))
+        for spec in {_fmu_file(s): s for s in scenario.fmus.values()}.values():
+            archive.write(spec.path, f"resources/{_fmu_file(spec)}")
+    return path
+
+
+def write_osp(scenario, folder, run=BASE_RUN):
+    """Write OspSystemStructure.xml and copies of the FMUs into ``folder``."""
+    values = start_values(scenario, run)
+    sim = scenario.simulation
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    root = Element("OspSystemStructure", xmlns=OSP, version="0.1")
+    SubElement(root, "StartTime").text = repr(sim.start)
+    SubElement(root, "BaseStepSize").text = repr(sim.step)
+    SubElement(root, "Algorithm").text = "fixedStep"
+    simulators = SubElement(root, "Simulators")
+    for name, spec in scenario.fmus.items():
+        shutil.copyfile(spec.path, folder / _fmu_file(spec))
+        simulator = SubElement(simulators, "Simulator", name=name, source=_fmu_file(spec), stepSize=repr(sim.step))
+        initial = SubElement(simulator, "InitialValues")
+        for key, value in values[name].items():
+            kind, text = _typed(spec.model, key, value)
+            SubElement(SubElement(initial, "InitialValue", variable=key), kind, value=text)
+    connections = SubElement(root, "Connections")
+    for c in scenario.connections:
+        connection = SubElement(connections, "VariableConnection")
+        SubElement(connection, "Variable", simulator=c.source[0], name=c.source[1])
+        SubElement(connection, "Variable", simulator=c.target[0], name=c.target[1])
+    indent(root)
+    path = folder / "OspSystemStructure.xml"
+    path.write_bytes(b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root))
+    return path

@@ -1,0 +1,96 @@
+"""The FMUs outside this master: exported SSP/OSP files run in libcosim and ecos, and each FMU
+runs standalone in fmpy with its default experiment."""
+import ctypes.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim_master import load_scenario, run_scenario
+from cosim_master.export import write_osp, write_ssp
+from conftest import REPOSITORY
+
+pytestmark = pytest.mark.fmu
+CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
+VARIABLES = ["payload.theta", "payload.phi", "payload.x_T", "frame.cp_v"]
+
+
+def _has_tbb():
+    return ctypes.util.find_library("tbb") is not None or Path("/usr/lib/x86_64-linux-gnu/libtbb.so.12").exists()
+
+
+@pytest.fixture(scope="module")
+def exported(fmus, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("export")
+    scenario = load_scenario(CRANE, algorithm="jacobi")
+    master = run_scenario(scenario, runs=["base"])["base"]
+    assert master.completed, master.error
+    return {"ssp": write_ssp(scenario, folder / "crane.ssp"), "osp": write_osp(scenario, folder / "osp"),
+            "master": master.data, "steps": scenario.simulation.steps, "step": scenario.simulation.step}
+
+
+def check_agreement(data, exported):
+    from gantry_cosim.engines import agreement
+    assert len(data) == exported["steps"]
+    worst = agreement(data, exported["master"], VARIABLES)
+    # ISSUE-NOTES: max |a − b| / max |b| over the run; measured 7.4e-12 (libcosim), 5.7e-14 (ecos)
+    assert max(worst.values()) < 1e-9, worst
+
+
+@pytest.mark.parametrize("kind", ["osp", "ssp"])
+def test_libcosim_reproduces_the_master_jacobi_run(exported, kind):
+    pytest.importorskip("libcosimpy")
+    from gantry_cosim.engines import run_libcosim
+    check_agreement(run_libcosim(exported[kind], VARIABLES, exported["steps"], exported["step"]), exported)
+
+
+def test_ecos_reproduces_the_master_jacobi_run(exported):
+    if not _has_tbb():
+        pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12; make test installs it as root)")
+    pytest.importorskip("ecospy")
+    from gantry_cosim.engines import run_ecos
+    check_agreement(run_ecos(exported["ssp"], VARIABLES, exported["steps"], exported["step"]), exported)
+
+
+def test_export_carries_parameters_units_and_initial_inputs(exported):
+    import zipfile
+    import xml.etree.ElementTree as ET
+    ssd = ET.fromstring(zipfile.ZipFile(exported["ssp"]).read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    params = {(c.get("name"), p.get("name")): p for c in ssd.iter(f"{{{ns['ssd']}}}Component")
+              for p in c.iter(f"{{{ns['ssv']}}}Parameter")}
+    assert params[("payload", "bb_distance")].find("ssv:Real", ns).get("value") == "12.0"
+    assert params[("frame", "trolley_x_lag")].find("ssv:Integer", ns).get("value") == "2"      # Jacobi
+    f_c = float(params[("frame", "F_c_y")].find("ssv:Real", ns).get("value"))
+    assert -1.3e4 < f_c < -1.1e4                        # the coupled initial cable force, not 0
+    units = [c.find("ssc:Real", ns).get("unit") for c in ssd.iter(f"{{{ns['ssd']}}}Connector")]
+    assert "m" in units and "N" in units
+    assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 18
+    assert (exported["osp"].parent / "TrolleyPayload.fmu").exists()
+
+
+def test_export_command_writes_both(fmus, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "export", str(CRANE), "--ssp",
+                          str(tmp_path / "c.ssp"), "--osp", str(tmp_path / "osp")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "c.ssp").exists() and (tmp_path / "osp" / "OspSystemStructure.xml").exists()
+
+
+def test_payload_fmu_runs_standalone_with_its_default_experiment(fmus):
+    from fmpy import simulate_fmu
+    r = simulate_fmu(str(fmus["TrolleyPayload"]))          # built-in bang-bang, girder inputs at 0
+    assert r["time"][-1] == pytest.approx(20.0)
+    assert 0.05 < np.abs(r["theta"]).max() < 0.2 and 10.0 < r["x_T"][-1] < 12.1
+
+
+def test_frame_fmu_runs_standalone_and_holds_its_static_deflection(fmus):
+    from fmpy import simulate_fmu
+    r = simulate_fmu(str(fmus["FlexibleFrame"]), start_values={"F_c_y": -1.2e4})
+    assert r["cp_v"][0] < -2e-3 and np.ptp(r["cp_v"]) < 1e-12
+    damped = simulate_fmu(str(fmus["FlexibleFrame"]),
+                          start_values={"F_c_y": -1.2e4, "undeformed_start": True, "zeta": 0.05})
+    assert damped["cp_v"][-1] == pytest.approx(r["cp_v"][0], rel=1e-6)
