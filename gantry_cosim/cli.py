@@ -138,6 +138,35 @@ def cmd_run(args):
     return status
 
 
+def cmd_sweep(args):
+    from cosim_master import ScenarioError
+    from cosim_master.sweep import sweep
+    grid = {}
+    for item in args.set or []:
+        key, sep, values = item.partition("=")
+        if not sep or not values:
+            print(f"error: --set {item!r}: expected instance.variable=v1,v2,...", file=sys.stderr)
+            return 2
+        grid[key.strip()] = [_value(v) for v in values.split(",")]
+    if not grid:
+        print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path("results") / "sweep" / Path(args.scenario).stem
+    total = 1
+    for values in grid.values():
+        total *= len(values)
+    print(f"{args.scenario}: {total} runs " + ("on the Dask scheduler " + args.dask if args.dask
+                                              else f"on {args.processes} processes") + f" -> {out}")
+    try:
+        rows = sweep(args.scenario, grid, out, processes=args.processes, dask=args.dask, plots=args.plots,
+                     progress=lambda done, n, key: print(f"  [{done}/{n}]", flush=True))
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print((out / "sweep.md").read_text())
+    return 0 if all(r.get("completed") for r in rows) else 1
+
+
 def cmd_export(args):
     from cosim_master import ScenarioError, load_scenario
     from cosim_master.export import write_osp, write_ssp
@@ -210,6 +239,15 @@ def build_parser():
     p.add_argument("--out", help="report folder (default results/validation/NAME)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
 
+    p = sub.add_parser("sweep", help="run the product of parameter values, tabulate the scenario's metrics")
+    p.add_argument("scenario")
+    p.add_argument("--set", action="append", metavar="INSTANCE.VAR=V1,V2,...", help="values of one parameter")
+    p.add_argument("--processes", type=int, default=2)
+    p.add_argument("--dask", metavar="SCHEDULER_ADDRESS", help="run on a Dask cluster (tcp://host:8786)")
+    p.add_argument("--plots", action="store_true", help="write each run's plots too")
+    p.add_argument("--out", help="folder (default results/sweep/NAME)")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("export", help="write the scenario as an SSP archive and/or an OSP system structure")
     p.add_argument("scenario")
     p.add_argument("--ssp", help="SSP file to write (SystemStructure.ssd + resources/*.fmu)")
@@ -217,6 +255,12 @@ def build_parser():
     p.add_argument("--step", type=float, help="communication step [s]")
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("bench", help="benchmark: FMUs vs direct calls vs monolithic, mesh scaling, parallel ladder")
+    p.add_argument("--out", default="results/bench")
+    p.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
+    p.add_argument("--quick", action="store_true", help="two meshes, no ladder (for smoke tests)")
+    p.set_defaults(func=lambda args: __import__("gantry_cosim.bench", fromlist=["x"]).main_bench(args))
 
     p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
     p.add_argument("results", help="folder holding one result folder per paper scenario")

@@ -45,17 +45,23 @@ class RunResult:
 
 
 class Recorder:
-    """Recorded outputs at every communication point, one row each."""
+    """Recorded outputs at every communication point, one row each. With a ``system``, the
+    values of slaves whose coupling outputs the algorithm reads come from that same read."""
 
-    def __init__(self, slaves, names, capacity):
+    def __init__(self, slaves, names, capacity, system=None):
         self.names = list(names)
-        self.groups = {}
+        groups = {}
         for i, full in enumerate(self.names):
             inst, var = full.split(".", 1)
-            self.groups.setdefault(inst, ([], []))
-            self.groups[inst][0].append(i)
-            self.groups[inst][1].append(var)
-        self.refs = {inst: (np.array(idx), slaves[inst].refs(vars_)) for inst, (idx, vars_) in self.groups.items()}
+            groups.setdefault(inst, ([], []))
+            groups[inst][0].append(i)
+            groups[inst][1].append(var)
+        self.shared, self.refs = {}, {}
+        for inst, (idx, variables) in groups.items():
+            if system is not None and system.also_read(inst, variables):
+                self.shared[inst] = (np.array(idx) + 1, system)
+            else:
+                self.refs[inst] = (np.array(idx) + 1, slaves[inst].refs(variables))
         self.slaves = slaves
         self.rows = np.empty((max(capacity, 1), len(self.names) + 1))
         self.count = 0
@@ -65,8 +71,10 @@ class Recorder:
             self.rows = np.concatenate([self.rows, np.empty_like(self.rows)])
         row = self.rows[self.count]
         row[0] = t
+        for inst, (idx, system) in self.shared.items():
+            row[idx] = system.recorded[inst][1]
         for inst, (idx, refs) in self.refs.items():
-            row[idx + 1] = self.slaves[inst].get_real(refs, t)
+            row[idx] = self.slaves[inst].get_real(refs, t)
         self.count += 1
 
     def drop_last(self):
@@ -246,7 +254,7 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
                 raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
                                      f"which {', '.join(missing)} lack(s)"], scenario.source)
         system = _system(scenario, slaves)
-        recorder = Recorder(slaves, scenario.outputs, sim.steps + 1)
+        recorder = Recorder(slaves, scenario.outputs, sim.steps + 1, system)
         _initialize(system, scenario, slaves, parameters, warn)
         system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})
         recorder.record(sim.start)

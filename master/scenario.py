@@ -53,6 +53,27 @@ class Validation:
 
 
 @dataclass
+class Metric:
+    """A number summarising a run for sweeps: ``reduce`` ("max", "min", "mean", "final",
+    "ptp", "maxabs") of an expression of recorded columns, over t ≥ ``after``."""
+    name: str
+    expression: str
+    reduce: str = "maxabs"
+    after: float = None
+    tree: object = None
+
+    def value(self, data):
+        import numpy as np
+        values = np.asarray(self.tree.evaluate(lambda c: data[c]), float) * np.ones(len(data))
+        if self.after is not None:
+            values = values[data["time"] >= self.after - 1e-12]
+        if not len(values):
+            return float("nan")
+        return float({"max": np.max, "min": np.min, "mean": np.mean, "final": lambda v: v[-1], "ptp": np.ptp,
+                      "maxabs": lambda v: np.max(np.abs(v))}[self.reduce](values))
+
+
+@dataclass
 class Simulation:
     start: float = 0.0
     stop: float = 1.0
@@ -139,6 +160,7 @@ class Scenario:
     derived: list = field(default_factory=list)
     figures: list = field(default_factory=list)
     validation: Validation = field(default_factory=Validation)
+    metrics: list = field(default_factory=list)
     raw: dict = field(default=None, repr=False)
 
     def runs(self):
@@ -392,7 +414,7 @@ def parse_scenario(raw, source):
     source = Path(source)
     problems = _Problems()
     problems.unknown(raw, {"name", "description", "simulation", "fmus", "parameters", "connections",
-                           "output", "variants", "derived", "figures", "validation"}, "")
+                           "output", "variants", "derived", "figures", "validation", "metrics"}, "")
     sim = _parse_simulation(problems, raw)
     fmus = _parse_fmus(problems, raw, source.parent)
     scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
@@ -405,6 +427,7 @@ def parse_scenario(raw, source):
     _parse_connections(problems, raw, scenario)
     _parse_output(problems, raw, scenario)
     _parse_validation(problems, raw, scenario)
+    _parse_metrics(problems, raw, scenario)
     if problems:
         raise ScenarioError(problems, source)
     scenario.raw = raw
@@ -546,3 +569,22 @@ def _parse_validation(problems, raw, scenario):
         except ValueError as error:
             problems.append(f"validation.energy = {v.energy!r}: {error}")
     scenario.validation = v
+
+
+def _parse_metrics(problems, raw, scenario):
+    for i, m in enumerate(raw.get("metrics", [])):
+        where = f"metrics[{i}]"
+        if not isinstance(m, dict) or "name" not in m or "expression" not in m or set(m) - {"name", "expression",
+                                                                                            "reduce", "after"}:
+            problems.append(f"{where} = {m!r}: expected {{ name, expression, reduce, after }}")
+            continue
+        reduce = m.get("reduce", "maxabs")
+        if reduce not in ("max", "min", "mean", "final", "ptp", "maxabs"):
+            problems.append(f"{where}.reduce = {reduce!r}: expected max, min, mean, final, ptp or maxabs")
+        try:
+            tree = parse_expression(m["expression"], set(scenario.outputs))
+        except ValueError as error:
+            problems.append(f"{where}.expression = {m['expression']!r}: {error}")
+            continue
+        scenario.metrics.append(Metric(name=m["name"], expression=m["expression"], reduce=reduce,
+                                       after=m.get("after"), tree=tree))

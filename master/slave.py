@@ -6,7 +6,7 @@ that an error names what the FMU said. After fmi2Fatal nothing more is called on
 instance (FMI 2.0 §2.1.3), not even terminate or free.
 """
 import shutil
-from ctypes import byref
+from ctypes import byref, c_double, c_uint
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -35,6 +35,16 @@ _CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 addLoggerProxy(byref(_CALLBACKS))
 
 
+class Refs:
+    """Value references of some Real variables with preallocated ctypes buffers (hot path)."""
+    __slots__ = ("vr", "n", "buffer")
+
+    def __init__(self, refs):
+        self.n = len(refs)
+        self.vr = (c_uint * self.n)(*refs)
+        self.buffer = (c_double * self.n)()
+
+
 class FmuSlave:
     """One instance of an FMU. ``model`` is fmpy's ModelDescription; values are set and read
     by variable name. ``log`` receives (instance, status, message) of every FMU message."""
@@ -61,6 +71,10 @@ class FmuSlave:
             raise
         self._instantiated = True
         self._refs = {}
+        self._reported = len(self.messages)
+        functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
+        self._raw = tuple(functions.get(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
+        self._component = self._fmu.component
 
     def receive(self, status, text):
         self.messages.append((status, text))
@@ -70,25 +84,31 @@ class FmuSlave:
     def _call(self, call, time, function, *args, **kwargs):
         if self.dead:
             raise SlaveError(self.name, call, time, ["the instance stopped after a fatal error"], fatal=True)
-        first = len(self.messages)
         try:
             return function(*args, **kwargs)
         except FMICallException as error:
-            fatal = error.status >= 4
-            self.dead = self.dead or fatal
-            said = [m for s, m in self.messages[first:] if s >= 2] or [m for _, m in self.messages[first:]]
-            said = [m.removeprefix(f"{self.name}: ") for m in said]
-            raise SlaveError(self.name, call, time, said or [str(error)], fatal=fatal) from None
+            self._fail(call, time, error.status, str(error))
         except Exception as error:             # instantiate raises a plain Exception
             raise SlaveError(self.name, call, time, [str(error)]) from None
 
+    def _fail(self, call, time, status, detail=None):
+        """Raise the SlaveError of a call that returned ``status`` (> warning)."""
+        fatal = status >= 4
+        self.dead = self.dead or fatal
+        recent = self.messages[self._reported:]
+        self._reported = len(self.messages)
+        said = [m for s, m in recent if s >= 2] or [m for _, m in recent]
+        said = [m.removeprefix(f"{self.name}: ") for m in said]
+        raise SlaveError(self.name, call, time, said or [detail or f"status {_STATUS[min(status, 5)]}"],
+                         fatal=fatal) from None
+
     # --- variables --------------------------------------------------------------------------
     def refs(self, names):
-        """Value references of ``names`` (cached per tuple of names)."""
+        """A handle for the Real variables ``names`` (cached per tuple of names)."""
         key = tuple(names)
         refs = self._refs.get(key)
         if refs is None:
-            refs = self._refs[key] = [self.variables[n].valueReference for n in names]
+            refs = self._refs[key] = Refs([self.variables[n].valueReference for n in names])
         return refs
 
     def set_start_values(self, values, time=None):
@@ -111,10 +131,30 @@ class FmuSlave:
         return out
 
     def set_real(self, refs, values, time=None):
-        self._call("fmi2SetReal", time, self._fmu.setReal, refs, values)
+        """Set the Real variables of a ``refs`` handle."""
+        if self.dead:
+            self._call("fmi2SetReal", time, None)
+        refs.buffer[:] = values
+        setter = self._raw[1]
+        if setter is None:
+            return self._call("fmi2SetReal", time, self._fmu.fmi2SetReal, self._component, refs.vr, refs.n,
+                              refs.buffer)
+        status = setter(self._component, refs.vr, refs.n, refs.buffer)
+        if status > 1:
+            self._fail("fmi2SetReal", time, status)
 
     def get_real(self, refs, time=None):
-        return self._call("fmi2GetReal", time, self._fmu.getReal, refs)
+        """Values (a list) of the Real variables of a ``refs`` handle."""
+        if self.dead:
+            self._call("fmi2GetReal", time, None)
+        getter = self._raw[0]
+        if getter is None:
+            self._call("fmi2GetReal", time, self._fmu.fmi2GetReal, self._component, refs.vr, refs.n, refs.buffer)
+        else:
+            status = getter(self._component, refs.vr, refs.n, refs.buffer)
+            if status > 1:
+                self._fail("fmi2GetReal", time, status)
+        return refs.buffer[:]
 
     # --- life cycle ---------------------------------------------------------------------------
     def setup(self, start, stop=None):
@@ -128,7 +168,14 @@ class FmuSlave:
 
     def do_step(self, t, h):
         """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
-        self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
+        if self.dead:
+            self._call("fmi2DoStep", t, None)
+        step = self._raw[2]
+        if step is None:
+            return self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
+        status = step(self._component, t, h, 1)
+        if status > 1:
+            self._fail("fmi2DoStep", t, status)
 
     @property
     def can_get_state(self):

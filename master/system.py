@@ -51,6 +51,17 @@ class CoupledSystem:
         self.input_refs = {n: slaves[n].refs([name for _, _, names in self.feeds[n] for name in names])
                            for n in slaves}
         self.history = {n: [] for n in self.outputs}   # source → [(t, values)], newest last, ≤ 3 kept
+        self.recorded = {}                             # name → (names, latest values) read with the coupling
+
+    def also_read(self, name, variables):
+        """Read ``variables`` of ``name`` in the same call as its coupling outputs (outputs change
+        only in doStep, so one read per step serves the algorithm and the recorder)."""
+        if name not in self.outputs:
+            return False
+        coupled = self.outputs[name]
+        self.output_refs[name] = self.slaves[name].refs(coupled + list(variables))
+        self.recorded[name] = (list(variables), None)
+        return True
 
     def coupling_names(self):
         """Every connected output as "instance.variable", in the order of ``vector``."""
@@ -58,7 +69,12 @@ class CoupledSystem:
 
     def read(self, name, t=None):
         """Current values of ``name``'s connected outputs."""
-        return np.array(self.slaves[name].get_real(self.output_refs[name], t))
+        values = self.slaves[name].get_real(self.output_refs[name], t)
+        if name in self.recorded:
+            n = len(self.outputs[name])
+            self.recorded[name] = (self.recorded[name][0], values[n:])
+            values = values[:n]
+        return np.array(values)
 
     def commit(self, t, values):
         """Accept the coupling outputs ``values`` (name → array) at communication point t."""
@@ -78,6 +94,8 @@ class CoupledSystem:
         points = self.history[source]
         if pending and source in pending:
             points = points + [pending[source]]
+        if self.extrapolation == 0 or len(points) == 1:
+            return points[-1][1]
         points = points[-(self.extrapolation + 1):]
         return lagrange([p[0] for p in points], [p[1] for p in points], t_eval)
 
@@ -87,8 +105,12 @@ class CoupledSystem:
         if not feeds:
             return
         t_eval = t + self.input_points[name] * h
-        values = np.concatenate([self.source_value(src, t_eval, pending)[index] for src, index, _ in feeds])
-        self.slaves[name].set_real(self.input_refs[name], values.tolist(), t)
+        if len(feeds) == 1:
+            src, index, _ = feeds[0]
+            values = self.source_value(src, t_eval, pending)[index]
+        else:
+            values = np.concatenate([self.source_value(src, t_eval, pending)[index] for src, index, _ in feeds])
+        self.slaves[name].set_real(self.input_refs[name], values, t)
 
     def vector(self, values):
         """Concatenate per-source values (name → array) in ``coupling_names`` order."""

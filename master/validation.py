@@ -9,9 +9,7 @@ each algorithm the largest step that meets the tolerance is recommended.
 """
 import json
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,12 +17,13 @@ import numpy as np
 
 from .errors import ScenarioError
 from .execution import run
+from .runner import JobFailed, run_jobs
 from .scenario import ALGORITHMS, load_scenario
 
 DEFAULT_LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Variant:
     algorithm: str
     extrapolation: int = 0
@@ -88,30 +87,26 @@ def _one_run(path, step, variant, stop, settings):
                      rejected=result.rejected, data=result.data)
 
 
-def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, extra_jobs=(), progress=None):
-    """Run every (variant, step); ``extra_jobs`` are (key, callable, args) run in the same pool
+def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, extra_jobs=(), progress=None,
+               dask=None):
+    """Run every (variant, step); ``extra_jobs`` are (key, callable, args) run by the same runner
     (e.g. a reference solver). Returns (ladder runs, {key: extra result}, wall time [s])."""
-    jobs = [(v, h) for v in variants for h in steps]
+    jobs = [(("extra", key), fn, args) for key, fn, args in extra_jobs]
+    jobs += [(("run", (v, h)), _one_run, (str(path), h, v, stop, settings)) for v in variants for h in steps]
     started = time.perf_counter()
+    results = run_jobs(jobs, processes=processes, dask=dask,
+                       progress=(lambda done, total, key: progress(done, total, *key)) if progress else None)
     runs, extras = [], {}
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=processes, mp_context=context) as pool:
-        futures = {pool.submit(fn, *args): ("extra", key) for key, fn, args in extra_jobs}
-        futures.update({pool.submit(_one_run, str(path), h, v, stop, settings): ("run", (v, h)) for v, h in jobs})
-        total = len(futures)
-        for done, future in enumerate(as_completed(futures), start=1):
-            kind, key = futures[future]
-            if kind == "extra":
-                extras[key] = future.result()
-            else:
-                try:
-                    runs.append(future.result())
-                except Exception as error:   # a crash of the worker is an unstable or broken run
-                    runs.append(LadderRun(variant=key[0], step=key[1], completed=False, error=str(error),
-                                          wall_time=float("nan"), stepping_time=float("nan"), iterations=0,
-                                          rejected=0))
-            if progress:
-                progress(done, total, kind, key)
+    for (kind, key), result in results.items():
+        if kind == "extra":
+            if isinstance(result, JobFailed):
+                raise result.error
+            extras[key] = result
+        elif isinstance(result, JobFailed):      # a crash of the worker is an unstable or broken run
+            runs.append(LadderRun(variant=key[0], step=key[1], completed=False, error=str(result.error),
+                                  wall_time=float("nan"), stepping_time=float("nan"), iterations=0, rejected=0))
+        else:
+            runs.append(result)
     return runs, extras, time.perf_counter() - started
 
 

@@ -2,12 +2,15 @@
 
 Equations and conventions: fmus/frame/README.md and ../shared/docs/MODEL.md §2, §4.
 """
+import math
+
 import numpy as np
 from crane_frame import frame_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 
 _INPUT_NAMES = ("x_T", "xd_T", "xdd_T", "F_c_x", "F_c_y", "F_c_z")
+_VECTOR_OUTPUTS = [f"{prefix}_{c}" for prefix in ("s", "sd", "a0", "slope", "cp") for c in "uvw"]
 
 
 def _vector(prefix, unit, description):
@@ -76,7 +79,7 @@ class FlexibleFrame(ModelSlave):
         if not -0.1 <= x <= self.model.span + 0.1:
             raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
                                f"[0, {self.model.span:g}] by more than 0.1 m")
-        return x, v["xd_T"], v["xdd_T"], np.array([v["F_c_x"], v["F_c_y"], v["F_c_z"]])
+        return x, v["xd_T"], v["xdd_T"], (v["F_c_x"], v["F_c_y"], v["F_c_z"])
 
     def initialize(self):
         if self.values["trolley_x_lag"] not in (0, 1, 2):
@@ -88,31 +91,31 @@ class FlexibleFrame(ModelSlave):
         self.state = self.model.initial_state(x, xd, xdd, f_c, static=not self.values["undeformed_start"])
         self.point = self.model.trolley_point(self.state, x, xd)
         self.points = [self.point, self.point]        # reported at the last two communication points
+        self.energy = self.model.energy(self.state)
 
     def advance(self, t, h):
         x, xd, xdd, f_c = self._inputs(t)
         lag = self.values["trolley_x_lag"]
         previous = None if lag == 0 else self.points[-lag]
         state, point = self.model.step(self.state, h, x, xd, xdd, f_c, previous)
-        if not np.isfinite(state.x).all():
-            raise StepRejected(f"frame state not finite at t = {t + h:.9g} s")
-        self.state, self.point = state, point
+        energy = self.model.energy(state)
+        if not math.isfinite(energy):                 # any non-finite η or η̇ makes it so
+            raise StepRejected(f"frame state not finite at t = {t + h:.9g} s (energy = {energy!r})")
+        self.state, self.point, self.energy = state, point, energy
         self.points = [self.points[-1], point]
 
     def outputs(self):
         p = self.point
-        out = {}
-        for prefix, vec in (("s", p.s), ("sd", p.sd), ("a0", p.a0), ("slope", p.slope),
-                            ("cp", self.model.midpoint(self.state))):
-            out.update({f"{prefix}_{c}": float(vec[i]) for i, c in enumerate("uvw")})
-        out["energy"] = self.model.energy(self.state)
+        values = np.concatenate([p.s, p.sd, p.a0, p.slope, self.model.midpoint(self.state)]).tolist()
+        out = dict(zip(_VECTOR_OUTPUTS, values))
+        out["energy"] = self.energy
         out["dissipated"] = self.state.dissipated
         return out
 
     def model_state(self):
-        return self.state.copy(), self.point, list(self.points)
+        return self.state.copy(), self.point, list(self.points), self.energy
 
     def restore_model_state(self, state):
-        self.state, self.point, points = state
+        self.state, self.point, points, self.energy = state
         self.state = self.state.copy()
         self.points = list(points)

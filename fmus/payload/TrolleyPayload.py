@@ -4,7 +4,7 @@ Equations and conventions: fmus/payload/README.md and ../shared/docs/MODEL.md §
 """
 from dataclasses import fields
 
-from crane_payload import GirderPoint, PayloadParameters, StepFailure, unit_from_parameters
+from crane_payload import GirderPoint, PayloadParameters, StepFailure, energy, positions, unit_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -83,7 +83,8 @@ class TrolleyPayload(ModelSlave):
 
     def _girder(self):
         v = self.values
-        return GirderPoint(*(tuple(v[f"{prefix}_{c}"] for c in "uvw") for prefix in ("s", "sd", "a0", "slope")))
+        return GirderPoint((v["s_u"], v["s_v"], v["s_w"]), (v["sd_u"], v["sd_v"], v["sd_w"]),
+                           (v["a0_u"], v["a0_v"], v["a0_w"]), (v["slope_u"], v["slope_v"], v["slope_w"]))
 
     def initialize(self):
         m = self.model
@@ -113,11 +114,13 @@ class TrolleyPayload(ModelSlave):
         m = self.model
         y = m.y
         f_c = m.cable_force
-        r_p = m.payload_position
+        kinematics = positions(m.p, y, m.girder, m.height)
+        r_p = kinematics[2]
         return {"x_T": y[0], "xd_T": y[4], "xdd_T": m.acceleration, "F_c_x": f_c[0], "F_c_y": f_c[1],
                 "F_c_z": f_c[2], "theta": y[1], "phi": y[2], "delta": y[3], "theta_d": y[5], "phi_d": y[6],
                 "delta_d": y[7], "tension": m.tension, "f_drive": m.f_drive, "buffer_force": m.buffer_force,
-                "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2], "energy": m.energy, "drive_work": y[8],
+                "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2],
+                "energy": energy(m.p, y, m.girder, m.height, m.datum, kinematics), "drive_work": y[8],
                 "buffer_work": y[9]}
 
     def model_state(self):

@@ -65,6 +65,11 @@ class ModelSlave(Fmi2Slave):
             self._register(var, Fmi2Causality.input, Fmi2Variability.continuous)
         for var in self.OUTPUTS:
             self._register(var, Fmi2Causality.output, Fmi2Variability.continuous)
+        # value reference → (name, role) of every Real, for the hot get_real/set_real path
+        roles = {v.name: role for role, group in (("parameter", self.PARAMETERS), ("input", self.INPUTS),
+                                                   ("output", self.OUTPUTS)) for v in group if v.kind is float}
+        self._reals = {vr: (v.name, roles[v.name]) for vr, v in self.vars.items() if v.name in roles}
+        self._input_names = [v.name for v in self.INPUTS if v.kind is float]
 
     # --- to be provided by the model's slave ------------------------------------------
     def build(self):
@@ -141,17 +146,39 @@ class ModelSlave(Fmi2Slave):
                 raise ValueError(f"{what} {var.name} = {value!r} is not finite")
 
     # --- FMI calls ----------------------------------------------------------------------
+    def get_real(self, vrs):
+        if not self._initialized:
+            self._prepare()
+        out, values, reals = self.out, self.values, self._reals
+        result = []
+        for vr in vrs:
+            entry = reals.get(vr)
+            if entry is None:
+                raise TypeError(f"variable with valueReference={vr} is not of type Real")
+            result.append(out[entry[0]] if entry[1] == "output" else values[entry[0]])
+        return result
+
+    def set_real(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            entry = self._reals.get(vr)
+            if entry is None or entry[1] == "output":
+                raise TypeError(f"variable with valueReference={vr} is not a settable Real")
+            if entry[1] == "parameter" and self._initialized:
+                self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
+            self.values[entry[0]] = float(value)
+
     def exit_initialization_mode(self):
         self._prepare()
         self._initialized = True
 
     def do_step(self, current_time, step_size):
-        for var in self.INPUTS:
-            value = self.values[var.name]
-            if not math.isfinite(value):
-                self.log(f"input {var.name} = {value!r} at t = {current_time:.9g} s is not finite; "
-                         "step refused", Fmi2Status.discard)
-                return False
+        values = self.values
+        if not all(map(math.isfinite, [values[n] for n in self._input_names])):
+            for name in self._input_names:
+                if not math.isfinite(values[name]):
+                    self.log(f"input {name} = {values[name]!r} at t = {current_time:.9g} s is not finite; "
+                             "step refused", Fmi2Status.discard)
+                    return False
         try:
             self.advance(current_time, step_size)
         except StepRejected as error:

@@ -49,7 +49,7 @@ class FrameModel:
         self._girder_L = self.matrices.length[girder]
         padded = np.vstack([self.phi, np.zeros(self.n_modes)])     # row −1: fixed DOF, no motion
         self._girder_phi = np.stack([padded[index[d]] for d in self.mesh.element_dofs()[girder]])
-        self._girder_poly = np.stack([_point_polynomial(t, length)
+        self._girder_poly = np.stack([_point_polynomial(t, length).reshape(4, -1)
                                       for t, length in zip(self.matrices.T[girder], self._girder_L)])
         self._cp_rows = self.point_rows(self.span / 2)
 
@@ -66,8 +66,8 @@ class FrameModel:
         x = min(max(x, 0.0), self.span)
         e = self._element_at(x)
         xi = (x - self._girder_x0[e]) / self._girder_L[e]
-        poly = self._girder_poly[e]
-        return (poly[0] + xi * (poly[1] + xi * (poly[2] + xi * poly[3]))) @ self._girder_phi[e]
+        point = (np.array([1.0, xi, xi * xi, xi * xi * xi]) @ self._girder_poly[e]).reshape(9, 12)
+        return point @ self._girder_phi[e]
 
     def point_rows(self, x):
         """(3, n) rows mapping η to the girder displacement (u, v, w) at x."""
@@ -114,10 +114,12 @@ class FrameModel:
 
     @staticmethod
     def _point(state, shapes, xd):
-        g = shapes @ state.x.T            # (9, 3): [N; N'; N''] against [η, η̇, η̈]
-        s, slope = g[0:3, 0], g[3:6, 0]
-        return TrolleyPoint(s=s, sd=g[0:3, 1] + xd * slope,
-                            a0=g[0:3, 2] + (2 * xd) * g[3:6, 1] + (xd * xd) * g[6:9, 0], slope=slope)
+        g = (shapes @ state.x.T).tolist()      # (9, 3): [N; N'; N''] against [η, η̇, η̈]
+        s = [g[i][0] for i in range(3)]
+        slope = [g[i + 3][0] for i in range(3)]
+        sd = [g[i][1] + xd * slope[i] for i in range(3)]
+        a0 = [g[i][2] + 2 * xd * g[i + 3][1] + xd * xd * g[i + 6][0] for i in range(3)]
+        return TrolleyPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope))
 
     def midpoint(self, state):
         """Displacement (u, v, w) of the girder midpoint c_p [m]."""

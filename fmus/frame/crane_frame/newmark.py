@@ -18,8 +18,8 @@ _EX = np.array([1.0, 0.0, 0.0])
 _EY = np.array([0.0, 1.0, 0.0])
 _I3 = np.eye(3)
 _EYE = {2: np.eye(2), 3: _I3}
-_ALL = np.array([0, 1, 2])
-_VW = np.array([1, 2])
+_ALL = (slice(0, 3), slice(3, 6), slice(6, 9))   # rows of N, N', N'' in the (9, n) shapes
+_VW = (slice(1, 3), slice(4, 6), slice(7, 9))    # the same, vertical and lateral only
 
 
 def newmark_coefficients(h, beta=0.25, gamma=0.5):
@@ -90,13 +90,15 @@ class MovingMassNewmark:
     def __init__(self, omega, damping, m_T, g=GRAVITY):
         self.omega2 = np.asarray(omega, float) ** 2
         self.c = np.asarray(damping, float)
+        self.damped = bool(self.c.any())
         self.m_T = float(m_T)
         self.g = float(g)
         self._cache = {}
 
     def load(self, f_c, xdd):
         """The trolley's load vector f [N] (global axes)."""
-        return np.asarray(f_c, float) - self.m_T * self.g * _EY - self.m_T * xdd * _EX
+        m = self.m_T
+        return np.array([f_c[0] - m * xdd, f_c[1] - m * self.g, f_c[2]], float)
 
     def static(self, shapes, f):
         """Static equilibrium η with K q = N f (pure stiffness, MODEL.md §2)."""
@@ -137,22 +139,22 @@ class MovingMassNewmark:
         """
         a, d_inv, u_coef, update = self._coefficients(h)
         m = self.m_T
-        rows = _ALL if lagged_x is None else _VW
+        rows, rows1, rows2 = _ALL if lagged_x is None else _VW
         if lagged_x is not None:
             f = f.copy()
             f[0] -= m * (xdd * lagged_x[1] + lagged_x[0])
         N = shapes[rows]
-        N1 = shapes[rows + 3]
+        N1 = shapes[rows1]
         u = u_coef @ state.x                                   # rows u1, u2
         b = (f @ shapes[0:3] + (m * (N @ u[0]) + (2 * m * xd) * (N1 @ u[1])) @ N
              + u[0] + self.c * u[1])
-        W = (m * a[0]) * N + (m * (2 * a[1] * xd + xdd)) * N1 + (m * xd * xd) * shapes[rows + 6]
+        W = (m * a[0]) * N + (m * (2 * a[1] * xd + xdd)) * N1 + (m * xd * xd) * shapes[rows2]
         y = b * d_inv
         Z = N * d_inv
-        eta_new = y - solve_small(_EYE[len(rows)] + W @ Z.T, W @ y) @ Z
-        x_new = update[:, :3] @ state.x + np.outer(update[:, 3], eta_new)
+        eta_new = y - solve_small(_EYE[len(N)] + W @ Z.T, W @ y) @ Z
+        x_new = update @ np.vstack((state.x, eta_new))
         dissipated = state.dissipated
-        if self.c.any():
+        if self.damped:
             v_mid = 0.5 * (state.x[1] + x_new[1])
             dissipated += h * float(v_mid @ (self.c * v_mid))
         return ModalState(x_new, dissipated)

@@ -166,23 +166,26 @@ def cable_force(p, y):
 
 def positions(p, y, girder, height):
     """Trolley and payload positions and velocities (r_T, ṙ_T, r_p, ṙ_p), each a 3-tuple [m, m/s]."""
-    x, th, ph, de, xd, thd, phd, ded = y[:8]
+    x, th, ph, de, xd, thd, phd, ded = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
     st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
     length = p.l_p + de
-    e = (st * cp, -ct * cp, -sp)
-    e_t = (ct * cp, st * cp, 0.0)
-    e_p = (-st * sp, ct * sp, -cp)
-    r_t = (x + girder.s[0], height + girder.s[1], girder.s[2])
-    v_t = (xd + girder.sd[0], girder.sd[1], girder.sd[2])
-    r_p = tuple(r_t[i] + length * e[i] for i in range(3))
-    v_p = tuple(v_t[i] + ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) for i in range(3))
+    ex, ey, ez = st * cp, -ct * cp, -sp
+    s, sd = girder.s, girder.sd
+    r_t = (x + s[0], height + s[1], s[2])
+    v_t = (xd + sd[0], sd[1], sd[2])
+    r_p = (r_t[0] + length * ex, r_t[1] + length * ey, r_t[2] + length * ez)
+    v_p = (v_t[0] + ded * ex + length * (thd * ct * cp - phd * st * sp),
+           v_t[1] + ded * ey + length * (thd * st * cp + phd * ct * sp),
+           v_t[2] + ded * ez - length * phd * cp)
     return r_t, v_t, r_p, v_p
 
 
-def energy(p, y, girder, height, datum):
+def energy(p, y, girder, height, datum, kinematics=None):
     """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½kδ² [J],
-    heights measured from ``datum`` = (y_T, y_p) of the initial configuration (MODEL.md §5)."""
-    r_t, v_t, r_p, v_p = positions(p, y, girder, height)
-    kinetic = 0.5 * p.m_T * sum(v * v for v in v_t) + 0.5 * p.m_p * sum(v * v for v in v_p)
+    heights measured from ``datum`` = (y_T, y_p) of the initial configuration (MODEL.md §5).
+    ``kinematics``: the result of ``positions`` when already computed."""
+    r_t, v_t, r_p, v_p = kinematics or positions(p, y, girder, height)
+    kinetic = 0.5 * (p.m_T * (v_t[0] ** 2 + v_t[1] ** 2 + v_t[2] ** 2)
+                     + p.m_p * (v_p[0] ** 2 + v_p[1] ** 2 + v_p[2] ** 2))
     potential = p.g * (p.m_T * (r_t[1] - datum[0]) + p.m_p * (r_p[1] - datum[1]))
     return kinetic + potential + 0.5 * p.k * y[3] ** 2

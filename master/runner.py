@@ -1,0 +1,49 @@
+"""Run independent jobs in parallel: local processes, or an existing Dask cluster.
+
+Python FMUs do not step in parallel inside one process (the GIL), so every job gets a process
+of its own. ``dask`` is a scheduler address ("tcp://host:8786"); the optional extra
+``gantry-cosim[dask]`` provides the client. Jobs are (key, function, args): results come back
+as {key: result}, or {key: exception} for a job that raised, so one bad job loses nothing.
+"""
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+
+class JobFailed:
+    """A job's exception, kept as a result."""
+
+    def __init__(self, error):
+        self.error = error
+
+    def __repr__(self):
+        return f"JobFailed({self.error!r})"
+
+
+def run_jobs(jobs, processes=2, dask=None, progress=None):
+    """Run ``jobs`` = [(key, fn, args), ...]; progress(done, total, key) after each."""
+    results = {}
+    total = len(jobs)
+    if dask:
+        from distributed import Client, as_completed as dask_completed
+        with Client(dask) as client:
+            futures = {client.submit(fn, *args, pure=False): key for key, fn, args in jobs}
+            for done, future in enumerate(dask_completed(futures), start=1):
+                key = futures[future]
+                try:
+                    results[key] = future.result()
+                except Exception as error:  # the job's own failure, kept
+                    results[key] = JobFailed(error)
+                if progress:
+                    progress(done, total, key)
+        return results
+    with ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
+        for done, future in enumerate(as_completed(futures), start=1):
+            key = futures[future]
+            try:
+                results[key] = future.result()
+            except Exception as error:      # a worker's exception or its crash
+                results[key] = JobFailed(error)
+            if progress:
+                progress(done, total, key)
+    return results

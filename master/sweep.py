@@ -1,0 +1,76 @@
+"""Parameter sweeps: the product of value lists, one run folder each, a summary table.
+
+    sweep("scenarios/paper/bang-bang-12m.toml",
+          {"payload.m_p": [800, 1200, 1600], "payload.bb_distance": [3, 6, 12]}, "results/sweep")
+
+Each combination runs the scenario's base run in its own process (or on a Dask cluster) and
+writes its results into a folder named after the values; the scenario's [[metrics]] are
+tabulated in sweep.csv / sweep.md / sweep.json. A failed run is a row marked failed.
+"""
+import itertools
+import json
+import math
+from pathlib import Path
+
+from .runner import JobFailed, run_jobs
+from .scenario import BASE_RUN, load_scenario
+
+
+def _label(settings):
+    return "_".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, (int, float)) else f"{k.split('.')[-1]}={v}"
+                    for k, v in settings.items())
+
+
+def _sweep_job(path, settings, folder, plots):
+    """Worker: one combination; returns its row."""
+    from .execution import run
+    from .results import write_results
+    scenario = load_scenario(path, settings=settings)
+    result = run(scenario, BASE_RUN)
+    write_results(scenario, {BASE_RUN: result}, folder, plots=plots)
+    row = {"folder": str(folder), "completed": result.completed, "error": result.error,
+           "stepping_s": result.stepping_time}
+    for metric in scenario.metrics:
+        row[metric.name] = metric.value(result.data) if len(result.data) else float("nan")
+    return row
+
+
+def sweep(path, grid, out, processes=2, dask=None, plots=False, progress=None):
+    """Run every combination of ``grid`` ({"instance.variable": [values]}); returns the rows."""
+    scenario = load_scenario(path)                      # validated once, up front
+    for key, values in grid.items():                   # every value checked before anything runs
+        for value in values:
+            load_scenario(path, settings={key: value})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
+    jobs = [(i, _sweep_job, (str(path), c, out / _label(c), plots)) for i, c in enumerate(combos)]
+    results = run_jobs(jobs, processes=processes, dask=dask, progress=progress)
+    rows = []
+    for i, settings in enumerate(combos):
+        r = results[i]
+        if isinstance(r, JobFailed):
+            r = {"folder": str(out / _label(settings)), "completed": False, "error": str(r.error)}
+        rows.append({**settings, **r})
+    metrics = [m.name for m in scenario.metrics]
+    _write_table(rows, list(grid), metrics, out)
+    return rows
+
+
+def _write_table(rows, keys, metrics, out):
+    columns = keys + metrics + ["completed", "stepping_s", "folder"]
+
+    def cell(v):
+        if isinstance(v, float):
+            return "" if math.isnan(v) else f"{v:.6g}"
+        return "" if v is None else str(v)
+
+    lines = [",".join(columns)] + [",".join(cell(r.get(c)) for c in columns) for r in rows]
+    (out / "sweep.csv").write_text("\n".join(lines) + "\n")
+    md = ["| " + " | ".join(columns[:-1]) + " |", "|" + "---|" * (len(columns) - 1)]
+    md += ["| " + " | ".join(cell(r.get(c)) for c in columns[:-1]) + " |" for r in rows]
+    failed = [r for r in rows if not r.get("completed")]
+    if failed:
+        md += ["", "Failed runs:"] + [f"- {r['folder']}: {r.get('error')}" for r in failed]
+    (out / "sweep.md").write_text("\n".join(md) + "\n")
+    (out / "sweep.json").write_text(json.dumps(rows, indent=1, default=str))
