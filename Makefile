@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test,interop]'
+	$(BIN)/pip install --quiet -e '.[test,interop,dask]'
 	touch $(STAMP)
 
 # ecos (an interop engine) needs Debian's libtbb12: installed when run as root (CI), else a hint

@@ -125,10 +125,10 @@ def benchmark(stop=20.0, meshes=MESHES, ladder=True, repeats=3, log=print):
 
 def _ladder():
     from cosim_master.validation import Variant, run_ladder
-    steps = (0.01, 0.005, 0.0025, 0.002, 0.001)
+    steps = (0.01, 0.005, 0.004, 0.0025, 0.002)
     out = {}
     for processes in (1, 2):
-        _, _, wall = run_ladder(SCENARIO, steps, [Variant("gauss-seidel")], stop=5.0, processes=processes)
+        _, _, wall = run_ladder(SCENARIO, steps, [Variant("gauss-seidel")], stop=20.0, processes=processes)
         out[f"processes_{processes}_s"] = wall
     out["speedup"] = out["processes_1_s"] / out["processes_2_s"]
     out["steps"] = list(steps)
@@ -155,7 +155,7 @@ def markdown(report):
                      f"{m['step_us'] / m['elements']:.3f} |")
     if "ladder" in report:
         lad = report["ladder"]
-        lines += ["", f"Validation ladder ({len(lad['steps'])} steps, 5 s): {lad['processes_1_s']:.1f} s on one "
+        lines += ["", f"Validation ladder ({len(lad['steps'])} steps, 20 s each): {lad['processes_1_s']:.1f} s on one "
                   f"process, {lad['processes_2_s']:.1f} s on two ({lad['speedup']:.2f}× faster)."]
     return "\n".join(lines) + "\n"
 

@@ -6,7 +6,11 @@ of its own. ``dask`` is a scheduler address ("tcp://host:8786"); the optional ex
 as {key: result}, or {key: exception} for a job that raised, so one bad job loses nothing.
 """
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
+
+# one BLAS thread per worker: the jobs are the parallelism, extra threads only contend
+_SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 class JobFailed:
@@ -36,8 +40,18 @@ def run_jobs(jobs, processes=2, dask=None, progress=None):
                 if progress:
                     progress(done, total, key)
         return results
-    with ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn")) as pool:
+    saved = {k: os.environ.get(k) for k in _SINGLE_THREADED}
+    os.environ.update(_SINGLE_THREADED)                  # inherited by the spawned workers
+    try:
+        pool = ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn"))
         futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    with pool:
         for done, future in enumerate(as_completed(futures), start=1):
             key = futures[future]
             try:

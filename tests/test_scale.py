@@ -1,0 +1,53 @@
+"""Sweeps (local processes and a Dask cluster) and the benchmark's smoke run (not its timings:
+benchmarks are not timed tests)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cosim_master.sweep import sweep
+from conftest import REPOSITORY
+
+pytestmark = pytest.mark.fmu
+CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-6m.toml"
+GRID = {"simulation.stop": [1.5], "payload.m_p": [800.0, 1600.0], "payload.bb_distance": [3.0, 6.0]}
+
+
+def check(rows, out):
+    assert len(rows) == 4 and all(r["completed"] for r in rows)
+    heavy = {r["payload.bb_distance"]: r["peak_theta"] for r in rows if r["payload.m_p"] == 1600.0}
+    light = {r["payload.bb_distance"]: r["peak_theta"] for r in rows if r["payload.m_p"] == 800.0}
+    assert heavy[3.0] != light[3.0]                   # the parameter really reached the FMU
+    assert all((out / f"stop=1.5_m_p={m:g}_bb_distance={d:g}" / "results.csv").exists()
+               for m in (800, 1600) for d in (3, 6))
+    table = (out / "sweep.csv").read_text().splitlines()
+    assert table[0].startswith("simulation.stop,payload.m_p,payload.bb_distance,peak_theta") and len(table) == 5
+
+
+def test_sweep_on_local_processes(fmus, tmp_path):
+    check(sweep(CRANE, GRID, tmp_path, processes=2), tmp_path)
+
+
+def test_sweep_on_a_dask_cluster(fmus, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        check(sweep(CRANE, GRID, tmp_path, dask=cluster.scheduler_address), tmp_path)
+
+
+def test_sweep_with_a_bad_value_fails_before_running(fmus, tmp_path):
+    from cosim_master import ScenarioError
+    with pytest.raises(ScenarioError, match="m_p"):
+        sweep(CRANE, {"payload.m_p": [800.0, "heavy"]}, tmp_path)
+    assert not (tmp_path / "sweep.csv").exists()
+
+
+def test_benchmark_runs_and_reports(fmus, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "bench", "--quick", "--stop", "0.5",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    report = json.loads((tmp_path / "bench.json").read_text())
+    for case in ("fmu_jacobi", "fmu_gauss_seidel", "direct_jacobi", "direct_gauss_seidel", "monolithic"):
+        assert report[case]["steps"] == 100 and report[case]["stepping_s"] > 0
+    assert report["split_gauss_seidel"]["ratio_fmu_over_direct"] > 0 and len(report["meshes"]) == 2
+    assert "| elements |" in (tmp_path / "bench.md").read_text()
