@@ -68,11 +68,12 @@ def _mesh_case(n_girder, n_leg, steps=300):
     setup = time.perf_counter() - started
     state = model.initial_state(6.0, 0.0, 0.0, np.array([0.0, -1.2e4, 0.0]))
     point = model.trolley_point(state, 6.0, 0.0)
-    started = time.perf_counter()
-    for k in range(steps):
-        x = 6.0 + 1e-3 * k
-        state, point = model.step(state, 0.005, x, 0.2, 0.0, np.array([10.0, -1.2e4, 5.0]), point)
-    per_step = (time.perf_counter() - started) / steps
+    per_step = float("inf")
+    for _ in range(3):                            # fastest of three blocks (a shared, noisy machine)
+        started = time.perf_counter()
+        for k in range(steps):
+            state, point = model.step(state, 0.005, 6.0 + 1e-3 * k, 0.2, 0.0, (10.0, -1.2e4, 5.0), point)
+        per_step = min(per_step, (time.perf_counter() - started) / steps)
     return {"elements": n_girder + 4 * n_leg, "dofs": model.n_modes, "setup_s": setup, "step_us": per_step * 1e6,
             "peak_mb": _peak_mb()}
 
