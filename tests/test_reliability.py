@@ -1,0 +1,168 @@
+"""Reliability: arbitrary scenario input never gives a traceback, interrupts and failures keep
+partial results, FMU instances come and go without leaking, long sequences repeat exactly."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cosim_master import ScenarioError, load_scenario, parse_scenario, run_scenario
+from cosim_master.slave import FmuSlave
+from conftest import REPOSITORY
+
+pytestmark = pytest.mark.fmu
+TWO_MASS = REPOSITORY / "scenarios" / "two-mass.toml"
+
+scalars = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
+                    st.booleans())
+values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                                        st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+                      max_leaves=8)
+
+
+def base_raw():
+    raw = tomllib.loads(TWO_MASS.read_text())
+    for spec in raw["fmus"].values():
+        spec["path"] = str((TWO_MASS.parent / spec["path"]).resolve())
+    return raw
+
+
+def mutate(raw, path, value):
+    node = raw
+    for key in path[:-1]:
+        node = node[key] if isinstance(node, dict) else node[int(key) % len(node)]
+    if isinstance(node, dict):
+        node[path[-1]] = value
+    elif isinstance(node, list) and node:
+        node[int(path[-1]) % len(node)] = value
+
+
+def paths(node, prefix=()):
+    """Every key path of a parsed TOML document."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield prefix + (k,)
+            yield from paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield prefix + (str(i),)
+            yield from paths(v, prefix + (str(i),))
+
+
+ALL_PATHS = None
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_mutation_of_a_scenario_is_accepted_or_refused_cleanly(fmus, data):
+    """Property: parsing never raises anything but ScenarioError, whose problems name a key."""
+    global ALL_PATHS
+    raw = base_raw()
+    ALL_PATHS = ALL_PATHS or sorted(set(paths(raw)))
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(ALL_PATHS + [("simulation", "extra"), ("bogus",)]))
+        try:
+            mutate(raw, path, data.draw(values))
+        except (KeyError, IndexError, TypeError, ValueError, ZeroDivisionError):
+            pass                                     # the path vanished under an earlier mutation
+    try:
+        scenario = parse_scenario(raw, TWO_MASS)
+    except ScenarioError as error:
+        assert error.problems and all(isinstance(p, str) and p for p in error.problems)
+        assert str(TWO_MASS) in str(error)
+    else:
+        assert scenario.simulation.step > 0 and scenario.simulation.stop > scenario.simulation.start
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.text(max_size=300))
+def test_any_file_content_is_refused_cleanly(fmus, tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("s") / "scenario.toml"
+    path.write_text(text)
+    try:
+        load_scenario(path)
+    except ScenarioError as error:
+        assert str(path) in str(error)
+
+
+def _rss_mb():
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024.0
+
+
+def test_instantiate_and_free_500_times_without_memory_growth(fmus):
+    def cycle(i):
+        slave = FmuSlave(fmus["TrolleyPayload"], f"cycle{i}")
+        slave.setup(0.0, 1.0)
+        slave.enter_initialization(0.0)
+        slave.exit_initialization(0.0)
+        slave.do_step(0.0, 0.005)
+        slave.close()
+    for i in range(50):                              # warm-up: imports, caches
+        cycle(i)
+    before = _rss_mb()
+    for i in range(50, 500):
+        cycle(i)
+    growth = _rss_mb() - before
+    # measured a few MB at most; a leak of one state or instance per cycle would show tens of MB
+    assert growth < 15, f"RSS grew by {growth:.1f} MB over 450 cycles"
+
+
+def test_ctrl_c_keeps_partial_results_marked_incomplete(fmus, tmp_path):
+    out = tmp_path / "run"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--step", "0.0001",
+                             "--set", "simulation.stop=200", "--out", str(out), "--no-plots", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline and "runs base" not in (proc.stdout.readline() or ""):
+        pass
+    time.sleep(2.0)                                   # well into the stepping
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1, stdout + stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["completed"] and "interrupted by the user" in summary["runs"]["base"]["error"]
+    assert (out / "results.incomplete.csv").exists() and not (out / "results.csv").exists()
+    rows = (out / "results.incomplete.csv").read_text().splitlines()
+    assert 10 < len(rows) < 2_000_000
+    assert not list(out.glob("*.tmp"))
+
+
+def test_existing_results_are_not_overwritten(fmus, tmp_path):
+    out = tmp_path / "run"
+    args = [sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--out", str(out), "--no-plots", "--quiet"]
+    assert subprocess.run(args, capture_output=True).returncode == 0
+    first = (out / "results.csv").read_bytes()
+    again = subprocess.run(args, capture_output=True, text=True)
+    assert again.returncode == 2 and "already holds results" in again.stderr
+    assert (out / "results.csv").read_bytes() == first
+
+
+def test_cli_names_file_key_and_value_of_a_bad_override(fmus):
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--set",
+                          "left.M=-3", "--no-plots"], capture_output=True, text=True)
+    assert out.returncode == 1 or out.returncode == 2
+    text = out.stdout + out.stderr
+    assert "M = -3" in text and "left" in text and "Traceback" not in text
+
+
+@pytest.mark.slow
+def test_soak_100_runs_in_one_process_repeat_exactly_without_growth(fmus):
+    """Soak (make test-slow): 100 consecutive runs of the verification system in one process."""
+    scenario = load_scenario(REPOSITORY / "scenarios" / "paper" / "msd-pendulum.toml")
+    first = run_scenario(scenario)["base"].data
+    for _ in range(9):
+        run_scenario(scenario)
+    before = _rss_mb()
+    for _ in range(90):
+        data = run_scenario(scenario)["base"].data
+        assert np.array_equal(data.view(np.float64), first.view(np.float64))
+    assert _rss_mb() - before < 20
