@@ -72,16 +72,18 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
     reference = extras.get("reference")
     if reference is not None and "reference_coarse" in extras:
         coarse = extras["reference_coarse"]
+        window = reference["time"] <= (scenario.validation.until or np.inf) + 1e-12
         info["own_error"] = {v: float(np.max(np.abs(np.interp(reference["time"], coarse["time"], coarse[v])
-                                                        - reference[v]))) for v in variables}
+                                                        - reference[v])[window])) for v in variables}
         info["own_error_note"] = (f"max |ref(2h) - ref(h)| at h = {info['step']:g} s: an upper estimate of the "
                                   "reference's own error at h for an order ≥ 1 scheme")
-    evaluate(runs, reference, variables, scenario.validation.energy_tree)
+    v = scenario.validation
+    evaluate(runs, reference, variables, v.energy_tree, until=v.until, energy_scale_tree=v.energy_scale_tree)
     for r in runs:
         if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
             r.step = float(np.mean(np.diff(r.data["time"])))
     serial = sum(r.wall_time for r in runs if math.isfinite(r.wall_time))
-    report = study_report(scenario, runs, variables, tolerance, info, wall, serial, out)
+    report = study_report(scenario, runs, variables, tolerance, info, wall, serial, out, until=scenario.validation.until)
     log((out / "study.md").read_text())
     return report
 

@@ -50,6 +50,9 @@ class Validation:
     variables: list = field(default_factory=list)
     energy: str = ""
     energy_tree: object = None
+    energy_scale: str = ""            # drift is also reported relative to max |energy_scale|
+    energy_scale_tree: object = None
+    until: float = None               # compare up to this time [s] (e.g. before a first contact)
 
 
 @dataclass
@@ -557,17 +560,22 @@ def _parse_validation(problems, raw, scenario):
     if not isinstance(table, dict):
         problems.append(f"validation = {table!r}: expected a table")
         return
-    problems.unknown(table, {"reference", "variables", "energy"}, "validation.")
+    problems.unknown(table, {"reference", "variables", "energy", "energy_scale", "until"}, "validation.")
     v = Validation(reference=str(table.get("reference", "")), variables=list(table.get("variables", [])),
-                   energy=str(table.get("energy", "")))
+                   energy=str(table.get("energy", "")), energy_scale=str(table.get("energy_scale", "")),
+                   until=table.get("until"))
+    if v.until is not None and (isinstance(v.until, bool) or not isinstance(v.until, (int, float))):
+        problems.append(f"validation.until = {v.until!r}: expected a time in s")
+        v.until = None
     for name in v.variables:
         if name not in scenario.outputs:
             problems.append(f"validation.variables: {name!r} is not in output.variables")
-    if v.energy:
-        try:
-            v.energy_tree = parse_expression(v.energy, set(scenario.outputs))
-        except ValueError as error:
-            problems.append(f"validation.energy = {v.energy!r}: {error}")
+    for key in ("energy", "energy_scale"):
+        if getattr(v, key):
+            try:
+                setattr(v, key + "_tree", parse_expression(getattr(v, key), set(scenario.outputs)))
+            except ValueError as error:
+                problems.append(f"validation.{key} = {getattr(v, key)!r}: {error}")
     scenario.validation = v
 
 

@@ -46,6 +46,7 @@ class LadderRun:
     data: np.ndarray = None
     metrics: dict = field(default_factory=dict)    # variable → {max, rms, relative}
     energy_drift: float = float("nan")
+    energy_relative: float = float("nan")
     unstable: bool = False
 
 
@@ -114,27 +115,34 @@ def _on_grid(data, times, column):
     return np.interp(times, data["time"], data[column])
 
 
-def evaluate(runs, reference, variables, energy_tree=None, blowup=10.0):
-    """Fill each run's metrics against ``reference`` (structured array with ``time``), its
-    energy drift and its stability flag. A run is unstable if it failed, produced non-finite
-    values or an error above ``blowup`` times the variable's reference magnitude."""
+def evaluate(runs, reference, variables, energy_tree=None, blowup=10.0, until=None, energy_scale_tree=None):
+    """Fill each run's metrics against ``reference`` (structured array with ``time``) over
+    t ≤ ``until``, its energy drift (absolute, and relative to max |energy_scale|) and its
+    stability flag. A run is unstable if it failed, produced non-finite values or an error
+    above ``blowup`` times the variable's reference magnitude (over the whole run)."""
     for r in runs:
         if r.data is None or len(r.data) < 2:
             r.unstable = True
             continue
         t = r.data["time"]
+        window = t <= until + 1e-12 if until is not None else np.ones(len(t), bool)
         finite = all(np.all(np.isfinite(r.data[v])) for v in variables)
+        diverged = False
         for v in variables:
             if reference is not None:
                 ref = _on_grid(reference, t, v)
                 scale = float(np.max(np.abs(reference[v]))) or 1.0
                 diff = r.data[v] - ref
+                diverged = diverged or float(np.max(np.abs(diff))) > blowup * scale
+                diff = diff[window]
                 r.metrics[v] = {"max": float(np.max(np.abs(diff))), "rms": float(np.sqrt(np.mean(diff**2))),
                                 "relative": float(np.max(np.abs(diff)) / scale), "scale": scale}
         if energy_tree is not None:
-            energy = np.asarray(energy_tree.evaluate(lambda c: r.data[c]), float)
+            energy = np.asarray(energy_tree.evaluate(lambda c: r.data[c]), float)[window]
             r.energy_drift = float(np.max(np.abs(energy - energy[0])))
-        diverged = any(m["relative"] > blowup for m in r.metrics.values())
+            if energy_scale_tree is not None:
+                scale = np.asarray(energy_scale_tree.evaluate(lambda c: r.data[c]), float)[window]
+                r.energy_relative = r.energy_drift / (float(np.max(np.abs(scale))) or 1.0)
         r.unstable = (not r.completed) or (not finite) or diverged
 
 
@@ -190,18 +198,22 @@ def _by_variant(runs):
 
 def recommend(runs, variables, tolerance):
     """For each variant the largest step whose every compared variable has a max error at most
-    ``tolerance`` × its reference magnitude (stable, completed); and the cheapest overall."""
+    ``tolerance`` × its reference magnitude, whose relative energy drift (when known) is within
+    the tolerance too, stable and completed, and below which no step of the ladder is unstable
+    (a scheme that breaks when the step is refined is not recommended); and the cheapest."""
     per_variant = {}
     for label, items in _by_variant(runs).items():
         ok = [r for r in items if not r.unstable and r.metrics
-              and all(r.metrics[v]["relative"] <= tolerance for v in variables)]
+              and all(r.metrics[v]["relative"] <= tolerance for v in variables)
+              and not r.energy_relative > tolerance
+              and not any(q.unstable for q in items if q.step < r.step)]   # refining must not break it
         per_variant[label] = max(ok, key=lambda r: r.step) if ok else None
     candidates = [r for r in per_variant.values() if r is not None]
     cheapest = min(candidates, key=lambda r: r.wall_time) if candidates else None
     return per_variant, cheapest
 
 
-def study_report(scenario, runs, variables, tolerance, reference_info, wall_time, serial_time, folder):
+def study_report(scenario, runs, variables, tolerance, reference_info, wall_time, serial_time, folder, until=None):
     """Write study.json, study.md and study.png into ``folder``; returns the JSON dict."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -213,15 +225,17 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
         table.append({"algorithm": r.variant.algorithm, "extrapolation": r.variant.extrapolation, "step": r.step,
                       "completed": r.completed, "unstable": r.unstable, "error": r.error,
                       "wall_time_s": r.wall_time, "stepping_time_s": r.stepping_time, "iterations": r.iterations,
-                      "rejected_steps": r.rejected, "energy_drift_J": r.energy_drift, "metrics": r.metrics,
+                      "rejected_steps": r.rejected, "energy_drift_J": r.energy_drift,
+                      "energy_drift_relative": r.energy_relative, "metrics": r.metrics,
                       "observed_order": orders.get(r.variant.label, {}).get(r.step, {}),
                       "richardson_error": estimates.get(r.variant.label, {}).get(r.step, {})})
     result = {
         "scenario": scenario.name, "source": str(scenario.source), "tolerance": tolerance,
         "tolerance_meaning": "max |y - y_ref| <= tol * max |y_ref| for every compared variable",
-        "variables": variables, "reference": reference_info, "runs": table,
+        "variables": variables, "until": until, "reference": reference_info, "runs": table,
         "recommended": {label: (None if r is None else {"step": r.step, "wall_time_s": r.wall_time,
-                                                        "energy_drift_J": r.energy_drift})
+                                                        "energy_drift_J": r.energy_drift,
+                                                        "energy_drift_relative": r.energy_relative})
                         for label, r in per_variant.items()},
         "cheapest": None if cheapest is None else {"variant": cheapest.variant.label, "step": cheapest.step,
                                                   "wall_time_s": cheapest.wall_time},
@@ -241,9 +255,15 @@ def _json_default(value):
 
 def _markdown(result):
     lines = [f"# Step-size study: {result['scenario']}", "",
-             f"Tolerance: {result['tolerance']:g} ({result['tolerance_meaning']}).",
-             f"Reference: {result['reference'].get('description', 'none')}", ""]
-    head = "| algorithm | step [s] | status | wall [s] | energy drift [J] | " + \
+             f"Tolerance: {result['tolerance']:g} ({result['tolerance_meaning']}"
+             + (f", over t ≤ {result['until']:g} s" if result.get("until") is not None else "") + ").",
+             f"Reference: {result['reference'].get('description', 'none')}"
+             + (f" at h = {result['reference']['step']:g} s" if result['reference'].get('step') else ""), ""]
+    own = result["reference"].get("own_error")
+    if own:
+        lines += ["Reference's own error, max |ref(2h) − ref(h)|: "
+                  + ", ".join(f"{v} {e:.2e}" for v, e in own.items()), ""]
+    head = "| algorithm | step [s] | status | wall [s] | energy drift [J] (relative) | " + \
            " | ".join(f"{v} rel. err / order" for v in result["variables"]) + " |"
     lines += [head, "|" + "---|" * (5 + len(result["variables"]))]
     for r in result["runs"]:
@@ -254,19 +274,26 @@ def _markdown(result):
             order = r["observed_order"].get(v)
             cells.append("–" if m is None else f"{m['relative']:.2e}" + (f" / {order:.2f}" if order is not None
                                                                       and math.isfinite(order) else ""))
-        drift = r["energy_drift_J"]
+        drift, rel = r["energy_drift_J"], r["energy_drift_relative"]
+        drift_text = "–" if drift is None or not math.isfinite(drift) else f"{drift:.3g}"
+        if rel is not None and math.isfinite(rel):
+            drift_text += f" ({rel:.1e})"
         lines.append(f"| {r['algorithm']} p={r['extrapolation']} | {r['step']:g} | {status} | {r['wall_time_s']:.2f} | "
-                     f"{'–' if drift is None or not math.isfinite(drift) else f'{drift:.3g}'} | " + " | ".join(cells) + " |")
+                     f"{drift_text} | " + " | ".join(cells) + " |")
     lines += ["", "## Recommendation", ""]
+    unstable = {f"{r['algorithm']} (p={r['extrapolation']})" if r["algorithm"] != "adaptive" else "adaptive"
+                for r in result["runs"] if r["unstable"]}
     for label, rec in result["recommended"].items():
-        lines.append(f"- {label}: " + ("no step of the ladder meets the tolerance" if rec is None else
+        reason = ("no step: it is unstable at some step of the ladder and so not robust to refining"
+                  if label in unstable else "no step of the ladder meets the tolerance")
+        lines.append(f"- {label}: " + (reason if rec is None else
                                        f"largest step meeting the tolerance: **{rec['step']:g} s** "
                                        f"(wall time {rec['wall_time_s']:.2f} s)"))
     if result["cheapest"]:
         c = result["cheapest"]
         lines.append(f"\nCheapest way to meet it: **{c['variant']} at {c['step']:g} s** ({c['wall_time_s']:.2f} s).")
-    lines.append(f"\nLadder wall time: {result['wall_time_parallel_s']:.1f} s in parallel against "
-                 f"{result['wall_time_serial_sum_s']:.1f} s summed over the runs.")
+    lines.append(f"\nWall time: {result['wall_time_parallel_s']:.1f} s in parallel processes, including the "
+                 f"reference solve; the ladder's runs alone sum to {result['wall_time_serial_sum_s']:.1f} s.")
     return "\n".join(lines) + "\n"
 
 

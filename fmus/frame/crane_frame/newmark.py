@@ -14,8 +14,6 @@ R̂ = R + M(a0 q + a2 q̇ + a3 q̈) + C(a1 q + a4 q̇ + a5 q̈).
 import numpy as np
 
 GRAVITY = 9.81
-_EX = np.array([1.0, 0.0, 0.0])
-_EY = np.array([0.0, 1.0, 0.0])
 _I3 = np.eye(3)
 _EYE = {2: np.eye(2), 3: _I3}
 _ALL = (slice(0, 3), slice(3, 6), slice(6, 9))   # rows of N, N', N'' in the (9, n) shapes
