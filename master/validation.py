@@ -165,7 +165,7 @@ def _order(e1, e2, h1, h2):
     return math.log(e1 / e2) / math.log(h1 / h2)
 
 
-def richardson(runs, variables):
+def richardson(runs, variables, until=None):
     """{label: {step: {variable: estimated max error}}} from neighbouring steps only: the
     difference of the runs at 2h and h, divided by 2^p − 1 with p the order observed between
     the nearest pair of such differences (1 when it cannot be observed)."""
@@ -176,7 +176,9 @@ def richardson(runs, variables):
         diffs = []
         for a, b in zip(items, items[1:]):
             t = a.data["time"]
-            diffs.append((b.step, {v: float(np.max(np.abs(a.data[v] - _on_grid(b.data, t, v)))) for v in variables}))
+            window = t <= until + 1e-12 if until is not None else np.ones(len(t), bool)
+            diffs.append((b.step, {v: float(np.max(np.abs(a.data[v] - _on_grid(b.data, t, v))[window]))
+                                   for v in variables}))
         for i, (step, d) in enumerate(diffs):
             est[step] = {}
             j = i if i > 0 else i + 1                     # order from the nearest pair of differences
@@ -218,7 +220,7 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     orders = observed_orders(runs, variables)
-    estimates = richardson(runs, variables)
+    estimates = richardson(runs, variables, until)
     per_variant, cheapest = recommend(runs, variables, tolerance)
     table = []
     for r in sorted(runs, key=lambda r: (r.variant.label, -r.step)):
