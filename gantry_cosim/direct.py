@@ -7,16 +7,10 @@ Time spent in each model is accumulated for the benchmark's per-step split.
 """
 import time
 
-import numpy as np
-
 from crane_frame import frame_from_parameters
-from crane_payload import GirderPoint, unit_from_parameters
+from crane_payload import unit_from_parameters
 
-
-def _girder(point):
-    """Python floats, as an FMU receives them (numpy scalars would slow the payload's arithmetic)."""
-    return GirderPoint(tuple(point.s.tolist()), tuple(point.sd.tolist()), tuple(point.a0.tolist()),
-                       tuple(point.slope.tolist()))
+from .crane import coupled_start, girder_of, trolley_values
 
 
 class DirectCrane:
@@ -28,24 +22,9 @@ class DirectCrane:
         self.algorithm = algorithm
         self.static = not frame_values.get("undeformed_start", False)
         self.frame_time = self.payload_time = 0.0
-        p = self.payload
-        previous = None
-        for _ in range(init_sweeps):         # coupled initialisation, as the master does it
-            exchange = self._exchange()
-            self.state = self.frame.initial_state(*exchange[:3], tuple(exchange[3:]), static=self.static)
-            self.point = self.frame.trolley_point(self.state, exchange[0], exchange[1])
-            p.girder = _girder(self.point)
-            now = np.concatenate([self._exchange(), self.point.a0])
-            if previous is not None and np.all(np.abs(now - previous) <= tolerance * (1 + np.abs(now))):
-                break
-            previous = now
-        p.set_datum()
+        self.state, self.point = coupled_start(self.frame, self.payload, self.static, tolerance, init_sweeps)
         self.points = [self.point, self.point]
-        self.outputs = self._exchange()       # the payload's outputs as its last step left them
-
-    def _exchange(self):
-        p = self.payload
-        return [p.y[0], p.y[4], p.acceleration, *p.cable_force]
+        self.outputs = trolley_values(self.payload)   # the payload's outputs as its last step left them
 
     def step(self, t, h):
         p = self.payload
@@ -53,13 +32,13 @@ class DirectCrane:
         t0 = time.perf_counter()
         p.step(t, h)
         t1 = time.perf_counter()
-        self.outputs = self._exchange()       # ẍ_T with the girder motion held over the step, as the FMU
+        self.outputs = trolley_values(p)      # ẍ_T with the girder motion held over the step, as the FMU
         x, xd, xdd, *f_c = held if self.algorithm == "jacobi" else self.outputs
         lag = 2 if self.algorithm == "jacobi" else 1
         self.state, self.point = self.frame.step(self.state, h, x, xd, xdd, f_c, self.points[-lag])
         t2 = time.perf_counter()
         self.points = [self.points[-1], self.point]
-        p.girder = _girder(self.point)
+        p.girder = girder_of(self.point)
         self.payload_time += t1 - t0
         self.frame_time += t2 - t1
 

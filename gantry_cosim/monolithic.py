@@ -16,11 +16,7 @@ import numpy as np
 from crane_frame import frame_from_parameters
 from crane_payload import GirderPoint, unit_from_parameters
 
-PAYLOAD_OUTPUTS = ("x_T", "xd_T", "theta", "phi", "delta", "tension", "energy", "drive_work", "buffer_work")
-
-
-def _girder(point):
-    return GirderPoint(tuple(point.s), tuple(point.sd), tuple(point.a0), tuple(point.slope))
+from .crane import coupled_start, girder_of, trolley_values
 
 
 def _vector(point):
@@ -46,24 +42,8 @@ class MonolithicCrane:
         self.static_start = not frame_values.get("undeformed_start", False)
         self.tolerance, self.max_iterations = tolerance, max_iterations
         self.iterations = 0
-        self._initialize()
-
-    def _exchange(self):
-        p = self.payload
-        return np.concatenate([[p.y[0], p.y[4], p.acceleration], p.cable_force])
-
-    def _initialize(self):
-        p, previous = self.payload, None
-        for _ in range(self.max_iterations):
-            x, xd, xdd, *f_c = self._exchange()
-            self.state = self.frame.initial_state(x, xd, xdd, np.array(f_c), static=self.static_start)
-            self.point = self.frame.trolley_point(self.state, x, xd)
-            p.girder = _girder(self.point)
-            now = self._exchange()
-            if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
-                break
-            previous = now
-        p.set_datum()
+        self.state, self.point = coupled_start(self.frame, self.payload, self.static_start, tolerance,
+                                               max_iterations)
 
     def step(self, t, h):
         """Advance by h [s] from t, iterating the exchange to a fixed point."""
@@ -79,8 +59,8 @@ class MonolithicCrane:
             p.girder = _midpoint(start_girder, _from_vector(guess))
             p.step(t, h)
             p.girder = _from_vector(guess)             # ẍ_T at t + h with the girder motion at t + h
-            x, xd, xdd, *f_c = self._exchange()
-            state, end_point = self.frame.step(self.state, h, x, xd, xdd, np.array(f_c))
+            x, xd, xdd, *f_c = trolley_values(p)
+            state, end_point = self.frame.step(self.state, h, x, xd, xdd, tuple(f_c))
             now = np.concatenate([[x, xd, xdd], f_c, _vector(end_point)])
             if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
                 break
@@ -93,7 +73,7 @@ class MonolithicCrane:
             residual_old = residual
             guess = guess + omega * residual
         self.iterations += iteration
-        p.girder = _girder(end_point)
+        p.girder = girder_of(end_point)
         self.state, self.point = state, end_point
 
     def outputs(self):

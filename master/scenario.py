@@ -228,7 +228,8 @@ def _read(path, chain):
         raise ScenarioError(["scenario file not found"], path) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ScenarioError([f"not valid TOML: {error}"], path) from None
-    for spec in raw.get("fmus", {}).values():
+    fmus = raw.get("fmus", {})
+    for spec in (fmus.values() if isinstance(fmus, dict) else []):
         if isinstance(spec, dict) and isinstance(spec.get("path"), str):
             spec["path"] = str((path.parent / spec["path"]).resolve())
     base = raw.pop("extends", None)
@@ -251,6 +252,21 @@ class _Problems(list):
         for key in table:
             if key not in allowed:
                 self.append(f"{where}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+    def array(self, raw, key):
+        """raw[key] as a list of tables ([[key]]), else a problem and []."""
+        value = raw.get(key, [])
+        if not isinstance(value, list):
+            self.append(f"{key} = {value!r}: expected an array of tables [[{key}]]")
+            return []
+        return value
+
+    def names(self, value, where):
+        """A list of strings, else a problem and []."""
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            self.append(f"{where} = {value!r}: expected a list of \"instance.variable\" strings")
+            return []
+        return value
 
 
 def _number(problems, table, key, where, default, kind=float, positive=False, minimum=None):
@@ -317,7 +333,9 @@ def _parse_simulation(problems, raw):
             problems.append(f"{where}step = {sim.step!r}: does not divide [{sim.start}, {sim.stop}] into whole "
                             f"steps ({n:.6g}); e.g. step = {(sim.stop - sim.start) / max(1, round(n)):.9g}")
     iteration = table.get("iteration", {})
-    if isinstance(iteration, dict):
+    if not isinstance(iteration, dict):
+        problems.append(f"{where}iteration = {iteration!r}: expected a table")
+    else:
         w = where + "iteration."
         problems.unknown(iteration, {"abs_tol", "rel_tol", "max_iterations", "relaxation"}, w)
         relaxation = iteration.get("relaxation", "aitken")
@@ -330,7 +348,9 @@ def _parse_simulation(problems, raw):
                                                          positive=True),
                                   relaxation=relaxation)
     adaptive = table.get("adaptive", {})
-    if isinstance(adaptive, dict):
+    if not isinstance(adaptive, dict):
+        problems.append(f"{where}adaptive = {adaptive!r}: expected a table")
+    else:
         w = where + "adaptive."
         problems.unknown(adaptive, {"abs_tol", "rel_tol", "safety", "min_step", "max_step", "variables"}, w)
         sim.adaptive = Adaptive(abs_tol=_number(problems, adaptive, "abs_tol", w, 1e-6, positive=True),
@@ -338,7 +358,7 @@ def _parse_simulation(problems, raw):
                                 safety=_number(problems, adaptive, "safety", w, 0.9, positive=True),
                                 min_step=_number(problems, adaptive, "min_step", w, 1e-5, positive=True),
                                 max_step=_number(problems, adaptive, "max_step", w, 0.05, positive=True),
-                                variables=list(adaptive.get("variables", [])))
+                                variables=problems.names(adaptive.get("variables", []), w + "variables"))
         if sim.adaptive.min_step > sim.adaptive.max_step:
             problems.append(f"{w}min_step = {sim.adaptive.min_step!r}: exceeds max_step = {sim.adaptive.max_step!r}")
     return sim
@@ -423,7 +443,8 @@ def parse_scenario(raw, source):
     scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
                         description=str(raw.get("description", "")), simulation=sim, fmus=fmus)
     if sim.order is not None:
-        if not isinstance(sim.order, list) or sorted(sim.order) != sorted(fmus):
+        if (not isinstance(sim.order, list) or not all(isinstance(n, str) for n in sim.order)
+                or sorted(sim.order) != sorted(fmus)):
             problems.append(f"simulation.order = {sim.order!r}: must list every FMU instance once "
                             f"({', '.join(fmus)})")
     _parse_shared(problems, raw, scenario)
@@ -498,10 +519,7 @@ def _parse_output(problems, raw, scenario):
         problems.append(f"output = {out!r}: expected a table")
         return
     problems.unknown(out, {"variables"}, "output.")
-    names = out.get("variables", [])
-    if not isinstance(names, list):
-        problems.append(f"output.variables = {names!r}: expected a list of \"instance.variable\"")
-        names = []
+    names = problems.names(out.get("variables", []), "output.variables")
     for name in names:
         if _reference(problems, name, "output.variables", scenario.fmus) is not None:
             scenario.outputs.append(name)
@@ -513,6 +531,9 @@ def _parse_output(problems, raw, scenario):
                             + (" ('base' is reserved)" if vname == BASE_RUN else ""))
             continue
         values = spec.get("parameters", {})
+        if not isinstance(values, dict):
+            problems.append(f"{where}.parameters = {values!r}: expected a table")
+            continue
         for key, value in values.items():
             ref = _reference(problems, key, f"{where}.parameters", scenario.fmus)
             if ref and scenario.fmus[ref[0]].model is not None:
@@ -520,9 +541,9 @@ def _parse_output(problems, raw, scenario):
                                    {v.name: v for v in scenario.fmus[ref[0]].model.modelVariables}, ref[1], value)
         scenario.variants[vname] = dict(values)
     columns = {f"{run}:{name}" for run in scenario.runs() for name in scenario.outputs} | set(scenario.outputs)
-    for i, d in enumerate(raw.get("derived", [])):
+    for i, d in enumerate(problems.array(raw, "derived")):
         where = f"derived[{i}]"
-        if not isinstance(d, dict) or "name" not in d or "expression" not in d:
+        if not isinstance(d, dict) or not isinstance(d.get("name"), str) or "expression" not in d:
             problems.append(f"{where} = {d!r}: expected {{ name = ..., expression = ..., unit = ... }}")
             continue
         try:
@@ -533,15 +554,18 @@ def _parse_output(problems, raw, scenario):
         scenario.derived.append(Derived(name=d["name"], expression=d["expression"], unit=d.get("unit", ""),
                                         tree=tree))
     known = columns | {d.name for d in scenario.derived} | {"time"}
-    for i, f in enumerate(raw.get("figures", [])):
+    for i, f in enumerate(problems.array(raw, "figures")):
         where = f"figures[{i}]"
-        if not isinstance(f, dict) or "file" not in f:
+        if not isinstance(f, dict) or not isinstance(f.get("file"), str):
             problems.append(f"{where} = {f!r}: expected a table with at least 'file' and [[figures.series]]")
             continue
         series = []
-        for j, s in enumerate(f.get("series", [])):
+        raw_series = f.get("series", [])
+        for j, s in enumerate(raw_series if isinstance(raw_series, list) else [raw_series]):
             try:
-                item = Series(**s)
+                item = Series(**s) if isinstance(s, dict) else None
+                if item is None or not all(isinstance(getattr(item, k), str) for k in ("x", "y", "run")):
+                    raise TypeError
             except TypeError:
                 problems.append(f"{where}.series[{j}] = {s!r}: keys are y, x, run, label, style")
                 continue
@@ -561,7 +585,8 @@ def _parse_validation(problems, raw, scenario):
         problems.append(f"validation = {table!r}: expected a table")
         return
     problems.unknown(table, {"reference", "variables", "energy", "energy_scale", "until"}, "validation.")
-    v = Validation(reference=str(table.get("reference", "")), variables=list(table.get("variables", [])),
+    v = Validation(reference=str(table.get("reference", "")),
+                   variables=problems.names(table.get("variables", []), "validation.variables"),
                    energy=str(table.get("energy", "")), energy_scale=str(table.get("energy_scale", "")),
                    until=table.get("until"))
     if v.until is not None and (isinstance(v.until, bool) or not isinstance(v.until, (int, float))):
@@ -580,10 +605,10 @@ def _parse_validation(problems, raw, scenario):
 
 
 def _parse_metrics(problems, raw, scenario):
-    for i, m in enumerate(raw.get("metrics", [])):
+    for i, m in enumerate(problems.array(raw, "metrics")):
         where = f"metrics[{i}]"
-        if not isinstance(m, dict) or "name" not in m or "expression" not in m or set(m) - {"name", "expression",
-                                                                                            "reduce", "after"}:
+        if (not isinstance(m, dict) or not isinstance(m.get("name"), str) or "expression" not in m
+                or set(m) - {"name", "expression", "reduce", "after"}):
             problems.append(f"{where} = {m!r}: expected {{ name, expression, reduce, after }}")
             continue
         reduce = m.get("reduce", "maxabs")
@@ -594,5 +619,9 @@ def _parse_metrics(problems, raw, scenario):
         except ValueError as error:
             problems.append(f"{where}.expression = {m['expression']!r}: {error}")
             continue
+        after = m.get("after")
+        if after is not None and (isinstance(after, bool) or not isinstance(after, (int, float))):
+            problems.append(f"{where}.after = {after!r}: expected a time in s")
+            continue
         scenario.metrics.append(Metric(name=m["name"], expression=m["expression"], reduce=reduce,
-                                       after=m.get("after"), tree=tree))
+                                       after=after, tree=tree))

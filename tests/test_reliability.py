@@ -59,7 +59,7 @@ def paths(node, prefix=()):
 ALL_PATHS = None
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 150)), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_any_mutation_of_a_scenario_is_accepted_or_refused_cleanly(fmus, data):
     """Property: parsing never raises anything but ScenarioError, whose problems name a key."""
