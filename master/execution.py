@@ -181,6 +181,8 @@ def coupled_initial_inputs(scenario, run_name=BASE_RUN):
         out = {name: {} for name in slaves}
         for c in scenario.connections:
             out[c.target[0]][c.target[1]] = slaves[c.target[0]].get_values([c.target[1]])[c.target[1]]
+        for name in system.order:            # fmi2Terminate is not allowed in initialisation mode
+            slaves[name].exit_initialization(scenario.simulation.start)
         return out
     finally:
         for slave in slaves.values():

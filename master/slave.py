@@ -70,6 +70,7 @@ class FmuSlave:
             self.close()
             raise
         self._instantiated = True
+        self._mode = "instantiated"          # → "initialization" → "step"
         self._refs = {}
         self._reported = len(self.messages)
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
@@ -162,9 +163,11 @@ class FmuSlave:
 
     def enter_initialization(self, time):
         self._call("fmi2EnterInitializationMode", time, self._fmu.enterInitializationMode)
+        self._mode = "initialization"
 
     def exit_initialization(self, time):
         self._call("fmi2ExitInitializationMode", time, self._fmu.exitInitializationMode)
+        self._mode = "step"
 
     def do_step(self, t, h):
         """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
@@ -197,12 +200,14 @@ class FmuSlave:
         return self._call("fmi2DeSerializeFMUstate", None, self._fmu.deSerializeFMUstate, data)
 
     def close(self):
-        """Terminate and free the instance (skipped after a fatal error) and remove its files."""
+        """Terminate (from step mode only, as FMI allows) and free the instance, both skipped
+        after a fatal error, and remove its files."""
         if self._instantiated and not self.dead:
-            try:
-                self._fmu.terminate()
-            except FMICallException:
-                pass
+            if self._mode == "step":
+                try:
+                    self._fmu.terminate()
+                except FMICallException:
+                    pass
             self._fmu.freeInstance()
         self._instantiated = False
         if _LIVE.get(self.name) is self:
