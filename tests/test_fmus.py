@@ -152,3 +152,14 @@ def test_two_instances_in_one_process_are_independent(fmus):
     assert reals(a, ["x_T"]) == reals(alone, ["x_T"]) != reals(b, ["x_T"])
     for s in (a, b, alone):
         s.close()
+
+
+def test_frame_fmu_reports_support_forces_and_bending_moments(fmus):
+    """Static: the feet carry the cable pull plus the trolley's weight; sagging under the trolley."""
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    drive(slave, 10)
+    names = [f"R{k}_y" for k in range(1, 5)] + ["M_cp", "M_trolley"]
+    values = dict(zip(names, reals(slave, names)))
+    assert sum(values[f"R{k}_y"] for k in range(1, 5)) == pytest.approx(1.2e4 + 50 * 9.81, rel=1e-9)
+    assert values["M_cp"] > 0 and values["M_trolley"] == pytest.approx(values["M_cp"], rel=1e-9)
+    slave.close()

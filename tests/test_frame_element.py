@@ -96,3 +96,32 @@ def test_default_gantry_midpoint_deflection_between_clamped_and_pinned_bounds():
 def test_bad_geometry_is_refused_naming_the_value(bad, message):
     with pytest.raises(ValueError, match=message.replace(".", r"\.")):
         GantryGeometry(**bad).mesh()
+
+
+def test_bending_moment_and_reactions_of_a_simply_supported_beam():
+    """PL/4 at midspan, Pa/2 at a quarter span (load P at midspan), reactions P/2 each."""
+    model = FrameModel(beam_mesh(12.0, 24, SECTION), m_T=0.0)
+    state = model.static_state(6.0, [0.0, -1e4, 0.0])
+    assert model.bending_moment(state, 6.0) == pytest.approx(1e4 * 12 / 4, rel=1e-9)
+    assert model.bending_moment(state, 3.0) == pytest.approx(1e4 / 2 * 3, rel=1e-9)
+    vertical = model.reactions(state)[np.isin(model.support_dofs % 6, [1])]
+    np.testing.assert_allclose(vertical, [5e3, 5e3], rtol=1e-9)
+
+
+def test_gantry_feet_carry_the_load_symmetrically():
+    model = FrameModel(GantryGeometry().mesh())
+    P = (50 + 1200) * 9.81
+    forces = model.foot_forces(model.static_state(6.0, [0.0, -P, 0.0]))
+    assert forces.shape == (4, 3)
+    np.testing.assert_allclose(forces.sum(axis=0), [0.0, P, 0.0], atol=1e-6 * P)
+    np.testing.assert_allclose(forces[:, 1], P / 4, rtol=1e-9)                 # trolley at midspan
+    np.testing.assert_allclose(np.abs(forces[:, 0]), abs(forces[0, 0]), rtol=1e-9)
+
+
+def test_step_moments_equal_the_general_bending_moment():
+    model = FrameModel(GantryGeometry().mesh())
+    state = model.static_state(4.3, [0.0, -1.2e4, 0.0])
+    point = model.trolley_point(state, 4.3, 0.0)
+    at_cp, at_trolley = model.bending_moments(state, point, 4.3)
+    assert at_cp == pytest.approx(model.bending_moment(state, 6.0), rel=1e-12)
+    assert at_trolley == pytest.approx(model.bending_moment(state, 4.3), rel=1e-12) and at_trolley > 0

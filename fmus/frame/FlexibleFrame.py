@@ -11,6 +11,7 @@ from pythonfmu import DefaultExperiment
 
 _INPUT_NAMES = ("x_T", "xd_T", "xdd_T", "F_c_x", "F_c_y", "F_c_z")
 _VECTOR_OUTPUTS = [f"{prefix}_{c}" for prefix in ("s", "sd", "a0", "slope", "cp") for c in "uvw"]
+_FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
 
 
 def _vector(prefix, unit, description):
@@ -67,7 +68,14 @@ class FlexibleFrame(ModelSlave):
                + _vector("slope", "1", "derivative of the girder displacement along x_T")
                + _vector("cp", "m", "displacement of the girder midpoint c_p")
                + (Var("energy", "J", description="frame strain + kinetic energy", depends=_INPUT_NAMES),
-                  Var("dissipated", "J", description="energy dissipated by damping", depends=_INPUT_NAMES)))
+                  Var("dissipated", "J", description="energy dissipated by damping", depends=_INPUT_NAMES),
+                  Var("M_cp", "N.m", description="girder bending moment at the midpoint c_p (sagging > 0)",
+                      depends=_INPUT_NAMES),
+                  Var("M_trolley", "N.m", description="girder bending moment under the trolley (sagging > 0)",
+                      depends=_INPUT_NAMES))
+               + tuple(Var(name, "N", description=f"force of support {name[1]} on its foot ({name[-1]}); feet 1, 2 "
+                           f"at x = 0, z = -base/2, +base/2; 3, 4 at x = L_b", depends=_INPUT_NAMES)
+                       for name in _FOOT_OUTPUTS))
 
     def build(self):
         self.model = frame_from_parameters(self.values)
@@ -110,6 +118,8 @@ class FlexibleFrame(ModelSlave):
         out = dict(zip(_VECTOR_OUTPUTS, values))
         out["energy"] = self.energy
         out["dissipated"] = self.state.dissipated
+        out["M_cp"], out["M_trolley"] = self.model.bending_moments(self.state, p, self.values["x_T"])
+        out.update(zip(_FOOT_OUTPUTS, self.model.foot_forces(self.state).ravel().tolist()))
         return out
 
     def model_state(self):

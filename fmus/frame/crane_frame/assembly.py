@@ -13,13 +13,17 @@ class FrameMatrices:
     """Global mass and stiffness on the free DOFs (supports removed), sparse CSR.
 
     free: global DOF index of each free DOF; T: (e, 12, 12) element transformations;
-    length: (e,) element lengths [m].
+    length: (e,) element lengths [m]; fixed: global index of each supported DOF, with
+    K_cf, M_cf the rows of those DOFs against the free ones (for support reactions).
     """
     M: scipy.sparse.csr_matrix
     K: scipy.sparse.csr_matrix
     free: np.ndarray
     T: np.ndarray
     length: np.ndarray
+    fixed: np.ndarray = None
+    K_cf: scipy.sparse.csr_matrix = None
+    M_cf: scipy.sparse.csr_matrix = None
 
     def reduced_index(self, n_dof):
         """Map global DOF → free DOF index (−1 where fixed)."""
@@ -45,7 +49,9 @@ def assemble(mesh):
     K = scipy.sparse.coo_matrix((k_glob.ravel(), (rows, cols)), shape=shape).tocsr()
     M = scipy.sparse.coo_matrix((m_glob.ravel(), (rows, cols)), shape=shape).tocsr()
     free = np.flatnonzero(~mesh.fixed.ravel())
-    return FrameMatrices(M=M[free][:, free], K=K[free][:, free], free=free, T=t, length=length)
+    fixed = np.flatnonzero(mesh.fixed.ravel())
+    return FrameMatrices(M=M[free][:, free], K=K[free][:, free], free=free, T=t, length=length, fixed=fixed,
+                         K_cf=K[fixed][:, free], M_cf=M[fixed][:, free])
 
 
 def modes(matrices, count=None):

@@ -14,11 +14,13 @@ from .newmark import GRAVITY, ModalState, MovingMassNewmark
 
 @dataclass
 class TrolleyPoint:
-    """The girder point under the trolley: s, ṡ, a⁰, s' (each a 3-vector u, v, w, SI)."""
+    """The girder point under the trolley: s, ṡ, a⁰, s' and the curvature s'' = N''ᵀq
+    (each a 3-vector u, v, w, SI)."""
     s: np.ndarray
     sd: np.ndarray
     a0: np.ndarray
     slope: np.ndarray
+    curvature: np.ndarray = None
 
 
 class FrameModel:
@@ -52,6 +54,18 @@ class FrameModel:
         self._girder_poly = np.stack([_point_polynomial(t, length).reshape(4, -1)
                                       for t, length in zip(self.matrices.T[girder], self._girder_L)])
         self._cp_rows = self.point_rows(self.span / 2)
+        self._cp_curvature = self.shapes(self.span / 2)[7]                         # v'' row at c_p
+        # support reactions R = K_cf q + C_cf q̇ + M_cf q̈ on the fixed DOFs, in modal form
+        self.support_dofs = self.matrices.fixed
+        k_cf = self.matrices.K_cf @ self.phi
+        m_cf = self.matrices.M_cf @ self.phi
+        self._reactions = np.concatenate([k_cf, a * m_cf + b * k_cf, m_cf], axis=1)   # against [η; η̇; η̈]
+        fixed_nodes, fixed_dof = np.divmod(self.support_dofs, 6)
+        self._foot_force_index = np.array([i for node in np.unique(fixed_nodes) for d in range(3)
+                                           for i in np.flatnonzero((fixed_nodes == node) & (fixed_dof == d))])
+        self._girder_EIz = np.array([self.mesh.sections[self.mesh.section[e]].E *
+                                     self.mesh.sections[self.mesh.section[e]].Iz for e in girder])
+        self._cp_EIz = float(self._girder_EIz[self._element_at(self.span / 2)])
 
     @property
     def n_modes(self):
@@ -109,7 +123,7 @@ class FrameModel:
         """s, ṡ, a⁰, s' at girder coordinate x for trolley speed xd."""
         if self.rigid:
             z = np.zeros(3)
-            return TrolleyPoint(z, z.copy(), z.copy(), z.copy())
+            return TrolleyPoint(z, z.copy(), z.copy(), z.copy(), z.copy())
         return self._point(state, self.shapes(x), xd)
 
     @staticmethod
@@ -119,7 +133,35 @@ class FrameModel:
         slope = [g[i + 3][0] for i in range(3)]
         sd = [g[i][1] + xd * slope[i] for i in range(3)]
         a0 = [g[i][2] + 2 * xd * g[i + 3][1] + xd * xd * g[i + 6][0] for i in range(3)]
-        return TrolleyPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope))
+        return TrolleyPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope),
+                            curvature=np.array([g[i + 6][0] for i in range(3)]))
+
+    def reactions(self, state):
+        """Forces and moments of the supports on the frame at their fixed DOFs [N, N m]:
+        R = K_cf q + C_cf q̇ + M_cf q̈ (the trolley's load acts on the girder only)."""
+        if self.rigid:
+            return np.zeros(self.support_dofs.size)
+        return self._reactions @ state.x.reshape(-1)
+
+    def foot_forces(self, state):
+        """(feet, 3) forces of the supports on the frame (x, y, z) [N], feet in mesh order."""
+        return self.reactions(state)[self._foot_force_index].reshape(-1, 3)
+
+    def bending_moment(self, state, x):
+        """Girder bending moment in its vertical plane, M = E I_z d²v/dx² [N m] at girder
+        coordinate x: positive in sagging (concave up, as under a downward load)."""
+        if self.rigid:
+            return 0.0
+        x = min(max(x, 0.0), self.span)
+        return float(self._girder_EIz[self._element_at(x)] * (self.shapes(x)[7] @ state.eta))
+
+    def bending_moments(self, state, point, x):
+        """(M at c_p, M under the trolley) [N m] from the step's trolley point (no shape evaluation)."""
+        if self.rigid:
+            return 0.0, 0.0
+        x = min(max(x, 0.0), self.span)
+        return (self._cp_EIz * float(self._cp_curvature @ state.eta),
+                float(self._girder_EIz[self._element_at(x)] * point.curvature[1]))
 
     def midpoint(self, state):
         """Displacement (u, v, w) of the girder midpoint c_p [m]."""
