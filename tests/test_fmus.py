@@ -163,3 +163,14 @@ def test_frame_fmu_reports_support_forces_and_bending_moments(fmus):
     assert sum(values[f"R{k}_y"] for k in range(1, 5)) == pytest.approx(1.2e4 + 50 * 9.81, rel=1e-9)
     assert values["M_cp"] > 0 and values["M_trolley"] == pytest.approx(values["M_cp"], rel=1e-9)
     slave.close()
+
+
+def test_on_demand_outputs_follow_every_step(fmus):
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    drive(slave, 5)
+    first = reals(slave, ["M_cp"])[0]
+    assert reals(slave, ["M_cp"])[0] == first                  # cached until the next step
+    drive(slave, 1, t0=0.025, inputs={"F_c_y": -2.4e4})         # a new load: the girder starts to move
+    drive(slave, 20, t0=0.03)
+    assert reals(slave, ["M_cp"])[0] > first * 1.2
+    slave.close()

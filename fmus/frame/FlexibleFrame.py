@@ -77,6 +77,8 @@ class FlexibleFrame(ModelSlave):
                            f"at x = 0, z = -base/2, +base/2; 3, 4 at x = L_b", depends=_INPUT_NAMES)
                        for name in _FOOT_OUTPUTS))
 
+    ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
+
     def build(self):
         self.model = frame_from_parameters(self.values)
         self.state = None
@@ -118,7 +120,10 @@ class FlexibleFrame(ModelSlave):
         out = dict(zip(_VECTOR_OUTPUTS, values))
         out["energy"] = self.energy
         out["dissipated"] = self.state.dissipated
-        out["M_cp"], out["M_trolley"] = self.model.bending_moments(self.state, p, self.values["x_T"])
+        return out
+
+    def outputs_on_demand(self):
+        out = dict(zip(("M_cp", "M_trolley"), self.model.bending_moments(self.state, self.point, self.values["x_T"])))
         out.update(zip(_FOOT_OUTPUTS, self.model.foot_forces(self.state).ravel().tolist()))
         return out
 

@@ -51,6 +51,7 @@ class ModelSlave(Fmi2Slave):
     PARAMETERS = ()
     INPUTS = ()
     OUTPUTS = ()
+    ON_DEMAND = ()      # names of outputs computed by ``outputs_on_demand`` at their first read after a step
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -71,6 +72,7 @@ class ModelSlave(Fmi2Slave):
                                                    ("output", self.OUTPUTS)) for v in group if v.kind is float}
         self._reals = {vr: (v.name, roles[v.name]) for vr, v in self.vars.items() if v.name in roles}
         self._input_names = [v.name for v in self.INPUTS if v.kind is float]
+        self._references = {v.name: vr for vr, v in self.vars.items()}
 
     # --- to be provided by the model's slave ------------------------------------------
     def build(self):
@@ -86,8 +88,12 @@ class ModelSlave(Fmi2Slave):
         raise NotImplementedError
 
     def outputs(self):
-        """Output values as a dict name → float."""
+        """Output values as a dict name → float (all but those in ON_DEMAND)."""
         raise NotImplementedError
+
+    def outputs_on_demand(self):
+        """Values of the ON_DEMAND outputs (dict), computed only when one of them is read."""
+        return {}
 
     def model_state(self):
         """The model's complete internal state as a picklable, independent copy."""
@@ -116,9 +122,8 @@ class ModelSlave(Fmi2Slave):
         self.values[var.name] = var.kind(value)
 
     def _output(self, name):
-        if not self._initialized:
-            self._prepare()
-        return self.out[name]
+        """pythonfmu's per-variable getter: the same path as get_real."""
+        return self.get_real([self._references[name]])[0]
 
     def _snapshot(self, variables):
         return tuple(self.values[v.name] for v in variables)
@@ -156,7 +161,14 @@ class ModelSlave(Fmi2Slave):
             entry = reals.get(vr)
             if entry is None:
                 raise TypeError(f"variable with valueReference={vr} is not of type Real")
-            result.append(out[entry[0]] if entry[1] == "output" else values[entry[0]])
+            if entry[1] != "output":
+                result.append(values[entry[0]])
+                continue
+            value = out.get(entry[0])
+            if value is None:                         # an ON_DEMAND output, first read since the step
+                out.update(self.outputs_on_demand())
+                value = out[entry[0]]
+            result.append(value)
         return result
 
     def set_real(self, vrs, values):
