@@ -146,7 +146,7 @@ def _exchange_initial_values(system, scenario, slaves, parameters, log_warning):
         for name in system.order:
             feeds = system.feeds[name]
             if feeds:
-                values = np.concatenate([system.read(src, sim.start)[index] for src, index, _ in feeds])
+                values = np.concatenate([system.read(src, sim.start)[index] for src, index, _, _ in feeds])
                 slaves[name].set_real(system.input_refs[name], values.tolist(), sim.start)
         current = system.vector({n: system.read(n, sim.start) for n in system.outputs})
         if previous is not None and np.all(np.abs(current - previous)

@@ -110,6 +110,7 @@ class FmuSpec:
 class Connection:
     source: tuple                        # (instance, variable)
     target: tuple
+    extrapolation: int = None            # this connection's order; None: [simulation] extrapolation
 
     def __str__(self):
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
@@ -490,8 +491,12 @@ def _parse_connections(problems, raw, scenario):
         return
     for i, c in enumerate(connections):
         where = f"connections[{i}]"
-        if not isinstance(c, dict) or set(c) != {"from", "to"}:
-            problems.append(f"{where} = {c!r}: expected exactly the keys 'from' and 'to'")
+        if not isinstance(c, dict) or not {"from", "to"} <= set(c) or set(c) - {"from", "to", "extrapolation"}:
+            problems.append(f"{where} = {c!r}: expected the keys 'from', 'to' and optionally 'extrapolation'")
+            continue
+        order = c.get("extrapolation")
+        if order is not None and (isinstance(order, bool) or order not in (0, 1, 2)):
+            problems.append(f"{where}.extrapolation = {order!r}: expected 0, 1 or 2")
             continue
         src = _reference(problems, c["from"], f"{where}.from", scenario.fmus, ("output",))
         dst = _reference(problems, c["to"], f"{where}.to", scenario.fmus, ("input",))
@@ -510,7 +515,7 @@ def _parse_connections(problems, raw, scenario):
         if dst in seen:
             problems.append(f"{where}.to = {c['to']!r}: already driven by connections[{seen[dst]}]")
         seen[dst] = i
-        scenario.connections.append(Connection(source=src, target=dst))
+        scenario.connections.append(Connection(source=src, target=dst, extrapolation=order))
 
 
 def _parse_output(problems, raw, scenario):

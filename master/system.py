@@ -41,14 +41,15 @@ class CoupledSystem:
             if c.source[1] not in names:
                 names.append(c.source[1])
         self.output_refs = {n: slaves[n].refs(names) for n, names in self.outputs.items()}
-        self.feeds = {n: [] for n in slaves}  # target → [(source, index array, target input names)]
+        self.feeds = {n: [] for n in slaves}  # target → [(source, index array, input names, order)]
         grouped = {}
         for c in connections:
-            grouped.setdefault((c.target[0], c.source[0]), []).append(c)
-        for (target, source), items in grouped.items():
+            order = extrapolation if c.extrapolation is None else c.extrapolation
+            grouped.setdefault((c.target[0], c.source[0], order), []).append(c)
+        for (target, source, order), items in grouped.items():
             index = np.array([self.outputs[source].index(c.source[1]) for c in items])
-            self.feeds[target].append((source, index, [c.target[1] for c in items]))
-        self.input_refs = {n: slaves[n].refs([name for _, _, names in self.feeds[n] for name in names])
+            self.feeds[target].append((source, index, [c.target[1] for c in items], order))
+        self.input_refs = {n: slaves[n].refs([name for _, _, names, _ in self.feeds[n] for name in names])
                            for n in slaves}
         self.history = {n: [] for n in self.outputs}   # source → [(t, values)], newest last, ≤ 3 kept
         self.recorded = {}                             # name → (names, latest values) read with the coupling
@@ -89,14 +90,16 @@ class CoupledSystem:
         for history in self.history.values():
             del history[len(history) - count:]
 
-    def source_value(self, source, t_eval, pending=None):
-        """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval."""
+    def source_value(self, source, t_eval, pending=None, order=None):
+        """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval with the
+        polynomial of ``order`` (default: the system's extrapolation order)."""
+        order = self.extrapolation if order is None else order
         points = self.history[source]
         if pending and source in pending:
             points = points + [pending[source]]
-        if self.extrapolation == 0 or len(points) == 1:
+        if order == 0 or len(points) == 1:
             return points[-1][1]
-        points = points[-(self.extrapolation + 1):]
+        points = points[-(order + 1):]
         return lagrange([p[0] for p in points], [p[1] for p in points], t_eval)
 
     def set_inputs(self, name, t, h, pending=None):
@@ -106,10 +109,11 @@ class CoupledSystem:
             return
         t_eval = t + self.input_points[name] * h
         if len(feeds) == 1:
-            src, index, _ = feeds[0]
-            values = self.source_value(src, t_eval, pending)[index]
+            src, index, _, order = feeds[0]
+            values = self.source_value(src, t_eval, pending, order)[index]
         else:
-            values = np.concatenate([self.source_value(src, t_eval, pending)[index] for src, index, _ in feeds])
+            values = np.concatenate([self.source_value(src, t_eval, pending, order)[index]
+                                     for src, index, _, order in feeds])
         self.slaves[name].set_real(self.input_refs[name], values, t)
 
     def vector(self, values):

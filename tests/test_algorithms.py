@@ -71,3 +71,30 @@ def test_lagrange_extrapolation_is_exact_for_polynomials():
     times = [0.0, 0.1, 0.2]
     values = [np.array([t**2 - 3 * t + 1.0]) for t in times]
     assert lagrange(times, values, 0.25)[0] == pytest.approx(0.25**2 - 0.75 + 1.0, rel=1e-12)
+
+
+def test_a_connection_can_hold_its_input_while_the_others_extrapolate():
+    """Per-connection order: velocities held (0), positions linear (1) → the held ones limit
+    the order to 1, and the result differs from both uniform choices."""
+    from mock_units import two_mass_oscillator
+    units, connections, A, x0 = two_mass_oscillator()
+    for c in connections:
+        if c.source[1].startswith("v"):
+            c.extrapolation = 0
+
+    def run(h, conns, p):
+        units, _, A, x0 = two_mass_oscillator()
+        system = CoupledSystem(units, conns, ("a", "b"), extrapolation=p)
+        system.commit(0.0, {n: system.read(n) for n in system.outputs})
+        recorder = Recorder(units, ["a.x1"], int(T / h) + 1)
+        recorder.record(0.0)
+        step_loop(system, Jacobi(), recorder, Simulation(start=0.0, stop=T, step=h))
+        data = recorder.result()
+        exact = np.array([(expm(A * t) @ x0)[0] for t in data["time"]])
+        return np.max(np.abs(data["a.x1"] - exact))
+
+    mixed = [run(h, connections, 1) for h in (0.002, 0.001)]
+    uniform = run(0.002, two_mass_oscillator()[1], 1)
+    held = run(0.002, two_mass_oscillator()[1], 0)
+    assert np.log2(mixed[0] / mixed[1]) == pytest.approx(1.0, abs=0.25)
+    assert mixed[0] not in (uniform, held)

@@ -158,3 +158,13 @@ def test_crane_one_step_exchange_is_stable_at_small_steps(fmus, algorithm):
     for h in (0.005, 0.00125):
         result = run_scenario(load_scenario(CRANE, step=h, algorithm=algorithm), runs=["base"])["base"]
         assert result.completed, (h, result.error)
+
+
+def test_crane_jacobi_with_linear_extrapolation_is_stable(fmus):
+    """The crane holds the girder motion and ẍ_T (connection extrapolation = 0) and
+    extrapolates the rest: p = 1 stays stable where extrapolating everything diverged."""
+    scenario = load_scenario(CRANE, step=0.00125, algorithm="jacobi", extrapolation=1)
+    orders = {c.target[1]: c.extrapolation for c in scenario.connections}
+    assert orders["a0_v"] == 0 and orders["xdd_T"] == 0 and orders["F_c_y"] is None
+    result = run_scenario(scenario, runs=["base"])["base"]
+    assert result.completed, result.error
