@@ -82,9 +82,13 @@ class FmuSlave:
         if self._log is not None:
             self._log(self.name, _STATUS[status] if status < len(_STATUS) else str(status), text)
 
-    def _call(self, call, time, function, *args, **kwargs):
+    def _alive(self, call, time):
+        """FMI 2.0 allows no call after fmi2Fatal: refuse it here, naming the call."""
         if self.dead:
             raise SlaveError(self.name, call, time, ["the instance stopped after a fatal error"], fatal=True)
+
+    def _call(self, call, time, function, *args, **kwargs):
+        self._alive(call, time)
         try:
             return function(*args, **kwargs)
         except FMICallException as error:
@@ -133,8 +137,7 @@ class FmuSlave:
 
     def set_real(self, refs, values, time=None):
         """Set the Real variables of a ``refs`` handle."""
-        if self.dead:
-            self._call("fmi2SetReal", time, None)
+        self._alive("fmi2SetReal", time)
         refs.buffer[:] = values
         setter = self._raw[1]
         if setter is None:
@@ -146,8 +149,7 @@ class FmuSlave:
 
     def get_real(self, refs, time=None):
         """Values (a list) of the Real variables of a ``refs`` handle."""
-        if self.dead:
-            self._call("fmi2GetReal", time, None)
+        self._alive("fmi2GetReal", time)
         getter = self._raw[0]
         if getter is None:
             self._call("fmi2GetReal", time, self._fmu.fmi2GetReal, self._component, refs.vr, refs.n, refs.buffer)
@@ -171,8 +173,7 @@ class FmuSlave:
 
     def do_step(self, t, h):
         """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
-        if self.dead:
-            self._call("fmi2DoStep", t, None)
+        self._alive("fmi2DoStep", t)
         step = self._raw[2]
         if step is None:
             return self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)

@@ -85,11 +85,6 @@ class CoupledSystem:
             if len(history) > 3:
                 del history[0]
 
-    def rewind(self, count=1):
-        """Forget the newest ``count`` communication points (rejected adaptive steps)."""
-        for history in self.history.values():
-            del history[len(history) - count:]
-
     def source_value(self, source, t_eval, pending=None, order=None):
         """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval with the
         polynomial of ``order`` (default: the system's extrapolation order)."""

@@ -86,10 +86,6 @@ class TrolleyPayload:
         return energy(self.p, self.y, self.girder, self.height, self.datum)
 
     @property
-    def payload_position(self):
-        return positions(self.p, self.y, self.girder, self.height)[2]
-
-    @property
     def momentum_x(self):
         """Trolley-plus-payload momentum along x [kg m/s]."""
         _, v_t, _, v_p = positions(self.p, self.y, self.girder, self.height)
