@@ -40,9 +40,12 @@ def _values(algorithm):
 
 
 def _direct_case(algorithm, stop):
+    from crane_frame import frame_from_parameters
+    from crane_payload import unit_from_parameters
+
     from .direct import DirectCrane
     fv, pv = _values(algorithm)
-    crane = DirectCrane(fv, pv, algorithm)
+    crane = DirectCrane(frame_from_parameters(fv), unit_from_parameters(pv), algorithm)
     wall, steps = crane.run(0.005, stop)
     return {"stepping_s": wall, "steps": steps, "frame_s": crane.frame_time, "payload_s": crane.payload_time,
             "peak_mb": _peak_mb()}
@@ -67,12 +70,12 @@ def _mesh_case(n_girder, n_leg, steps=300):
     model = FrameModel(GantryGeometry(n_girder=n_girder, n_leg=n_leg).mesh(), m_T=50.0)
     setup = time.perf_counter() - started
     state = model.initial_state(6.0, 0.0, 0.0, np.array([0.0, -1.2e4, 0.0]))
-    point = model.trolley_point(state, 6.0, 0.0)
+    stiffness, reference = np.diag([1e3, 2.5e5, 1e4]), model.trolley_point(state, 6.0, 0.0).s
     per_step = float("inf")
     for _ in range(3):                            # fastest of three blocks (a shared, noisy machine)
         started = time.perf_counter()
         for k in range(steps):
-            state, point = model.step(state, 0.005, 6.0 + 1e-3 * k, 0.2, 0.0, (10.0, -1.2e4, 5.0), point)
+            state, _ = model.step(state, 0.005, 6.0 + 1e-3 * k, 0.2, 0.0, (10.0, -1.2e4, 5.0), stiffness, reference)
         per_step = min(per_step, (time.perf_counter() - started) / steps)
     return {"elements": n_girder + 4 * n_leg, "dofs": model.n_modes, "setup_s": setup, "step_us": per_step * 1e6,
             "peak_mb": _peak_mb()}

@@ -1,6 +1,7 @@
 """What the two crane models exchange, in-process (the monolithic reference and the direct
 benchmark loop): the frame's trolley point for the payload, the payload's values for the frame,
-and the coupled initial state (the fixed point of that exchange at t0)."""
+and the coupled initial state (the fixed point of that exchange at t0). docs/model.md,
+"Interface", gives the meaning of each value."""
 import numpy as np
 
 from crane_payload import GirderPoint
@@ -13,23 +14,42 @@ def girder_of(point):
                        tuple(point.slope.tolist()))
 
 
-def trolley_values(payload):
-    """[x_T, ẋ_T, ẍ_T, F_c_x, F_c_y, F_c_z] of the payload unit (the frame's inputs)."""
-    return [payload.y[0], payload.y[4], payload.acceleration, *payload.cable_force]
+def stiffness_matrix(k):
+    """The 3×3 matrix of (K_xx, K_xy, K_xz, K_yy, K_yz, K_zz)."""
+    xx, xy, xz, yy, yz, zz = k
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+class TrolleyValues:
+    """The payload unit's values for the frame: x_T, ẋ_T, ẍ_T, load (3), stiffness (3×3),
+    reference (3), taken when constructed (outputs change only in a step)."""
+    __slots__ = ("x", "xd", "xdd", "load", "stiffness", "reference")
+
+    def __init__(self, payload):
+        self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
+        self.load = payload.load
+        self.stiffness = stiffness_matrix(payload.stiffness)
+        self.reference = np.array(payload.anchor[0])
+
+    def step(self, frame, state, h):
+        """The frame's step with these values: (state, trolley point)."""
+        return frame.step(state, h, self.x, self.xd, self.xdd, self.load, self.stiffness, self.reference)
+
+    def vector(self):
+        return np.concatenate([[self.x, self.xd, self.xdd], self.load, self.stiffness.ravel(), self.reference])
 
 
 def coupled_start(frame, payload, static=True, tolerance=1e-12, sweeps=60):
-    """Exchange at t0 until the values agree; sets the payload's girder input and datum and
-    returns the frame's (state, trolley point)."""
+    """Exchange at t0 until the values agree; starts the payload on the frame's girder point
+    and returns the frame's (state, trolley point)."""
     previous = None
     for _ in range(sweeps):
-        x, xd, xdd, *f_c = trolley_values(payload)
-        state = frame.initial_state(x, xd, xdd, tuple(f_c), static=static)
-        point = frame.trolley_point(state, x, xd)
-        payload.girder = girder_of(point)
-        now = np.concatenate([trolley_values(payload), point.a0])
+        v = TrolleyValues(payload)
+        state = frame.initial_state(v.x, v.xd, v.xdd, v.load, static=static)
+        point = frame.trolley_point(state, v.x, v.xd)
+        payload.start(girder_of(point))
+        now = np.concatenate([v.vector(), point.a0, point.s])
         if previous is not None and np.all(np.abs(now - previous) <= tolerance * (1 + np.abs(now))):
             break
         previous = now
-    payload.set_datum()
     return state, point

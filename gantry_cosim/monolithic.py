@@ -1,13 +1,13 @@
 """Monolithic references: the coupled equations solved as one system, for step-size studies.
 
 Crane: frame (Newmark-β) and trolley–payload (RK4) advanced together, the exchange iterated
-to convergence inside every step (|Δ| ≤ 1e-12 relative on every exchanged value), with the
-frame's moving-mass terms all at t + Δt (MODEL.md §2, literally) and the girder motion held
-by the payload at its step-midpoint value. At convergence this is one second-order
-monolithic scheme (no coupling delay left); run at a small step h_ref its own error is
-checked by halving h_ref (``reference_error``). A stiff implicit integrator on the assembled
-668-state system would be the alternative; its axial and torsional modes (up to ~4e4 rad/s)
-make it far slower for the same accuracy.
+to convergence inside every step (|Δ| ≤ 1e-12 relative on every exchanged value): the payload
+moves the trolley point with the girder acceleration and slope at the step's midpoint (the
+mean of the start and the converged end), the frame takes the payload's values at t + h.
+At convergence no coupling delay is left: what remains is the integrators' own error, which
+``reference_error`` checks by halving the reference step. A stiff implicit integrator on the
+assembled 668-state system would be the alternative; its axial and torsional modes (up to
+~4e4 rad/s) make it far slower for the same accuracy.
 
 Verification system: RK45 at rtol 1e-11 (``coupled_oscillators.monolithic``).
 """
@@ -16,20 +16,17 @@ import numpy as np
 from crane_frame import frame_from_parameters
 from crane_payload import GirderPoint, unit_from_parameters
 
-from .crane import coupled_start, girder_of, trolley_values
+from .crane import TrolleyValues, coupled_start, girder_of
 
 
 def _vector(point):
     return np.concatenate([point.s, point.sd, point.a0, point.slope])
 
 
-def _from_vector(v):
-    return GirderPoint(tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]))
-
-
-def _midpoint(a, b):
-    return GirderPoint(*(tuple(0.5 * (p + q) for p, q in zip(u, v)) for u, v in
-                         ((a.s, b.s), (a.sd, b.sd), (a.a0, b.a0), (a.slope, b.slope))))
+def _held(start, end):
+    """The girder point the payload holds over a step: the start's s and ṡ, the mean a⁰ and s'."""
+    return GirderPoint(tuple(start[0:3]), tuple(start[3:6]), tuple(0.5 * (start[6:9] + end[6:9])),
+                       tuple(0.5 * (start[9:12] + end[9:12])))
 
 
 class MonolithicCrane:
@@ -48,20 +45,21 @@ class MonolithicCrane:
     def step(self, t, h):
         """Advance by h [s] from t, iterating the exchange to a fixed point."""
         p = self.payload
-        y0, contacts0, f0 = list(p.y), [list(e) for e in p.contacts.events], p.f_drive
-        start_girder = p.girder
-        guess = _vector(self.point)
+        p.take_girder(girder_of(self.point))
+        saved = p.state()
+        start = _vector(self.point)
+        guess = start
         previous = residual_old = None
         omega = 1.0
         for iteration in range(1, self.max_iterations + 1):
-            p.y, p.f_drive = list(y0), f0
-            p.contacts.events = [list(e) for e in contacts0]
-            p.girder = _midpoint(start_girder, _from_vector(guess))
+            p.set_state(saved)
+            p.girder = _held(start, guess)
             p.step(t, h)
-            p.girder = _from_vector(guess)             # ẍ_T at t + h with the girder motion at t + h
-            x, xd, xdd, *f_c = trolley_values(p)
-            state, end_point = self.frame.step(self.state, h, x, xd, xdd, tuple(f_c))
-            now = np.concatenate([[x, xd, xdd], f_c, _vector(end_point)])
+            a0, slope = tuple(guess[6:9]), tuple(guess[9:12])
+            p.girder = GirderPoint(p.girder.s, p.girder.sd, a0, slope)   # ẍ_T and the load at t + h
+            values = TrolleyValues(p)
+            state, end_point = values.step(self.frame, self.state, h)
+            now = np.concatenate([values.vector(), _vector(end_point)])
             if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
                 break
             previous = now
@@ -73,7 +71,7 @@ class MonolithicCrane:
             residual_old = residual
             guess = guess + omega * residual
         self.iterations += iteration
-        p.girder = girder_of(end_point)
+        p.take_girder(girder_of(end_point))
         self.state, self.point = state, end_point
 
     def outputs(self):

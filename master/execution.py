@@ -12,7 +12,7 @@ import numpy as np
 
 from .algorithms import make_algorithm
 from .errors import CosimError, Interrupted, ScenarioError
-from .scenario import BASE_RUN
+from .scenario import BASE_RUN, INPUT_POINTS
 from .slave import FmuSlave
 from .system import CoupledSystem
 
@@ -166,7 +166,7 @@ def _initialize(system, scenario, slaves, parameters, log_warning):
 
 def _system(scenario, slaves):
     return CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), scenario.simulation.extrapolation,
-                         {n: 1.0 if f.inputs_at == "end" else 0.5 for n, f in scenario.fmus.items()})
+                         {n: INPUT_POINTS[f.inputs_at] for n, f in scenario.fmus.items()})
 
 
 def coupled_initial_inputs(scenario, run_name=BASE_RUN):

@@ -24,7 +24,7 @@ PARAMETER_SET = "scenario"
 def start_values(scenario, run=BASE_RUN):
     """{instance: {variable: value}}: the run's parameters for Jacobi (the algorithm of the
     engines these files are for) plus the coupled initial inputs."""
-    values = scenario.parameters_for(run, "jacobi")
+    values = scenario.parameters_for(run)
     for name, inputs in coupled_initial_inputs(scenario, run).items():
         values[name].update(inputs)
     return values

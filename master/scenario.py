@@ -17,6 +17,8 @@ from .expressions import parse_expression
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 BASE_RUN = "base"
+# where in a step [t, t + h] an FMU applies its held inputs, as a fraction of h
+INPUT_POINTS = {"start": 0.0, "middle": 0.5, "end": 1.0}
 
 
 @dataclass
@@ -96,13 +98,14 @@ class Simulation:
 @dataclass
 class FmuSpec:
     """One FMU instance. inputs_at: where in a step [t, t + h] the FMU applies its held inputs,
-    "middle" (held constant over the step, e.g. explicit RK) or "end" (applied at t + h, e.g.
-    an implicit Newmark-β load): extrapolated inputs are evaluated there."""
+    "middle" (held constant over the step, e.g. explicit RK), "end" (applied at t + h, e.g. an
+    implicit Newmark-β load) or "start" (taken as the state at t and moved on by the FMU
+    itself: it gets the values at t, never ones from later in the step): extrapolated inputs
+    are evaluated there."""
     name: str
     path: Path
     parameters: dict = field(default_factory=dict)
     inputs_at: str = "middle"
-    algorithm_parameters: dict = field(default_factory=dict)   # algorithm → {variable: value}
     model: object = None                 # fmpy ModelDescription, read during validation
 
 
@@ -171,12 +174,10 @@ class Scenario:
         """Run names: the base run, then every variant."""
         return [BASE_RUN] + list(self.variants)
 
-    def parameters_for(self, run, algorithm=None):
-        """{instance: {variable: value}} for one run: shared values, FMU parameters, the FMUs'
-        values for the algorithm (default: the scenario's), then the variant's."""
-        algorithm = algorithm or self.simulation.algorithm
-        values = {name: dict(spec.parameters) | spec.algorithm_parameters.get(algorithm, {})
-                  for name, spec in self.fmus.items()}
+    def parameters_for(self, run):
+        """{instance: {variable: value}} for one run: shared values, FMU parameters (which --set
+        changes), then the variant's."""
+        values = {name: dict(spec.parameters) for name, spec in self.fmus.items()}
         for shared in self.shared:
             for inst, var in shared.targets:
                 values[inst].setdefault(var, shared.value)
@@ -376,16 +377,10 @@ def _parse_fmus(problems, raw, base):
         if not isinstance(spec, dict):
             problems.append(f"fmus.{name} = {spec!r}: expected a table")
             continue
-        problems.unknown(spec, {"path", "parameters", "inputs_at", "algorithm_parameters"}, where)
-        by_algorithm = spec.get("algorithm_parameters", {})
-        if not isinstance(by_algorithm, dict) or any(k not in ALGORITHMS or not isinstance(v, dict)
-                                                     for k, v in by_algorithm.items()):
-            problems.append(f"{where}algorithm_parameters = {by_algorithm!r}: expected tables named after "
-                            f"algorithms ({', '.join(ALGORITHMS)}) of parameter values")
-            by_algorithm = {}
+        problems.unknown(spec, {"path", "parameters", "inputs_at"}, where)
         inputs_at = spec.get("inputs_at", "middle")
-        if inputs_at not in ("middle", "end"):
-            problems.append(f"{where}inputs_at = {inputs_at!r}: expected \"middle\" or \"end\"")
+        if not isinstance(inputs_at, str) or inputs_at not in INPUT_POINTS:
+            problems.append(f"{where}inputs_at = {inputs_at!r}: expected one of {', '.join(map(repr, INPUT_POINTS))}")
         if "path" not in spec or not isinstance(spec["path"], str):
             problems.append(f"{where}path: required, the FMU file relative to the scenario file")
             continue
@@ -394,8 +389,7 @@ def _parse_fmus(problems, raw, base):
         if not isinstance(params, dict):
             problems.append(f"{where}parameters = {params!r}: expected a table")
             params = {}
-        fmu = FmuSpec(name=name, path=path, parameters=dict(params), inputs_at=inputs_at,
-                      algorithm_parameters={k: dict(v) for k, v in by_algorithm.items()})
+        fmu = FmuSpec(name=name, path=path, parameters=dict(params), inputs_at=inputs_at)
         if not path.is_file():
             hint = " (build it with: gantry-cosim build-fmus)" if "build" in path.parts else ""
             problems.append(f"{where}path = {spec['path']!r}: no such file {path}{hint}")
@@ -411,10 +405,6 @@ def _parse_fmus(problems, raw, base):
         variables = {v.name: v for v in fmu.model.modelVariables}
         for key, value in fmu.parameters.items():
             _check_start_value(problems, f"fmus.{name}.parameters.{key}", variables, key, value)
-        for algorithm, values in fmu.algorithm_parameters.items():
-            for key, value in values.items():
-                _check_start_value(problems, f"fmus.{name}.algorithm_parameters.{algorithm}.{key}", variables,
-                                   key, value)
     return fmus
 
 

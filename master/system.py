@@ -4,9 +4,10 @@ history at communication points, and the input values an algorithm sets for a st
 Inputs are held by the FMUs over a step. With extrapolation order p the value set for the
 step [t, t + h] is the polynomial through the last p + 1 communication-point values of the
 source output, evaluated where the target applies it: at t + h/2 for an FMU that holds it
-constant over the step (MODEL.md §4), at t + h for one that applies it at the end of the step
-(an implicit Newmark-β load). Values a source already produced for t + h in the same step
-(Gauss–Seidel, iterations) count as the newest point.
+constant over the step, at t + h for one that applies it at the end of the step (an implicit
+Newmark-β load). Values a source already produced for t + h in the same step (Gauss–Seidel,
+iterations) count as the newest point, except for an FMU that takes its inputs as the values
+at the start of the step (input point 0): it always gets the values at t.
 """
 import numpy as np
 
@@ -28,7 +29,8 @@ def lagrange(times, values, t):
 class CoupledSystem:
     """``slaves``: name → object with get_real/set_real/refs/do_step (FmuSlave or a mock);
     ``connections``: list of Connection; ``order``: names in Gauss–Seidel order;
-    ``input_points``: name → fraction of the step where that slave applies its inputs (0.5)."""
+    ``input_points``: name → fraction of the step where that slave applies its inputs (0.5;
+    0: the values at the step's start, 1: at its end)."""
 
     def __init__(self, slaves, connections, order, extrapolation=0, input_points=None):
         self.slaves = slaves
@@ -102,7 +104,10 @@ class CoupledSystem:
         feeds = self.feeds[name]
         if not feeds:
             return
-        t_eval = t + self.input_points[name] * h
+        point = self.input_points[name]
+        t_eval = t + point * h
+        if point == 0.0:
+            pending = None
         if len(feeds) == 1:
             src, index, _, order = feeds[0]
             values = self.source_value(src, t_eval, pending, order)[index]

@@ -41,16 +41,58 @@ def test_every_real_has_a_unit_and_outputs_declare_dependencies(fmus, name):
     assert all(u.get("dependencies") is not None for u in outputs)
 
 
-def test_payload_cable_force_has_no_feedthrough_and_frame_a0_has(fmus):
-    def deps(name):
-        root = ET.fromstring(zipfile.ZipFile(fmus[name]).read("modelDescription.xml"))
-        names = [v.get("name") for v in root.find("ModelVariables")]
-        return {names[int(u.get("index")) - 1]: {names[int(i) - 1] for i in u.get("dependencies").split()}
-                for u in root.find("ModelStructure").find("Outputs")}
-    payload, frame = deps("TrolleyPayload"), deps("FlexibleFrame")
-    assert payload["F_c_y"] == set() and payload["x_T"] == set()
-    assert {"a0_u", "a0_v", "a0_w"} <= payload["xdd_T"]
-    assert {"F_c_x", "F_c_y", "F_c_z", "xdd_T"} <= frame["a0_v"]
+def declared_dependencies(path, section):
+    root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    names = [v.get("name") for v in root.find("ModelVariables")]
+    return {names[int(u.get("index")) - 1]: {names[int(i) - 1] for i in (u.get("dependencies") or "").split()}
+            for u in root.find("ModelStructure").find(section)}
+
+
+# start values at which every dependency is active (trolley moving, drive from the input)
+ACTIVE = {"FlexibleFrame": ({}, {"x_T": 5.3, "xd_T": 0.4, "xdd_T": 0.3, "load_x": 200.0, "load_y": -1.2e4,
+                                 "load_z": 300.0, "K_yy": 2.5e5, "s_ref_v": -1e-3}),
+          "TrolleyPayload": ({"profile": 0}, {"f_x": 500.0, "s_v": -2e-3, "sd_v": 1e-3, "a0_u": 0.1, "a0_v": 0.2,
+                                              "a0_w": 0.1, "slope_u": 1e-4, "slope_v": 1e-3, "slope_w": 1e-4}),
+          "MassSpringDamper": ({"k_c": 100.0, "d_c": 10.0}, {"F_ext": 5.0, "x_c": 0.1, "v_c": 0.2}),
+          "Pendulum": ({}, {"a_pivot": 0.5})}
+
+
+def observed_dependencies(slave, inputs, outputs):
+    """Which outputs change when each input is set, in the slave's current mode."""
+    found = {name: set() for name in outputs}
+    before = reals(slave, outputs)
+    for name in inputs:
+        value = reals(slave, [name])[0]
+        slave.set_real(slave.refs([name]), [value * 1.01 + 0.01], 0.0)
+        after = reals(slave, outputs)
+        for out, b, a in zip(outputs, before, after):
+            if a != b:
+                found[out].add(name)
+        before = after
+    return found
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_model_structure_declares_what_the_fmu_does(fmus, name):
+    """After initialisation no output moves when an input is set (outputs change only in
+    doStep): every Outputs entry lists no dependency. In initialisation mode the outputs
+    follow the inputs: InitialUnknowns lists every input an output follows, and at most two
+    it does not (the frame's structural zeros at this state: c_p's vertical displacement under
+    a lateral load, one foot's vertical force under the trolley's speed)."""
+    parameters, inputs = ACTIVE[name]
+    step_mode = declared_dependencies(fmus[name], "Outputs")
+    initial = declared_dependencies(fmus[name], "InitialUnknowns")
+    outputs = sorted(step_mode)
+    input_names = [v.name for v in instance(fmus[name], initialize=False).model.modelVariables
+                   if v.causality == "input"]
+    slave = instance(fmus[name], parameters=parameters, inputs=inputs, initialize=False)
+    observed = observed_dependencies(slave, input_names, outputs)
+    assert all(observed[o] <= initial[o] for o in outputs), {o: observed[o] - initial[o] for o in outputs}
+    assert sum(len(initial[o] - observed[o]) for o in outputs) <= 2
+    slave.exit_initialization(0.0)
+    step(slave, 0.0, 0.005)
+    observed = observed_dependencies(slave, input_names, outputs)
+    assert all(not deps for deps in observed.values()) and all(not deps for deps in step_mode.values())
 
 
 def drive(slave, steps, h=0.005, t0=0.0, inputs=None):
@@ -60,13 +102,13 @@ def drive(slave, steps, h=0.005, t0=0.0, inputs=None):
 
 @pytest.mark.parametrize("name, inputs, watch", [
     ("TrolleyPayload", None, ["x_T", "theta", "phi", "delta", "energy"]),
-    ("FlexibleFrame", {"x_T": 6.0, "F_c_y": -1.2e4}, ["s_v", "sd_v", "a0_v", "cp_v", "energy"]),
+    ("FlexibleFrame", {"x_T": 6.0, "load_y": -1.2e4}, ["s_v", "sd_v", "a0_v", "cp_v", "energy"]),
 ])
 def test_rollback_reproduces_the_run_bit_for_bit(fmus, name, inputs, watch):
     slave = instance(fmus[name], parameters={"profile": 2} if name == "TrolleyPayload" else None)
     slave_inputs = dict(inputs or {})
     if name == "FlexibleFrame":
-        slave.set_real(slave.refs(["F_c_y"]), [-1.5e4])           # a step load: the frame vibrates
+        slave.set_real(slave.refs(["load_y"]), [-1.5e4])           # a step load: the frame vibrates
     drive(slave, 50, inputs=slave_inputs)
     state = slave.get_state()
     drive(slave, 100, t0=0.25, inputs=slave_inputs)
@@ -94,7 +136,7 @@ def test_payload_standalone_bang_bang_on_a_rigid_girder(fmus):
 
 
 def test_frame_standalone_holds_its_static_deflection(fmus):
-    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "load_y": -1.2e4})
     v0 = reals(slave, ["cp_v"])[0]
     drive(slave, 400)
     assert v0 < 0 and reals(slave, ["cp_v"])[0] == pytest.approx(v0, rel=1e-9)
@@ -119,10 +161,10 @@ def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, paramet
 
 
 @pytest.mark.parametrize("name, inputs, message", [
-    ("FlexibleFrame", {"F_c_y": math.nan}, "input F_c_y = nan"),
+    ("FlexibleFrame", {"load_y": math.nan}, "input load_y = nan"),
     ("FlexibleFrame", {"x_T": 12.5}, "x_T = 12.5 m"),
     ("TrolleyPayload", {"a0_v": math.inf}, "input a0_v = inf"),
-    ("TrolleyPayload", {"a0_v": -40.0}, "cable slack"),
+    ("TrolleyPayload", {"sd_v": -20.0}, "cable slack"),      # the girder point drops away
 ])
 def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, message):
     slave = instance(fmus[name], inputs={"x_T": 6.0} if name == "FlexibleFrame" else None)
@@ -156,7 +198,7 @@ def test_two_instances_in_one_process_are_independent(fmus):
 
 def test_frame_fmu_reports_support_forces_and_bending_moments(fmus):
     """Static: the feet carry the cable pull plus the trolley's weight; sagging under the trolley."""
-    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "load_y": -1.2e4})
     drive(slave, 10)
     names = [f"R{k}_y" for k in range(1, 5)] + ["M_cp", "M_trolley"]
     values = dict(zip(names, reals(slave, names)))
@@ -166,11 +208,11 @@ def test_frame_fmu_reports_support_forces_and_bending_moments(fmus):
 
 
 def test_on_demand_outputs_follow_every_step(fmus):
-    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "F_c_y": -1.2e4})
+    slave = instance(fmus["FlexibleFrame"], inputs={"x_T": 6.0, "load_y": -1.2e4})
     drive(slave, 5)
     first = reals(slave, ["M_cp"])[0]
     assert reals(slave, ["M_cp"])[0] == first                  # cached until the next step
-    drive(slave, 1, t0=0.025, inputs={"F_c_y": -2.4e4})         # a new load: the girder starts to move
+    drive(slave, 1, t0=0.025, inputs={"load_y": -2.4e4})         # a new load: the girder starts to move
     drive(slave, 20, t0=0.03)
     assert reals(slave, ["M_cp"])[0] > first * 1.2
     slave.close()

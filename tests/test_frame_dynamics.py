@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from crane_frame import FrameModel, GantryGeometry, Section, assemble, beam_mesh, newmark_coefficients
+from crane_frame import FrameModel, GantryGeometry, Section, assemble, beam_mesh
 from crane_frame.beam import shape_functions
 
 SECTION = Section(A=1.51e-2, Iy=8.563e-5, Iz=2.517e-4, J=1.85e-6)
@@ -36,16 +36,17 @@ def test_moving_force_on_simply_supported_beam_matches_series_solution():
     assert np.max(np.abs(mid - exact)) < 1e-3 * np.max(np.abs(exact))
 
 
-def free_vibration(zeta, m_T, steps=1500, h=0.005):
-    model = FrameModel(GantryGeometry().mesh(), m_T=m_T, zeta=zeta)
+def free_vibration(zeta, m_T, steps=1500, h=0.005, rho_inf=1.0):
+    model = FrameModel(GantryGeometry().mesh(), m_T=m_T, zeta=zeta, rho_inf=rho_inf)
     x = 4.3
     state = model.initial_state(x, 0.0, 0.0, np.array([3e3, -2e4, 1e3]))   # pre-loaded, then released
     f = np.zeros(3)
     energies, dissipated = [], []
     for _ in range(steps):
         state, point = model.step(state, h, x, 0.0, 0.0, f)
-        # trolley kinetic energy and its weight's potential (the trolley is part of the frame here)
-        energies.append(model.energy(state) + 0.5 * m_T * point.sd @ point.sd + m_T * 9.81 * point.s[1])
+        # the trolley's vertical and lateral kinetic energy and its weight's potential (the frame
+        # carries that part of the trolley; along x the trolley unit owns it)
+        energies.append(model.energy(state) + 0.5 * m_T * point.sd[1:] @ point.sd[1:] + m_T * 9.81 * point.s[1])
         dissipated.append(state.dissipated)
     return np.array(energies), np.array(dissipated)
 
@@ -56,6 +57,29 @@ def test_undamped_newmark_conserves_energy_of_free_vibration():
         e, d = free_vibration(0.0, m_T)
         assert np.ptp(e) < 1e-10 * abs(e[0])
         assert np.all(d == 0.0)
+
+
+def test_high_frequency_dissipation_spares_the_resolved_modes():
+    """Generalized-α with ρ∞ < 1: a mode far beyond the step's resolution (ωΔt ≫ 1) dies out
+    (its amplification matrix has the triple root −ρ∞ there, so after a transient rise its
+    energy falls like n⁴ρ∞²ⁿ), while a resolved mode keeps its energy: the first mode
+    (ωΔt = 0.04) over 400 steps."""
+    model = FrameModel(GantryGeometry().mesh(), m_T=0.0, rho_inf=0.9)
+    h, w = 0.005, model.omega
+    fast = int(np.argmax(w * h > 500.0))
+    for mode, steps in ((fast, 200), (0, 400)):
+        state = model.initial_state(6.0, 0.0, 0.0, np.zeros(3), static=False)
+        state.x[0, mode] = 1e-3 / w[mode]                 # free vibration of one mode
+        state = model.integrator.start(state, model.shapes(6.0), 0.0, 0.0, model.integrator.load(np.zeros(3)))
+        e0 = model.energy(state)
+        for _ in range(steps):
+            state, _ = model.step(state, h, 6.0, 0.0, 0.0, np.zeros(3))
+        ratio = model.energy(state) / e0
+        if mode == fast:        # n⁴ρ∞²ⁿ ≈ 1e-9 · 200⁴ / 4 = 4e-1 bounds it; measured 8e-14
+            assert ratio < 200**4 * 0.9 ** (2 * steps), ratio
+            assert ratio < 1e-10, ratio
+        else:                   # measured 1 - ratio = 1.3e-6 over the 2 s
+            assert 0 <= 1 - ratio < 1e-5, ratio
 
 
 def test_damped_energy_plus_dissipation_is_constant():
@@ -79,40 +103,70 @@ def physical_shapes(mesh, mats, x):
     return out
 
 
-def test_modal_woodbury_newmark_equals_dense_physical_newmark():
-    """MODEL.md's frame equation with matrices at t+Δt, damping in the effective load (Bathe),
-    solved densely in physical coordinates, against the fast modal/Woodbury integrator."""
+@pytest.mark.parametrize("rho_inf", [1.0, 0.8])
+def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_inf):
+    """docs/model.md's frame equation (trolley mass riding in v and w, a load with a stiffness
+    about a reference displacement), damped, with the matrices of each time level, integrated
+    by the generalized-α method written densely in physical coordinates from Chung & Hulbert's
+    balance, against the fast modal/Woodbury integrator. At ρ∞ = 1 the oracle is also the
+    paper's Newmark-β in Bathe's form (Table 1's a0…a7, matrices at t+Δt, damping in the load)."""
     mesh = GantryGeometry(n_girder=8, n_leg=2).mesh()
     m_T, zeta, h = 50.0, 0.03, 0.004
-    model = FrameModel(mesh, m_T=m_T, zeta=zeta)
+    model = FrameModel(mesh, m_T=m_T, zeta=zeta, rho_inf=rho_inf)
     mats = assemble(mesh)
     M, K = mats.M.toarray(), mats.K.toarray()
     w = model.omega
     fac = 2 * zeta / (w[0] + w[1])
     C = fac * w[0] * w[1] * M + fac * K
-    a0, a1, a2, a3, a4, a5, a6, a7 = newmark_coefficients(h)
+    am, af = (2 * rho_inf - 1) / (rho_inf + 1), rho_inf / (rho_inf + 1)
+    gamma, beta = 0.5 - am + af, 0.25 * (1 - am + af) ** 2
 
     def inputs(t):
         return (6 + 4 * np.sin(0.8 * t), 3.2 * np.cos(0.8 * t), -2.56 * np.sin(0.8 * t),
                 np.array([200 * np.sin(3 * t), -1.2e4 + 500 * np.cos(5 * t), 300 * np.sin(2 * t)]))
 
-    x, xd, xdd, fc = inputs(0.0)
-    state = model.initial_state(x, xd, xdd, fc)
+    rng = np.random.default_rng(7)
+    root = rng.normal(size=(3, 3))
+    stiffness = 2e5 * (root @ root.T + np.eye(3))          # symmetric positive definite [N/m]
+
+    def reference(t):
+        return np.array([1e-4 * np.sin(t), -2e-3 + 1e-4 * np.cos(2 * t), 5e-5 * np.sin(3 * t)])
+
+    riding = np.diag([0.0, 1.0, 1.0])
+
+    def matrices(t, with_stiffness=True):
+        x, xd, xdd, load = inputs(t)
+        N, N1, N2 = physical_shapes(mesh, mats, x)
+        Kl = stiffness if with_stiffness else np.zeros((3, 3))
+        Mt = M + m_T * N @ riding @ N.T
+        Ct = C + 2 * m_T * xd * N @ riding @ N1.T
+        Kt = K + m_T * (xd**2 * N @ riding @ N2.T + xdd * N @ riding @ N1.T) + N @ Kl @ N.T
+        F = N @ (load - m_T * 9.81 * np.array([0, 1, 0]) + Kl @ reference(t))
+        return Mt, Ct, Kt, F
+
+    x, xd, xdd, load = inputs(0.0)
+    state = model.initial_state(x, xd, xdd, load)
     phi = model.phi
     q, qd, qdd = phi @ state.eta, phi @ state.eta_d, phi @ state.eta_dd
+    Mt, Ct, Kt, F = matrices(0.0, with_stiffness=False)
+    np.testing.assert_allclose(Mt @ qdd + Ct @ qd + Kt @ q, F, atol=1e-9 * np.abs(F).max())   # EOM at t0
     for k in range(1, 151):
-        x, xd, xdd, fc = inputs(k * h)
-        N, N1, N2 = physical_shapes(mesh, mats, x)
-        Mt = M + m_T * N @ N.T
-        Ct = C + 2 * m_T * xd * N @ N1.T
-        Kt = K + m_T * (xd**2 * N @ N2.T + xdd * N @ N1.T)
-        f = fc - m_T * 9.81 * np.array([0, 1, 0]) - m_T * xdd * np.array([1, 0, 0])
-        R = N @ f + Mt @ (a0 * q + a2 * qd + a3 * qdd) + Ct @ (a1 * q + a4 * qd + a5 * qdd)
-        q_new = np.linalg.solve(Kt + a0 * Mt + a1 * Ct, R)
-        qdd_new = a0 * (q_new - q) - a2 * qd - a3 * qdd
-        qd = qd + a6 * qdd + a7 * qdd_new
-        q, qdd = q_new, qdd_new
-        state, _ = model.step(state, h, x, xd, xdd, fc)
+        t = k * h
+        Mn, Cn, Kn, Fn = Mt, Ct, Kt, F
+        Mt, Ct, Kt, F = matrices(t)
+        d_pred, v_pred = q + h * qd + h * h * (0.5 - beta) * qdd, qd + h * (1 - gamma) * qdd
+        lhs = (1 - am) * Mt + (1 - af) * (gamma * h * Ct + beta * h * h * Kt)
+        rhs = ((1 - af) * (F - Ct @ v_pred - Kt @ d_pred) - am * Mn @ qdd
+               - af * (Cn @ qd + Kn @ q - Fn))
+        qdd_new = np.linalg.solve(lhs, rhs)
+        if rho_inf == 1.0:
+            a0, a1, a2, a3, a4, a5, a6, a7 = (4 / h**2, 2 / h, 4 / h, 1.0, 1.0, 0.0, h / 2, h / 2)
+            R = F + Mt @ (a0 * q + a2 * qd + a3 * qdd) + Ct @ (a1 * q + a4 * qd + a5 * qdd)
+            q_bathe = np.linalg.solve(Kt + a0 * Mt + a1 * Ct, R)
+            np.testing.assert_allclose(d_pred + beta * h * h * qdd_new, q_bathe, atol=1e-9 * np.abs(q_bathe).max())
+        q, qd, qdd = d_pred + beta * h * h * qdd_new, v_pred + gamma * h * qdd_new, qdd_new
+        x, xd, xdd, load = inputs(t)
+        state, _ = model.step(state, h, x, xd, xdd, load, stiffness, reference(t))
     np.testing.assert_allclose(phi @ state.eta, q, rtol=0, atol=1e-9 * np.abs(q).max())
     np.testing.assert_allclose(phi @ state.eta_d, qd, rtol=0, atol=1e-8 * np.abs(qd).max())
 

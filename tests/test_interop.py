@@ -64,12 +64,11 @@ def test_export_carries_parameters_units_and_initial_inputs(exported):
     params = {(c.get("name"), p.get("name")): p for c in ssd.iter(f"{{{ns['ssd']}}}Component")
               for p in c.iter(f"{{{ns['ssv']}}}Parameter")}
     assert params[("payload", "bb_distance")].find("ssv:Real", ns).get("value") == "12.0"
-    assert params[("frame", "trolley_x_lag")].find("ssv:Integer", ns).get("value") == "2"      # Jacobi
-    f_c = float(params[("frame", "F_c_y")].find("ssv:Real", ns).get("value"))
-    assert -1.3e4 < f_c < -1.1e4                        # the coupled initial cable force, not 0
+    load = float(params[("frame", "load_y")].find("ssv:Real", ns).get("value"))
+    assert -1.3e4 < load < -1.1e4                       # the coupled initial cable pull, not 0
     units = [c.find("ssc:Real", ns).get("unit") for c in ssd.iter(f"{{{ns['ssd']}}}Connector")]
     assert "m" in units and "N" in units
-    assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 18
+    assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 27
     assert (exported["osp"].parent / "TrolleyPayload.fmu").exists()
 
 
@@ -89,8 +88,8 @@ def test_payload_fmu_runs_standalone_with_its_default_experiment(fmus):
 
 def test_frame_fmu_runs_standalone_and_holds_its_static_deflection(fmus):
     from fmpy import simulate_fmu
-    r = simulate_fmu(str(fmus["FlexibleFrame"]), start_values={"F_c_y": -1.2e4})
+    r = simulate_fmu(str(fmus["FlexibleFrame"]), start_values={"load_y": -1.2e4})
     assert r["cp_v"][0] < -2e-3 and np.ptp(r["cp_v"]) < 1e-12
     damped = simulate_fmu(str(fmus["FlexibleFrame"]),
-                          start_values={"F_c_y": -1.2e4, "undeformed_start": True, "zeta": 0.05})
+                          start_values={"load_y": -1.2e4, "undeformed_start": True, "zeta": 0.05})
     assert damped["cp_v"][-1] == pytest.approx(r["cp_v"][0], rel=1e-6)

@@ -144,27 +144,40 @@ def test_crane_flexible_and_rigid_runs_with_derived_columns(fmus, tmp_path):
     assert summary["completed"]
 
 
-def test_crane_iterative_coupling_runs_with_implicit_trolley_inertia(fmus):
-    scenario = load_scenario(CRANE, stop=1.0, algorithm="iterative", extrapolation=1)
-    assert scenario.parameters_for("base")["frame"]["trolley_x_lag"] == 0
-    result = run_scenario(scenario, runs=["base"])["base"]
-    assert result.completed and result.iterations > result.steps
+def test_crane_iterative_coupling_equals_gauss_seidel(fmus):
+    """The payload takes the girder point as the state at the step's start (inputs_at =
+    "start"), so iterating only converges the frame's inputs: the result is the paper's
+    Gauss–Seidel step, with the same FMU files and parameters."""
+    iterative = load_scenario(CRANE, stop=1.0, algorithm="iterative")
+    serial = load_scenario(CRANE, stop=1.0)
+    assert iterative.parameters_for("base") == serial.parameters_for("base")
+    a = run_scenario(iterative, runs=["base"])["base"]
+    b = run_scenario(serial, runs=["base"])["base"]
+    assert a.completed and a.iterations > a.steps
+    for name in ("payload.theta", "frame.cp_v"):
+        scale = np.abs(b.data[name]).max()
+        assert np.abs(a.data[name] - b.data[name]).max() < 1e-8 * scale, name
+
+
+def test_an_explicit_setting_wins_under_every_algorithm(fmus):
+    for algorithm in ("jacobi", "gauss-seidel", "iterative"):
+        scenario = load_scenario(CRANE, algorithm=algorithm, settings={"frame.rho_inf": 0.5})
+        assert scenario.parameters_for("base")["frame"]["rho_inf"] == 0.5
 
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_crane_one_step_exchange_is_stable_at_small_steps(fmus, algorithm):
-    """The trolley inertia along the girder uses the girder motion the trolley unit held
-    (trolley_x_lag per algorithm): the 20 s, 12 m run completes at 5 and 1.25 ms."""
+    """The 20 s, 12 m run completes at 5 and 1.25 ms with the same FMU parameters."""
     for h in (0.005, 0.00125):
         result = run_scenario(load_scenario(CRANE, step=h, algorithm=algorithm), runs=["base"])["base"]
         assert result.completed, (h, result.error)
 
 
 def test_crane_jacobi_with_linear_extrapolation_is_stable(fmus):
-    """The crane holds the girder motion and ẍ_T (connection extrapolation = 0) and
-    extrapolates the rest: p = 1 stays stable where extrapolating everything diverged."""
-    scenario = load_scenario(CRANE, step=0.00125, algorithm="jacobi", extrapolation=1)
+    """The payload's values for the frame are extrapolated; the girder point it takes as its
+    start state is never (connection extrapolation = 0)."""
+    scenario = load_scenario(CRANE, algorithm="jacobi", extrapolation=1)
     orders = {c.target[1]: c.extrapolation for c in scenario.connections}
-    assert orders["a0_v"] == 0 and orders["xdd_T"] == 0 and orders["F_c_y"] is None
+    assert orders["a0_v"] == 0 and orders["s_v"] == 0 and orders["load_y"] is None and orders["xdd_T"] is None
     result = run_scenario(scenario, runs=["base"])["base"]
     assert result.completed, result.error

@@ -26,8 +26,7 @@ def test_equations_match_symbolic_lagrangian_with_moving_girder():
 def run(params, steps, h, f_input=0.0, girder=None):
     unit = TrolleyPayload(params)
     if girder is not None:
-        unit.girder = girder
-        unit.set_datum()
+        unit.start(girder)
     unit.f_input = f_input
     history = np.empty((steps + 1, 10))
     history[0] = unit.y

@@ -1,6 +1,6 @@
 """FlexibleFrame: the gantry framework (3D beam FE, Newmark-β) as an FMI 2.0 CS slave.
 
-Equations and conventions: fmus/frame/README.md and ../shared/docs/MODEL.md §2, §4.
+Equations, conventions and the interface: fmus/frame/README.md and docs/model.md.
 """
 import math
 
@@ -9,14 +9,19 @@ from crane_frame import frame_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 
-_INPUT_NAMES = ("x_T", "xd_T", "xdd_T", "F_c_x", "F_c_y", "F_c_z")
+_STIFFNESS = ("K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
+_REFERENCE = ("s_ref_u", "s_ref_v", "s_ref_w")
+# what the initial (static) state follows in initialisation mode: positions the trolley's
+# place and load; velocities also its speed; accelerations and support forces its acceleration
+_AT_REST = ("x_T", "load_x", "load_y", "load_z")
+_MOVING = _AT_REST + ("xd_T",)
+_ACCELERATING = _MOVING + ("xdd_T",)
 _VECTOR_OUTPUTS = [f"{prefix}_{c}" for prefix in ("s", "sd", "a0", "slope", "cp") for c in "uvw"]
 _FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
 
 
-def _vector(prefix, unit, description):
-    return tuple(Var(f"{prefix}_{c}", unit, description=f"{description} ({c})", depends=_INPUT_NAMES)
-                 for c in "uvw")
+def _vector(prefix, unit, description, depends=_AT_REST):
+    return tuple(Var(f"{prefix}_{c}", unit, description=f"{description} ({c})", depends=depends) for c in "uvw")
 
 
 class FlexibleFrame(ModelSlave):
@@ -45,36 +50,36 @@ class FlexibleFrame(ModelSlave):
         Var("leg_J", "m4", 1.539e-5, "leg torsion constant"),
         Var("clamped_feet", start=False, description="feet clamped (else pinned)", kind=bool),
         Var("zeta", "1", 0.0, "Rayleigh damping ratio at the first two natural frequencies"),
+        Var("rho_inf", "1", 0.9, "integrator's spectral radius at infinite frequency (generalized-alpha): 1 is the "
+            "paper's Newmark-beta (beta = 1/4, gamma = 1/2); below 1 damps modes the step does not resolve"),
         Var("m_T", "kg", 50.0, "trolley mass riding on the girder"),
         Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
         Var("undeformed_start", start=False,
             description="start undeformed (else in static equilibrium under the initial inputs)", kind=bool),
-        Var("trolley_x_lag", start=1, kind=int,
-            description="trolley inertia along the girder: 0 all in the t+dt matrices (iterated coupling); "
-                        "1 with the girder motion reported at the start of the step (trolley unit steps first: "
-                        "Gauss-Seidel); 2 with the one reported a step earlier (Jacobi)"),
     )
     INPUTS = (
         Var("x_T", "m", 6.0, "trolley position along the girder"),
         Var("xd_T", "m/s", 0.0, "trolley speed"),
         Var("xdd_T", "m/s2", 0.0, "trolley acceleration"),
-        Var("F_c_x", "N", 0.0, "force of the cable on the trolley (x)"),
-        Var("F_c_y", "N", 0.0, "force of the cable on the trolley (y)"),
-        Var("F_c_z", "N", 0.0, "force of the cable on the trolley (z)"),
-    )
+    ) + tuple(Var(f"load_{c}", "N", 0.0, f"load of the trolley unit on the girder point ({c}), apart from the "
+                  "trolley's weight and vertical and lateral inertia (the frame adds them)") for c in "xyz") + tuple(
+        Var(name, "N/m", 0.0, f"stiffness {name[2:]} of the load against the girder displacement: the load changes "
+            "by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
+        Var(name, "m", 0.0, f"girder displacement at which the load holds ({name[-1]})") for name in _REFERENCE)
     OUTPUTS = (_vector("s", "m", "girder displacement under the trolley")
-               + _vector("sd", "m/s", "velocity of the girder point under the trolley")
-               + _vector("a0", "m/s2", "girder acceleration under the trolley without the x_T-acceleration term")
+               + _vector("sd", "m/s", "velocity of the girder point under the trolley", _MOVING)
+               + _vector("a0", "m/s2", "girder acceleration under the trolley without the x_T-acceleration term",
+                         _ACCELERATING)
                + _vector("slope", "1", "derivative of the girder displacement along x_T")
                + _vector("cp", "m", "displacement of the girder midpoint c_p")
-               + (Var("energy", "J", description="frame strain + kinetic energy", depends=_INPUT_NAMES),
-                  Var("dissipated", "J", description="energy dissipated by damping", depends=_INPUT_NAMES),
+               + (Var("energy", "J", description="frame strain + kinetic energy", depends=_AT_REST),
+                  Var("dissipated", "J", description="energy dissipated by damping", depends=()),
                   Var("M_cp", "N.m", description="girder bending moment at the midpoint c_p (sagging > 0)",
-                      depends=_INPUT_NAMES),
+                      depends=_AT_REST),
                   Var("M_trolley", "N.m", description="girder bending moment under the trolley (sagging > 0)",
-                      depends=_INPUT_NAMES))
+                      depends=_AT_REST))
                + tuple(Var(name, "N", description=f"force of support {name[1]} on its foot ({name[-1]}); feet 1, 2 "
-                           f"at x = 0, z = -base/2, +base/2; 3, 4 at x = L_b", depends=_INPUT_NAMES)
+                           f"at x = 0, z = -base/2, +base/2; 3, 4 at x = L_b", depends=_ACCELERATING)
                        for name in _FOOT_OUTPUTS))
 
     ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
@@ -89,30 +94,29 @@ class FlexibleFrame(ModelSlave):
         if not -0.1 <= x <= self.model.span + 0.1:
             raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
                                f"[0, {self.model.span:g}] by more than 0.1 m")
-        return x, v["xd_T"], v["xdd_T"], (v["F_c_x"], v["F_c_y"], v["F_c_z"])
+        return x, v["xd_T"], v["xdd_T"], (v["load_x"], v["load_y"], v["load_z"])
+
+    def _stiffness(self):
+        xx, xy, xz, yy, yz, zz = (self.values[n] for n in _STIFFNESS)
+        return (np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]),
+                np.array([self.values[n] for n in _REFERENCE]))
 
     def initialize(self):
-        if self.values["trolley_x_lag"] not in (0, 1, 2):
-            raise ValueError(f"trolley_x_lag = {self.values['trolley_x_lag']!r} must be 0, 1 or 2")
         try:
-            x, xd, xdd, f_c = self._inputs(0.0)
+            x, xd, xdd, load = self._inputs(0.0)
         except StepRejected as error:
             raise ValueError(str(error)) from None
-        self.state = self.model.initial_state(x, xd, xdd, f_c, static=not self.values["undeformed_start"])
+        self.state = self.model.initial_state(x, xd, xdd, load, static=not self.values["undeformed_start"])
         self.point = self.model.trolley_point(self.state, x, xd)
-        self.points = [self.point, self.point]        # reported at the last two communication points
         self.energy = self.model.energy(self.state)
 
     def advance(self, t, h):
-        x, xd, xdd, f_c = self._inputs(t)
-        lag = self.values["trolley_x_lag"]
-        previous = None if lag == 0 else self.points[-lag]
-        state, point = self.model.step(self.state, h, x, xd, xdd, f_c, previous)
+        x, xd, xdd, load = self._inputs(t)
+        state, point = self.model.step(self.state, h, x, xd, xdd, load, *self._stiffness())
         energy = self.model.energy(state)
         if not math.isfinite(energy):                 # any non-finite η or η̇ makes it so
             raise StepRejected(f"frame state not finite at t = {t + h:.9g} s (energy = {energy!r})")
         self.state, self.point, self.energy = state, point, energy
-        self.points = [self.points[-1], point]
 
     def outputs(self):
         p = self.point
@@ -128,9 +132,8 @@ class FlexibleFrame(ModelSlave):
         return out
 
     def model_state(self):
-        return self.state.copy(), self.point, list(self.points), self.energy
+        return self.state.copy(), self.point, self.energy
 
     def restore_model_state(self, state):
-        self.state, self.point, points, self.energy = state
+        self.state, self.point, self.energy = state
         self.state = self.state.copy()
-        self.points = list(points)

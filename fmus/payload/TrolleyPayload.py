@@ -1,10 +1,11 @@
 """TrolleyPayload: trolley, elastic hoist cable and 3D payload (RK4) as an FMI 2.0 CS slave.
 
-Equations and conventions: fmus/payload/README.md and ../shared/docs/MODEL.md §3, §4.
+Equations, conventions and the interface: fmus/payload/README.md and docs/model.md.
 """
 from dataclasses import fields
 
-from crane_payload import GirderPoint, PayloadParameters, StepFailure, energy, positions, unit_from_parameters
+from crane_payload import (GirderPoint, PayloadParameters, StepFailure, cable_stiffness, energy, girder_load, positions,
+                           unit_from_parameters)
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -40,6 +41,10 @@ def _state_output(name, unit, description):
     return Var(name, unit, description=description, depends=())
 
 
+_STIFFNESS = ("K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
+_LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")   # through xdd_T and a0_x
+
+
 class TrolleyPayload(ModelSlave):
     """Trolley on the girder, elastic cable and payload swinging in two angles."""
 
@@ -56,6 +61,15 @@ class TrolleyPayload(ModelSlave):
         _state_output("x_T", "m", "trolley position along the girder"),
         _state_output("xd_T", "m/s", "trolley speed"),
         Var("xdd_T", "m/s2", description="trolley acceleration", depends=("f_x",) + _GIRDER[6:]),
+    ) + tuple(Var(f"load_{c}", "N", depends=_LOAD_DEPENDS if c == "x" else (),
+                  description=f"load of this unit on the girder point ({c}): the cable's pull, and along x the "
+                  "trolley's inertia (so the drive and buffer reactions), without the trolley's weight and "
+                  "vertical and lateral inertia, which ride with the girder") for c in "xyz") + tuple(
+        _state_output(name, "N/m", f"stiffness {name[2:]} of the load against the girder displacement at an "
+                      "unmoved payload: the load changes by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
+        Var(f"s_ref_{c}", "m", depends=(f"s_{c}",),
+            description=f"girder displacement under the trolley that the state and the load refer to ({c})")
+        for c in "uvw") + (
         _state_output("F_c_x", "N", "force of the cable on the trolley (x)"),
         _state_output("F_c_y", "N", "force of the cable on the trolley (y)"),
         _state_output("F_c_z", "N", "force of the cable on the trolley (z)"),
@@ -68,11 +82,11 @@ class TrolleyPayload(ModelSlave):
         _state_output("tension", "N", "cable tension k delta"),
         Var("f_drive", "N", description="drive force applied over the last step", depends=("f_x",)),
         _state_output("buffer_force", "N", "end-buffer force on the trolley"),
-        Var("p_x", "m", description="payload position (x)", depends=_GIRDER[0:3]),
-        Var("p_y", "m", description="payload position (y)", depends=_GIRDER[0:3]),
-        Var("p_z", "m", description="payload position (z)", depends=_GIRDER[0:3]),
+        Var("p_x", "m", description="payload position (x)", depends=("s_u",)),
+        Var("p_y", "m", description="payload position (y)", depends=("s_v",)),
+        Var("p_z", "m", description="payload position (z)", depends=("s_w",)),
         Var("energy", "J", description="trolley + payload + cable energy, heights from the initial configuration",
-            depends=_GIRDER[0:6]),
+            depends=_GIRDER[3:6]),
         _state_output("drive_work", "J", "work of the drive force"),
         _state_output("buffer_work", "J", "work of the end-buffer forces"),
     )
@@ -88,13 +102,14 @@ class TrolleyPayload(ModelSlave):
 
     def initialize(self):
         m = self.model
-        m.girder, m.f_input = self._girder(), self.values["f_x"]
+        m.f_input = self.values["f_x"]
         m.f_drive = m.initial_force(0.0)
-        m.set_datum()
+        m.start(self._girder())
 
     def advance(self, t, h):
         m = self.model
-        m.girder, m.f_input = self._girder(), self.values["f_x"]
+        m.take_girder(self._girder())
+        m.f_input = self.values["f_x"]
         try:
             m.step(t, h)
         except StepFailure as error:
@@ -114,22 +129,24 @@ class TrolleyPayload(ModelSlave):
         m = self.model
         y = m.y
         f_c = m.cable_force
-        kinematics = positions(m.p, y, m.girder, m.height)
+        point = m.point
+        kinematics = positions(m.p, y, point, m.height)
         r_p = kinematics[2]
-        return {"x_T": y[0], "xd_T": y[4], "xdd_T": m.acceleration, "F_c_x": f_c[0], "F_c_y": f_c[1],
+        xdd = m.acceleration
+        load = girder_load(m.p, y, xdd, point)
+        out = {"x_T": y[0], "xd_T": y[4], "xdd_T": xdd, "load_x": load[0], "load_y": load[1], "load_z": load[2],
+               "s_ref_u": point.s[0], "s_ref_v": point.s[1], "s_ref_w": point.s[2], "F_c_x": f_c[0], "F_c_y": f_c[1],
                 "F_c_z": f_c[2], "theta": y[1], "phi": y[2], "delta": y[3], "theta_d": y[5], "phi_d": y[6],
                 "delta_d": y[7], "tension": m.tension, "f_drive": m.f_drive, "buffer_force": m.buffer_force,
                 "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2],
-                "energy": energy(m.p, y, m.girder, m.height, m.datum, kinematics), "drive_work": y[8],
+                "energy": energy(m.p, y, point, m.height, m.datum, kinematics), "drive_work": y[8],
                 "buffer_work": y[9]}
+        out.update(zip(_STIFFNESS, cable_stiffness(m.p, y)))
+        return out
 
     def model_state(self):
-        m = self.model
-        return (list(m.y), m.girder, m.f_input, m.f_drive, [list(e) for e in m.contacts.events], m.datum,
-                self.reported)
+        return self.model.state(), self.reported
 
     def restore_model_state(self, state):
-        m = self.model
-        y, m.girder, m.f_input, m.f_drive, events, m.datum, self.reported = state
-        m.y = list(y)
-        m.contacts.events = [list(e) for e in events]
+        model, self.reported = state
+        self.model.set_state(model)

@@ -28,11 +28,11 @@ class MassSpringDamper(ModelSlave):
     INPUTS = (Var("F_ext", "N", 0.0, "external horizontal force on the cart"),
               Var("x_c", "m", 0.0, "position of the body the coupling spring ties the cart to"),
               Var("v_c", "m/s", 0.0, "velocity of that body"))
-    OUTPUTS = (Var("x", "m", description="cart position", depends=_INPUTS),
-               Var("v", "m/s", description="cart velocity", depends=_INPUTS),
+    OUTPUTS = (Var("x", "m", description="cart position", depends=()),
+               Var("v", "m/s", description="cart velocity", depends=()),
                Var("a", "m/s2", description="cart acceleration", depends=_INPUTS),
-               Var("energy", "J", description="kinetic + own spring energy", depends=_INPUTS),
-               Var("dissipated", "J", description="energy dissipated by the damper", depends=_INPUTS))
+               Var("energy", "J", description="kinetic + own spring energy", depends=()),
+               Var("dissipated", "J", description="energy dissipated by the damper", depends=()))
 
     def build(self):
         params = OscillatorParameters(**{f.name: self.values[f.name] for f in fields(OscillatorParameters)})

@@ -32,7 +32,8 @@ UNITS = {
 @dataclass(frozen=True)
 class Var:
     """An FMU variable. kind: float, int or bool; depends: names of the inputs an output
-    depends on directly (None for a parameter or input)."""
+    depends on in initialisation mode (None for a parameter or input). After initialisation
+    outputs change only in doStep, so no output depends directly on an input there."""
     name: str
     unit: str = "1"
     start: object = 0.0
@@ -250,7 +251,7 @@ class ModelSlave(Fmi2Slave):
         outputs = SubElement(structure, "Outputs")
         initial = SubElement(structure, "InitialUnknowns")
         for var in self.OUTPUTS:
-            deps = " ".join(str(index[d]) for d in var.depends)
-            SubElement(outputs, "Unknown", index=str(index[var.name]), dependencies=deps)
-            SubElement(initial, "Unknown", index=str(index[var.name]))
+            SubElement(outputs, "Unknown", index=str(index[var.name]), dependencies="")
+            SubElement(initial, "Unknown", index=str(index[var.name]),
+                       dependencies=" ".join(str(index[d]) for d in var.depends))
         return root

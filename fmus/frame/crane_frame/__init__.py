@@ -2,7 +2,7 @@
 from .assembly import assemble, modes, rayleigh
 from .mesh import GantryGeometry, Mesh, Section, beam_mesh
 from .model import FrameModel, TrolleyPoint, frame_from_parameters
-from .newmark import ModalState, MovingMassNewmark, newmark_coefficients
+from .newmark import ModalState, MovingMassIntegrator, generalized_alpha
 
-__all__ = ["FrameModel", "frame_from_parameters", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassNewmark", "Section",
-           "TrolleyPoint", "newmark_coefficients"]
+__all__ = ["FrameModel", "frame_from_parameters", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassIntegrator", "Section",
+           "TrolleyPoint", "generalized_alpha"]

@@ -1,6 +1,6 @@
 """The flexible crane framework: mesh → matrices → modes → trolley point → Newmark-β.
 
-Trolley-point kinematics (MODEL.md §2), with s = Nᵀq the girder displacement at x_T:
+Trolley-point kinematics (docs/model.md, "Frame"), with s = Nᵀq the girder displacement at x_T:
     ṡ = Nᵀq̇ + ẋ_T N'ᵀq,   a⁰ = Nᵀq̈ + 2ẋ_T N'ᵀq̇ + ẋ_T² N''ᵀq,   s' = N'ᵀq.
 """
 from dataclasses import dataclass
@@ -9,7 +9,7 @@ import numpy as np
 
 from .assembly import assemble, modes, rayleigh
 from .beam import shape_functions
-from .newmark import GRAVITY, ModalState, MovingMassNewmark
+from .newmark import GRAVITY, ModalState, MovingMassIntegrator
 
 
 @dataclass
@@ -27,10 +27,11 @@ class FrameModel:
     """Flexible frame of a mesh with a trolley of mass m_T riding on its girder.
 
     mesh: a ``Mesh`` whose girder runs along +x from x = 0 (e.g. ``GantryGeometry().mesh()``);
-    zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0.
+    zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0; rho_inf: the
+    integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py).
     """
 
-    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY):
+    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=0.9):
         if not m_T >= 0 or not np.isfinite(m_T):
             raise ValueError(f"m_T = {m_T!r} must be ≥ 0")
         if not 0 <= zeta < 1:
@@ -44,7 +45,7 @@ class FrameModel:
         self.matrices = assemble(self.mesh)
         self.omega, self.phi = modes(self.matrices)
         a, b = rayleigh(zeta, self.omega[0], self.omega[1])
-        self.integrator = MovingMassNewmark(self.omega, a + b * self.omega**2, m_T, g)
+        self.integrator = MovingMassIntegrator(self.omega, a + b * self.omega**2, m_T, g, rho_inf)
         index = self.matrices.reduced_index(self.mesh.n_dof)
         girder = self.mesh.girder_elements
         self._girder_x0 = self.mesh.nodes[self.mesh.elements[girder, 0], 0]
@@ -87,36 +88,33 @@ class FrameModel:
         """(3, n) rows mapping η to the girder displacement (u, v, w) at x."""
         return self.shapes(x)[0:3]
 
-    def initial_state(self, x, xd, xdd, f_c, static=True):
-        """Static equilibrium under the trolley load (default) or undeformed; q̇ = 0, q̈ from EOM."""
+    def initial_state(self, x, xd, xdd, load, static=True):
+        """Static equilibrium under the trolley's load (default) or undeformed; q̇ = 0, q̈ from EOM.
+        ``load``: the trolley unit's load on the girder point (global 3-vector [N], see ``step``)."""
         state = ModalState.zeros(self.n_modes)
         if self.rigid:
             return state
         shapes = self.shapes(x)
-        f = self.integrator.load(f_c, xdd)
+        f = self.integrator.load(load)
         if static:
             state.x[0] = self.integrator.static(shapes, f)
-        state.x[2] = self.integrator.acceleration(state, shapes, xd, xdd, f)
-        return state
+        return self.integrator.start(state, shapes, xd, xdd, f)
 
-    def step(self, state, h, x, xd, xdd, f_c, previous=None):
-        """Advance by h [s] with the trolley inputs held at their t + h values.
+    def step(self, state, h, x, xd, xdd, load, stiffness=None, reference=None):
+        """Advance by h [s] with the trolley at x [m], speed xd, acceleration xdd along the girder.
 
-        ``previous``: the trolley point the trolley unit held over the step in which it
-        computed the ẍ_T now received (with the trolley unit stepping first, the point this
-        frame reported at the start of the step; with Jacobi, the one before). When given,
-        the trolley's inertia along the girder is evaluated with it (MODEL.md §2 equation,
-        lagged in that one term), so the girder feels m_T(ẍ_T + a⁰_x) − F_c,x = f_x + F_b
-        exactly as the trolley computed it. Under a one-step exchange any other choice leaves
-        a force −m_T Δa⁰_x on the girder that drives its stiff modes unstable as Δt shrinks
-        (added-mass effect). None: every term implicit (for iterated coupling).
+        ``load``: what the trolley unit puts on the girder point, global (x, y, z) [N], apart
+        from the trolley's weight and its vertical and lateral inertia, which the frame adds.
+        ``stiffness`` (3×3 [N/m]) and ``reference`` (3 [m]): the load holds at the girder
+        displacement ``reference`` and changes by −stiffness·(s − reference) with the girder
+        displacement s at t + h (an elastic cable to a payload the step does not move).
         Returns the new state and the trolley point at x.
         """
         if self.rigid:
             return state, self.trolley_point(state, x, xd)
         shapes = self.shapes(x)
-        lagged = None if previous is None else (float(previous.a0[0]), float(previous.slope[0]))
-        state = self.integrator.step(state, h, shapes, xd, xdd, self.integrator.load(f_c, xdd), lagged)
+        f = self.integrator.load(load)
+        state = self.integrator.step(state, h, shapes, xd, xdd, f, stiffness, reference)
         return state, self._point(state, shapes, xd)
 
     def trolley_point(self, state, x, xd):
@@ -208,4 +206,4 @@ def frame_from_parameters(v):
         girder=Section(A=v["girder_A"], Iy=v["girder_Iy"], Iz=v["girder_Iz"], J=v["girder_J"], **material),
         leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
         clamped_feet=v["clamped_feet"])
-    return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"])
+    return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"], rho_inf=v["rho_inf"])

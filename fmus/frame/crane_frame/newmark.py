@@ -1,39 +1,51 @@
-"""Newmark-β for a modal structure carrying a moving trolley mass (MODEL.md §2).
+"""Time integration of a modal structure carrying a moving trolley (docs/model.md, "Frame").
 
 In the full M-orthonormal modal basis q = Φη (Φᵀ M Φ = I, Φᵀ K Φ = Ω², Φᵀ C Φ = diag(c))
-Newmark-β is the same recurrence as in physical coordinates, exactly, but the effective
-stiffness is diagonal. The trolley adds, with Ñ = Φᵀ N (n×3) and primes d/dx_T,
+the recurrence is the same as in physical coordinates, exactly, but the effective stiffness
+is diagonal. The trolley rides the girder vertically and laterally, so its mass m_T moves with
+the girder point in v and w (rows Ñ_vw of Ñ = Φᵀ N, primes d/dx_T):
 
-    (I + m_T Ñ Ñᵀ) η̈ + (diag(c) + 2 m_T ẋ Ñ Ñ'ᵀ) η̇ + (Ω² + m_T ẋ² Ñ Ñ''ᵀ + m_T ẍ Ñ Ñ'ᵀ) η = Ñ f,
-    f = F_c − m_T g ŷ − m_T ẍ x̂,
+    (I + m_T Ñ_vw Ñ_vwᵀ) η̈ + (diag(c) + 2 m_T ẋ Ñ_vw Ñ'_vwᵀ) η̇
+        + (Ω² + m_T ẋ² Ñ_vw Ñ''_vwᵀ + m_T ẍ Ñ_vw Ñ'_vwᵀ) η = Ñ f,
+    f = L − m_T g ŷ − K_L (Ñᵀη − s_L).
 
-a rank-3 change of the effective stiffness solved with the Woodbury identity, so nothing is
-refactored. Matrices are taken at t + Δt and damping enters the effective load (Bathe):
-R̂ = R + M(a0 q + a2 q̇ + a3 q̈) + C(a1 q + a4 q̇ + a5 q̈).
+L is the load the trolley unit puts on the girder point (its along-girder inertia, drive and
+buffer reactions included: the frame carries no trolley mass along x), K_L the stiffness of
+that load against the girder displacement and s_L the displacement L was evaluated at.
+
+The integrator is the generalized-α method (Chung & Hulbert 1993): the equation of motion is
+balanced as (1 − α_m)[M η̈]ₙ₊₁ + α_m[M η̈]ₙ + (1 − α_f)[C η̇ + K η − F]ₙ₊₁ + α_f[…]ₙ = 0 with
+Newmark's update (β, γ), all four from the spectral radius ρ∞ at infinite frequency. ρ∞ = 1
+gives α_m = α_f = ½, β = ¼, γ = ½: the paper's trapezoidal Newmark-β, the equation of motion
+enforced at t + Δt with the matrices there. ρ∞ < 1 damps the modes the step does not resolve
+(ωΔt ≫ 1) and leaves the resolved ones second-order accurate. The mass, moving-mass and K_L
+terms are a rank-3 change of the effective matrix, solved with the Woodbury identity, so
+nothing is refactored.
 """
 import numpy as np
 
 GRAVITY = 9.81
 _I3 = np.eye(3)
-_EYE = {2: np.eye(2), 3: _I3}
-_ALL = (slice(0, 3), slice(3, 6), slice(6, 9))   # rows of N, N', N'' in the (9, n) shapes
-_VW = (slice(1, 3), slice(4, 6), slice(7, 9))    # the same, vertical and lateral only
+_RIDING = np.array([0.0, 1.0, 1.0])              # the trolley's mass moves with the girder in v, w
 
 
-def newmark_coefficients(h, beta=0.25, gamma=0.5):
-    """a0…a7 of the paper's Table 1 (Bathe's notation) for step h [s]."""
-    a0 = 1.0 / (beta * h * h)
-    return (a0, gamma / (beta * h), 1.0 / (beta * h), 1.0 / (2.0 * beta) - 1.0,
-            gamma / beta - 1.0, h / 2.0 * (gamma / beta - 2.0), h * (1.0 - gamma), gamma * h)
+def generalized_alpha(rho_inf):
+    """(α_m, α_f, β, γ) of the generalized-α method for spectral radius ρ∞ ∈ [0, 1]."""
+    alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+    alpha_f = rho_inf / (rho_inf + 1.0)
+    gamma = 0.5 - alpha_m + alpha_f
+    return alpha_m, alpha_f, 0.25 * (1.0 - alpha_m + alpha_f) ** 2, gamma
 
 
 class ModalState:
-    """Modal displacement, velocity and acceleration as rows of one (3, n) array, plus the
+    """Modal displacement, velocity and acceleration as rows of one (3, n) array; the
+    generalized-α balance α_m[M η̈] + α_f[C η̇ + K η − F] carried to the next step (n); the
     energy dissipated by damping so far [J]."""
-    __slots__ = ("x", "dissipated")
+    __slots__ = ("x", "balance", "dissipated")
 
-    def __init__(self, x, dissipated=0.0):
+    def __init__(self, x, balance=None, dissipated=0.0):
         self.x = np.asarray(x, float)
+        self.balance = np.zeros(self.x.shape[1]) if balance is None else np.asarray(balance, float)
         self.dissipated = float(dissipated)
 
     @classmethod
@@ -53,17 +65,7 @@ class ModalState:
         return self.x[2]
 
     def copy(self):
-        return ModalState(self.x.copy(), self.dissipated)
-
-
-def solve_small(a, r):
-    """Solve a 2×2 or 3×3 system a x = r on floats (closed form, a well conditioned)."""
-    if len(r) == 3:
-        return solve3(a, r)
-    (a00, a01), (a10, a11) = a.tolist()
-    r0, r1 = r.tolist()
-    det = a00 * a11 - a01 * a10
-    return np.array([(r0 * a11 - r1 * a01) / det, (a00 * r1 - a10 * r0) / det])
+        return ModalState(self.x.copy(), self.balance.copy(), self.dissipated)
 
 
 def solve3(a, r):
@@ -78,84 +80,84 @@ def solve3(a, r):
     return np.array([x0, x1, x2])
 
 
-class MovingMassNewmark:
-    """Newmark-β (β = 1/4, γ = 1/2) on modal coordinates with a moving trolley mass.
+class MovingMassIntegrator:
+    """Generalized-α (ρ∞; 1: Newmark-β with β = 1/4, γ = 1/2) on modal coordinates with a
+    moving trolley mass.
 
     omega: natural frequencies [rad/s]; damping: modal damping diag(c) [1/s]; m_T [kg].
     Point shapes ``shapes`` are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
     """
 
-    def __init__(self, omega, damping, m_T, g=GRAVITY):
+    def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=1.0):
+        if not 0.0 <= rho_inf <= 1.0:
+            raise ValueError(f"rho_inf = {rho_inf!r} must be in [0, 1]")
         self.omega2 = np.asarray(omega, float) ** 2
         self.c = np.asarray(damping, float)
         self.damped = bool(self.c.any())
         self.m_T = float(m_T)
         self.g = float(g)
-        self._cache = {}
+        self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho_inf)
 
-    def load(self, f_c, xdd):
-        """The trolley's load vector f [N] (global axes)."""
-        m = self.m_T
-        return np.array([f_c[0] - m * xdd, f_c[1] - m * self.g, f_c[2]], float)
+    def load(self, load):
+        """The total load f = L − m_T g ŷ at the trolley point [N] (global axes)."""
+        return np.array([load[0], load[1] - self.m_T * self.g, load[2]], float)
 
     def static(self, shapes, f):
-        """Static equilibrium η with K q = N f (pure stiffness, MODEL.md §2)."""
+        """Static equilibrium η with K q = N f (pure stiffness)."""
         return f @ shapes[0:3] / self.omega2
 
-    def acceleration(self, state, shapes, xd, xdd, f):
-        """η̈ from the equation of motion at the given state (Woodbury on I + m_T ÑÑᵀ)."""
+    def _mass(self, shapes, a):
+        """[M η̈] with the riding trolley: η̈ + Ñ_vwᵀ m_T Ñ_vw η̈."""
+        N = shapes[0:3]
+        return a + (self.m_T * _RIDING * (N @ a)) @ N
+
+    def start(self, state, shapes, xd, xdd, f):
+        """Complete ``state`` (η, η̇ set) with η̈ from the equation of motion and its balance."""
         N, N1, N2 = shapes[0:3], shapes[3:6], shapes[6:9]
-        m = self.m_T
+        m = self.m_T * _RIDING
         inertia = m * (2 * xd * (N1 @ state.eta_d) + xd * xd * (N2 @ state.eta) + xdd * (N1 @ state.eta))
         r = (f - inertia) @ N - self.c * state.eta_d - self.omega2 * state.eta
-        return r - solve3(_I3 + m * (N @ N.T), m * (N @ r)) @ N
+        state.x[2] = r - solve3(_I3 + m[:, None] * (N @ N.T), m * (N @ r)) @ N
+        state.balance = (self.alpha_m - self.alpha_f) * self._mass(shapes, state.eta_dd)   # [C η̇ + K η − F] = −[M η̈]
+        return state
 
-    def _coefficients(self, h):
-        """Per-step constants for step h: (a, 1/diag(K̂0), [u1; u2] = A X, X_new = B [X; η_new])."""
-        entry = self._cache.get(h)
-        if entry is None:
-            if len(self._cache) > 32:
-                self._cache.clear()
-            a = newmark_coefficients(h)
-            a0, a1, a2, a3, a4, a5, a6, a7 = a
-            d_inv = 1.0 / (self.omega2 + a0 + a1 * self.c)
-            u = np.array([[a0, a2, a3], [a1, a4, a5]])
-            update = np.array([[0.0, 0.0, 0.0, 1.0],
-                               [-a7 * a0, 1.0 - a7 * a2, a6 - a7 * a3, a7 * a0],
-                               [-a0, -a2, -a3, a0]])
-            entry = (a, d_inv, u, update)
-            self._cache[h] = entry
-        return entry
-
-    def step(self, state, h, shapes, xd, xdd, f, lagged_x=None):
+    def step(self, state, h, shapes, xd, xdd, f, stiffness=None, reference=None):
         """Advance ``state`` by h [s]; shapes, xd [m/s], xdd [m/s²], f [N] taken at t + h.
 
-        lagged_x = (a⁰_x, s'_u) of the previous step moves the trolley's inertia along the
-        girder, m_T N_u (ẍ_T s'_u + a⁰_x), from the t + Δt matrices to the load, evaluated with
-        the girder motion the trolley unit held over the step (see FrameModel.step). None
-        keeps every moving-mass term in the matrices at t + Δt.
+        ``stiffness`` K_L (3×3 [N/m]) and ``reference`` s_L (3 [m]): the load f holds at the
+        girder displacement s_L and changes by −K_L (s − s_L) with the displacement s = Ñᵀη
+        at t + h, which the step solves for (None: f is independent of the displacement).
         """
-        a, d_inv, u_coef, update = self._coefficients(h)
-        m = self.m_T
-        rows, rows1, rows2 = _ALL if lagged_x is None else _VW
-        if lagged_x is not None:
-            f = f.copy()
-            f[0] -= m * (xdd * lagged_x[1] + lagged_x[0])
-        N = shapes[rows]
-        N1 = shapes[rows1]
-        u = u_coef @ state.x                                   # rows u1, u2
-        b = (f @ shapes[0:3] + (m * (N @ u[0]) + (2 * m * xd) * (N1 @ u[1])) @ N
-             + u[0] + self.c * u[1])
-        W = (m * a[0]) * N + (m * (2 * a[1] * xd + xdd)) * N1 + (m * xd * xd) * shapes[rows2]
-        y = b * d_inv
+        am, af, beta, gamma = self.alpha_m, self.alpha_f, self.beta, self.gamma
+        ca, cf = 1.0 - am, 1.0 - af
+        N, N1, N2 = shapes[0:3], shapes[3:6], shapes[6:9]
+        m = self.m_T * _RIDING
+        eta, eta_d, eta_dd = state.x
+        d = eta + h * eta_d + (h * h * (0.5 - beta)) * eta_dd          # predictors: η, η̇ without η̈ₙ₊₁
+        v = eta_d + (h * (1.0 - gamma)) * eta_dd
+        if stiffness is not None:
+            f = f + stiffness @ reference
+        # point values the low-rank terms act on: moving mass on v, w; K_L on u, v, w
+        point = m * ((2 * xd) * (N1 @ v) + (xd * xd) * (N2 @ d) + xdd * (N1 @ d))
+        if stiffness is not None:
+            point = point + stiffness @ (N @ d)
+        rhs = (cf * (f - point)) @ N - cf * (self.c * v + self.omega2 * d) - state.balance
+        W = (ca * m)[:, None] * N + (cf * gamma * h * 2 * xd * m)[:, None] * N1 \
+            + (cf * beta * h * h * m)[:, None] * (xd * xd * N2 + xdd * N1)
+        if stiffness is not None:
+            W = W + (cf * beta * h * h) * (stiffness @ N)
+        d_inv = 1.0 / (ca + cf * (gamma * h * self.c + beta * h * h * self.omega2))
+        y = rhs * d_inv
         Z = N * d_inv
-        eta_new = y - solve_small(_EYE[len(N)] + W @ Z.T, W @ y) @ Z
-        x_new = update @ np.vstack((state.x, eta_new))
+        a = y - solve3(_I3 + W @ Z.T, W @ y) @ Z
+        x_new = np.array([d + (beta * h * h) * a, v + (gamma * h) * a, a])
+        mass = self._mass(shapes, a)
+        balance = am * mass - (af / cf) * (state.balance + ca * mass)
         dissipated = state.dissipated
         if self.damped:
-            v_mid = 0.5 * (state.x[1] + x_new[1])
+            v_mid = 0.5 * (eta_d + x_new[1])
             dissipated += h * float(v_mid @ (self.c * v_mid))
-        return ModalState(x_new, dissipated)
+        return ModalState(x_new, balance, dissipated)
 
     def energy(self, state):
         """Strain plus kinetic energy of the bare frame ½η̇ᵀη̇ + ½ηᵀΩ²η [J]."""

@@ -1,4 +1,4 @@
-"""Trolley, elastic hoist cable and payload on a moving girder point (MODEL.md §3).
+"""Trolley, elastic hoist cable and payload on a moving girder point (docs/model.md, "Payload").
 
 Coordinates x_T, θ, φ, δ; l = l_p + δ; cable direction e = (sθcφ, −cθcφ, −sφ) with
 e_θ = ∂e/∂θ = (cθcφ, sθcφ, 0), e_φ = ∂e/∂φ = (−sθsφ, cθsφ, −cφ) (mutually orthogonal,
@@ -18,10 +18,14 @@ equation leaves the trolley alone on its rail:
 so the 4×4 system is triangular: ẍ_T first, then
     θ̈ = −(ẍ_T τ + h + gŷ)·e_θ / (l cos²φ),  φ̈ = −(ẍ_T τ + h + gŷ)·e_φ / l,
     δ̈ = −(ẍ_T τ + h + gŷ)·e − kδ/m_p.
-tests/test_payload_derivation.py checks this against a symbolic Lagrangian (sympy).
+tests/test_payload.py checks this against a symbolic Lagrangian (tests/symbolic_crane.py).
+
+The angles and the stretch are measured from the trolley point, so they refer to a girder
+point (s, ṡ): the *anchor*. ``reanchor`` moves them to another anchor without moving the
+payload, which is how the unit takes the girder motion the frame reports.
 """
 from dataclasses import dataclass, fields
-from math import cos, isfinite, sin, sqrt
+from math import asin, atan2, cos, isfinite, sin, sqrt
 
 GRAVITY = 9.81
 
@@ -98,7 +102,7 @@ class PayloadParameters:
 
 @dataclass
 class GirderPoint:
-    """The trolley point's motion from the frame (MODEL.md §4): s, ṡ, a⁰, s' (u, v, w)."""
+    """The trolley point's motion from the frame: s, ṡ, a⁰, s' (u, v, w; docs/model.md)."""
     s: tuple = (0.0, 0.0, 0.0)
     sd: tuple = (0.0, 0.0, 0.0)
     a0: tuple = (0.0, 0.0, 0.0)
@@ -189,3 +193,54 @@ def energy(p, y, girder, height, datum, kinematics=None):
                      + p.m_p * (v_p[0] ** 2 + v_p[1] ** 2 + v_p[2] ** 2))
     potential = p.g * (p.m_T * (r_t[1] - datum[0]) + p.m_p * (r_p[1] - datum[1]))
     return kinetic + potential + 0.5 * p.k * y[3] ** 2
+
+
+def girder_load(p, y, xdd, girder):
+    """The load of the trolley unit on the girder point, global (x, y, z) [N], apart from the
+    trolley's weight and vertical and lateral inertia (which ride with the girder):
+    the cable's pull F_c and, along x, the trolley's inertia −m_T r̈_T,x with
+    r̈_T,x = ẍ_T (1 + s'_u) + a⁰_x. By the trolley's equation this is −(f_x + F_b) plus the
+    x-part of the wheels' normal force: the girder feels the drive and the buffers."""
+    f_c = cable_force(p, y)
+    inertia_x = p.m_T * (xdd * (1.0 + girder.slope[0]) + girder.a0[0])
+    return (f_c[0] - inertia_x, f_c[1], f_c[2])
+
+
+def cable_stiffness(p, y):
+    """K = k e eᵀ + (T/l)(I − e eᵀ) [N/m]: the cable force on the trolley changes by −K d when
+    the trolley point moves by d and the payload does not (axial stiffness k, geometric T/l).
+    Returns (K_xx, K_xy, K_xz, K_yy, K_yz, K_zz)."""
+    th, ph = y[1], y[2]
+    e = (sin(th) * cos(ph), -cos(th) * cos(ph), -sin(ph))
+    axial, geometric = p.k, p.k * y[3] / (p.l_p + y[3])
+    d = axial - geometric
+    return (geometric + d * e[0] * e[0], d * e[0] * e[1], d * e[0] * e[2],
+            geometric + d * e[1] * e[1], d * e[1] * e[2], geometric + d * e[2] * e[2])
+
+
+def reanchor(p, y, old, new):
+    """The state y measured from the girder point ``new`` = (s, ṡ) instead of ``old``, with the
+    payload's position and velocity unchanged (the trolley stays at x_T on the girder).
+    Returns a new list; entries past the first eight are kept."""
+    th, ph, de, thd, phd, ded = y[1], y[2], y[3], y[5], y[6], y[7]
+    st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
+    length = p.l_p + de
+    e = (st * cp, -ct * cp, -sp)
+    e_t = (ct * cp, st * cp, 0.0)
+    e_p = (-st * sp, ct * sp, -cp)
+    (s0, v0), (s1, v1) = old, new
+    d = [length * e[i] + s0[i] - s1[i] for i in range(3)]                 # trolley point → payload
+    dd = [ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + v0[i] - v1[i] for i in range(3)]
+    length = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    e = [c / length for c in d]
+    ph = asin(max(-1.0, min(1.0, -e[2])))
+    th = atan2(e[0], -e[1])
+    st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
+    e_t = (ct * cp, st * cp, 0.0)
+    e_p = (-st * sp, ct * sp, -cp)
+    out = list(y)
+    out[1], out[2], out[3] = th, ph, length - p.l_p
+    out[5] = (e_t[0] * dd[0] + e_t[1] * dd[1]) / (length * cp * cp)
+    out[6] = (e_p[0] * dd[0] + e_p[1] * dd[1] + e_p[2] * dd[2]) / length
+    out[7] = e[0] * dd[0] + e[1] * dd[1] + e[2] * dd[2]
+    return out

@@ -1,7 +1,8 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
 from math import isfinite, sin
 
-from .dynamics import GirderPoint, PayloadParameters, buffer_force, cable_force, derivatives, energy, positions
+from .dynamics import (GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness, derivatives,
+                       energy, girder_load, positions, reanchor)
 from .integrator import Contacts, advance, bang_bang
 
 
@@ -10,10 +11,13 @@ class StepFailure(Exception):
 
 
 class TrolleyPayload:
-    """Trolley on the girder, elastic cable, payload swinging in θ and φ (MODEL.md §3).
+    """Trolley on the girder, elastic cable, payload swinging in θ and φ (docs/model.md).
 
     ``height`` is the girder height H_F [m] (used for absolute positions only).
-    The girder motion (a ``GirderPoint``) and the input drive force are held over a step.
+    The girder motion (a ``GirderPoint``, the frame's values at the start of a step) and the
+    input drive force are held over a step: the trolley point moves with the held a⁰ and s'.
+    ``anchor`` = (s, ṡ) is the girder point the state refers to: after a step, the one the
+    held motion predicts; ``take_girder`` moves the state onto the frame's reported point.
     """
 
     def __init__(self, params=None, height=10.6):
@@ -26,11 +30,12 @@ class TrolleyPayload:
         delta0 = p.static_stretch if p.delta0 < 0 else p.delta0
         self.y = [p.x_T0, p.theta0, p.phi0, delta0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self.girder = GirderPoint()
+        self.anchor = (self.girder.s, self.girder.sd)
         self.f_input = 0.0
         self.f_drive = self.initial_force(0.0)
         self.contacts = Contacts()
         self.datum = (0.0, 0.0)
-        self.set_datum()
+        self.start(self.girder)
 
     def initial_force(self, t):
         p = self.p
@@ -40,16 +45,43 @@ class TrolleyPayload:
             return p.hm_amplitude * sin(p.hm_ratio * p.omega_n * t)
         return self.f_input
 
-    def set_datum(self):
-        """Measure heights from the current configuration (call when initialisation ends)."""
+    def start(self, girder):
+        """Take the initial girder point as it is: θ0, φ0, δ0 are measured from it; heights
+        are measured from this configuration (call when initialisation ends)."""
+        self.girder = girder
+        self.anchor = (girder.s, girder.sd)
         r_t, _, r_p, _ = positions(self.p, self.y, self.girder, self.height)
         self.datum = (r_t[1], r_p[1])
 
+    def take_girder(self, girder):
+        """Hold ``girder`` over the next step, the state moved onto its point (payload unmoved)."""
+        anchor = (girder.s, girder.sd)
+        if anchor != self.anchor:
+            self.y = reanchor(self.p, self.y, self.anchor, anchor)
+            self.anchor = anchor
+        self.girder = girder
+
     def step(self, t, h):
         """Advance from t by h [s]; raise StepFailure (state unchanged) on a bad result."""
-        y, force = advance(self.p, self.y, t, h, self.f_input, self.girder, self.contacts)
+        g, y0 = self.girder, self.y
+        y, force = advance(self.p, y0, t, h, self.f_input, g, self.contacts)
         self.check(y, t + h)
+        # the trolley point the held motion predicts: s̈ = a⁰ + ẍ_T s' (a⁰, s' held)
+        travel, gain = y[0] - y0[0] - y0[4] * h, y[4] - y0[4]
+        self.anchor = (tuple(g.s[i] + h * g.sd[i] + 0.5 * h * h * g.a0[i] + travel * g.slope[i] for i in range(3)),
+                       tuple(g.sd[i] + h * g.a0[i] + gain * g.slope[i] for i in range(3)))
         self.y, self.f_drive = y, force
+
+    def state(self):
+        """Everything a step changes, as an independent copy (for rollback)."""
+        return (list(self.y), self.girder, self.anchor, self.f_input, self.f_drive,
+                [list(e) for e in self.contacts.events], self.datum)
+
+    def set_state(self, state):
+        """Restore what ``state`` returned."""
+        y, self.girder, self.anchor, self.f_input, self.f_drive, events, self.datum = state
+        self.y = list(y)
+        self.contacts.events = [list(e) for e in events]
 
     def check(self, y, t):
         names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
@@ -74,6 +106,21 @@ class TrolleyPayload:
         return cable_force(self.p, self.y)
 
     @property
+    def load(self):
+        """The unit's load on the girder point (x, y, z) [N] (``girder_load``), at the anchor."""
+        return girder_load(self.p, self.y, self.acceleration, self.girder)
+
+    @property
+    def stiffness(self):
+        """(K_xx, K_xy, K_xz, K_yy, K_yz, K_zz) [N/m] of the load against the girder displacement."""
+        return cable_stiffness(self.p, self.y)
+
+    @property
+    def point(self):
+        """The girder point the state refers to: the anchor with the held a⁰ and s'."""
+        return GirderPoint(self.anchor[0], self.anchor[1], self.girder.a0, self.girder.slope)
+
+    @property
     def tension(self):
         return self.p.k * self.y[3]
 
@@ -83,14 +130,13 @@ class TrolleyPayload:
 
     @property
     def energy(self):
-        return energy(self.p, self.y, self.girder, self.height, self.datum)
+        return energy(self.p, self.y, self.point, self.height, self.datum)
 
     @property
     def momentum_x(self):
         """Trolley-plus-payload momentum along x [kg m/s]."""
-        _, v_t, _, v_p = positions(self.p, self.y, self.girder, self.height)
+        _, v_t, _, v_p = positions(self.p, self.y, self.point, self.height)
         return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
-
 
 
 def unit_from_parameters(values):
