@@ -185,6 +185,32 @@ def cmd_export(args):
     return 0
 
 
+def cmd_stability(args):
+    from cosim_master import ScenarioError
+    from cosim_master.stability import largest_stable_steps, load_study, run_study, write_report
+    try:
+        study = load_study(args.study)
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path("results") / "stability" / Path(args.study).stem
+    total = len(study.cases) * len(study.schemes) * len(study.steps)
+    print(f"{args.study}: {total} runs of {study.horizon:g} s on {args.processes} processes -> {out}")
+    rows = run_study(study, processes=args.processes,
+                     progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, {key[2] * 1e3:g} ms",
+                                                         flush=True))
+    write_report(study, rows, out)
+    print((out / "stability.md").read_text())
+    return 0
+
+
+def cmd_host_env(args):
+    from .fmus import host_environment
+    for name, value in host_environment().items():
+        print(f"export {name}={value}")
+    return 0
+
+
 def cmd_paper_figures(args):
     from .paper import paper_figures
     paths = paper_figures(args.results, args.out)
@@ -239,6 +265,13 @@ def build_parser():
     p.add_argument("--out", help="report folder (default results/validation/NAME)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
 
+    p = sub.add_parser("stability", help="long runs of coupling schemes: bounded energy balance or not, "
+                                         "largest stable step (a study file, e.g. scenarios/studies/)")
+    p.add_argument("study")
+    p.add_argument("--processes", type=int, default=2)
+    p.add_argument("--out", help="report folder (default results/stability/NAME)")
+    p.set_defaults(func=cmd_stability)
+
     p = sub.add_parser("sweep", help="run the product of parameter values, tabulate the scenario's metrics")
     p.add_argument("scenario")
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=V1,V2,...", help="values of one parameter")
@@ -261,6 +294,10 @@ def build_parser():
     p.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     p.add_argument("--quick", action="store_true", help="two meshes, no ladder (for smoke tests)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.bench", fromlist=["x"]).main_bench(args))
+
+    p = sub.add_parser("host-env", help="print the LD_PRELOAD and PYTHONPATH lines a non-Python host "
+                                        "(OMSimulator, C++ engines) needs for the FMUs")
+    p.set_defaults(func=cmd_host_env)
 
     p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
     p.add_argument("results", help="folder holding one result folder per paper scenario")

@@ -1,10 +1,16 @@
-"""Run exported systems in other co-simulation engines: libcosim (libcosimpy) and ecos (ecospy).
+"""Run exported systems in other co-simulation engines: libcosim (libcosimpy), ecos (ecospy) and
+OMSimulator's command line (an executable named by the caller, e.g. $OMSIMULATOR).
 
-Both are Jacobi engines with a fixed step. ``variables`` are "instance.variable" names; each
+All three are Jacobi engines with a fixed step. ``variables`` are "instance.variable" names; each
 function returns a structured array with ``time`` and those columns, one row per step from
 t0 + h to the end (libcosim's observers hold no value before the first step). Requires the extra ``interop``
 (pip install -e '.[interop]'); ecos also needs Debian's libtbb12.
 """
+import csv
+import os
+import subprocess
+from pathlib import Path
+
 import numpy as np
 
 
@@ -63,3 +69,26 @@ def agreement(data, reference, variables):
     _, ia, ib = np.intersect1d(ta, tb, return_indices=True)
     return {v: float(np.max(np.abs(data[v][ia] - reference[v][ib])) / np.max(np.abs(reference[v][ib])))
             for v in variables}
+
+
+def run_omsimulator(path, variables, stop, executable, env=None, timeout=600):
+    """An .ssp file through OMSimulator's command line to ``stop``: the step is the one in the
+    file's annotation. ``env`` adds to the environment (host_environment() for these FMUs).
+    The result file has a row before and after each step; the last row of each time is kept."""
+    path = Path(path).resolve()
+    result = path.with_suffix(".oms.csv")
+    out = subprocess.run([str(executable), str(path), f"--stopTime={stop!r}", f"--resultFile={result}"],
+                         cwd=path.parent, env={**os.environ, **(env or {})}, capture_output=True, text=True,
+                         timeout=timeout)
+    if out.returncode != 0 or not result.exists():
+        raise RuntimeError(f"OMSimulator failed (rc {out.returncode}): {out.stdout[-2000:]}{out.stderr[-2000:]}")
+    with result.open() as f:
+        rows = list(csv.reader(f))
+    header = [h.strip().strip('"') for h in rows[0]]
+    model = header[1].split(".")[0] if len(header) > 1 else ""
+    columns = [header.index(f"{model}.{model}.{v}") for v in variables]
+    last = {}
+    for row in rows[1:]:
+        last[float(row[0])] = [float(row[c]) for c in columns]
+    times = sorted(t for t in last if t > 0)
+    return _table(times, [last[t] for t in times], variables), out.stdout

@@ -33,3 +33,16 @@ def build_all(out=DEFAULT_OUT, names=None, log=print):
         paths.append(build_fmu(name, out))
         log(f"built {paths[-1]}")
     return paths
+
+
+def host_environment():
+    """What a non-Python host (OMSimulator, libcosim's or ecos's C++ tools) needs to run these
+    pythonfmu FMUs with this Python: LD_PRELOAD with its libpython, PYTHONPATH with the folders
+    that hold numpy and scipy. Returns {name: value}."""
+    import sysconfig
+
+    import numpy
+    import scipy
+    library = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    folders = dict.fromkeys(str(Path(m.__file__).resolve().parent.parent) for m in (numpy, scipy))
+    return {"LD_PRELOAD": str(library), "PYTHONPATH": ":".join(folders)}

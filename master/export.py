@@ -5,7 +5,13 @@ values. They also carry the **initial values of the connected inputs**, taken fr
 master's coupled initialisation (the fixed point of the exchange at t0). Engines that do a
 fixed number of Jacobi transfers during initialisation (libcosim, ecos) then start from the
 same consistent state as this master, so a Jacobi run agrees to round-off.
+
+The SSD is written for three readers at once: the communication step is in the OSP
+annotation (libcosim, ecos) and in OMSimulator's fixed-step master annotation; system names
+are identifiers (OMSimulator refuses others); every connector unit is defined in ssd:Units
+from the FMUs' unit definitions (SSP 1.0 requires it).
 """
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -18,7 +24,15 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 PARAMETER_SET = "scenario"
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def identifier(name):
+    """``name`` as an identifier (letters, digits, _; not starting with a digit)."""
+    text = re.sub(r"\W", "_", name)
+    return text if re.match(r"[A-Za-z_]", text) else f"_{text}"
 
 
 def start_values(scenario, run=BASE_RUN):
@@ -45,10 +59,11 @@ def write_ssp(scenario, path, run=BASE_RUN):
     """Write an SSP archive (SystemStructure.ssd + resources/*.fmu) to ``path``."""
     values = start_values(scenario, run)
     sim = scenario.simulation
+    name = identifier(scenario.name)
     root = Element("ssd:SystemStructureDescription", {
-        "xmlns:ssd": SSD, "xmlns:ssc": SSC, "xmlns:ssv": SSV, "xmlns:osp": OSP, "version": "1.0", "name": scenario.name,
-        "generationTool": "gantry-cosim"})
-    system = SubElement(root, "ssd:System", name=scenario.name, description=scenario.description)
+        "xmlns:ssd": SSD, "xmlns:ssc": SSC, "xmlns:ssv": SSV, "xmlns:osp": OSP, "xmlns:oms": OMS, "version": "1.0",
+        "name": name, "generationTool": "cosim_master"})
+    system = SubElement(root, "ssd:System", name=name, description=scenario.description)
     elements = SubElement(system, "ssd:Elements")
     used = {(c.source[0], c.source[1]) for c in scenario.connections} | \
            {(c.target[0], c.target[1]) for c in scenario.connections}
@@ -71,6 +86,10 @@ def write_ssp(scenario, path, run=BASE_RUN):
     for c in scenario.connections:
         SubElement(connections, "ssd:Connection", startElement=c.source[0], startConnector=c.source[1],
                    endElement=c.target[0], endConnector=c.target[1])
+    master = SubElement(SubElement(SubElement(SubElement(system, "ssd:Annotations"), "ssc:Annotation",
+                                              type="org.openmodelica"), "oms:Annotations"), "oms:SimulationInformation")
+    SubElement(master, "oms:FixedStepMaster", description="oms-ma", stepSize=repr(sim.step))
+    _units(root, scenario)
     experiment = SubElement(root, "ssd:DefaultExperiment", startTime=repr(sim.start), stopTime=repr(sim.stop))
     annotation = SubElement(SubElement(experiment, "ssd:Annotations"), "ssc:Annotation",
                             type="com.opensimulationplatform")
@@ -84,6 +103,21 @@ def write_ssp(scenario, path, run=BASE_RUN):
         for spec in {_fmu_file(s): s for s in scenario.fmus.values()}.values():
             archive.write(spec.path, f"resources/{_fmu_file(spec)}")
     return path
+
+
+def _units(root, scenario):
+    """ssd:Units with every unit a connector names, from the FMUs' unit definitions."""
+    names = sorted({e.get("unit") for e in root.iter("ssc:Real") if e.get("unit")})
+    if not names:
+        return
+    definitions = {u.name: u for spec in scenario.fmus.values() for u in spec.model.unitDefinitions}
+    units = SubElement(root, "ssd:Units")
+    for unit in names:
+        base = definitions[unit].baseUnit if unit in definitions else None
+        exponents = {k: str(getattr(base, k)) for k in _BASE_UNITS if base is not None and getattr(base, k)}
+        if base is not None and base.factor != 1.0:
+            exponents["factor"] = repr(base.factor)
+        SubElement(SubElement(units, "ssc:Unit", name=unit), "ssc:BaseUnit", exponents)
 
 
 def write_osp(scenario, folder, run=BASE_RUN):

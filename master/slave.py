@@ -88,13 +88,19 @@ class FmuSlave:
             raise SlaveError(self.name, call, time, ["the instance stopped after a fatal error"], fatal=True)
 
     def _call(self, call, time, function, *args, **kwargs):
+        """One FMI call; a status above warning, or an error the FMU logged during the call
+        (FMUs that cannot return fmi2Error log it), raises SlaveError."""
         self._alive(call, time)
+        logged = len(self.messages)
         try:
-            return function(*args, **kwargs)
+            result = function(*args, **kwargs)
         except FMICallException as error:
             self._fail(call, time, error.status, str(error))
         except Exception as error:             # instantiate raises a plain Exception
             raise SlaveError(self.name, call, time, [str(error)]) from None
+        if any(status >= 3 for status, _ in self.messages[logged:]):
+            self._fail(call, time, 3)
+        return result
 
     def _fail(self, call, time, status, detail=None):
         """Raise the SlaveError of a call that returned ``status`` (> warning)."""

@@ -153,11 +153,17 @@ def test_frame_standalone_holds_its_static_deflection(fmus):
     ("FlexibleFrame", {"leg_Iz": 0.0}, "leg.Iz = 0.0"),
 ])
 def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, parameters, message):
+    """Logged as an error when initialisation ends (the master raises on it), and every step
+    is then refused with the same message; never fmi2Fatal, which pythonfmu logs with a NULL
+    category that aborts OMSimulator."""
     slave = instance(fmus[name], parameters=parameters, initialize=False)
     with pytest.raises(SlaveError) as caught:
         slave.exit_initialization(0.0)
-    assert message in str(caught.value) and caught.value.fatal
-    slave.close()                                   # after fatal: no further FMI call, no crash
+    assert message in str(caught.value) and not caught.value.fatal
+    with pytest.raises(SlaveError) as caught:
+        slave.do_step(0.0, 0.005)
+    assert "initialisation failed" in str(caught.value) and message in str(caught.value)
+    slave.close()
 
 
 @pytest.mark.parametrize("name, inputs, message", [
@@ -181,7 +187,31 @@ def test_parameter_change_after_initialisation_is_refused(fmus):
     slave = instance(fmus["TrolleyPayload"])
     with pytest.raises(SlaveError, match="parameter m_p is fixed"):
         slave.set_start_values({"m_p": 100.0})
+    assert slave.get_values(["m_p"]) == {"m_p": 1200.0}         # ignored, and the instance goes on
+    step(slave, 0.0, 0.005)
     slave.close()
+
+
+def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(fmus, tmp_path):
+    """A host Python that lacks scipy: instantiation succeeds, the missing module and the fix
+    are logged when initialisation ends and printed to standard error."""
+    script = tmp_path / "host.py"
+    script.write_text(
+        "import sys\n"
+        "sys.modules['scipy'] = None\n"                 # this host Python has no scipy
+        f"sys.path[:0] = [{str(Path(__file__).parent)!r}]\n"
+        "from fmu_driver import instance\n"
+        "from cosim_master import SlaveError\n"
+        f"slave = instance({str(fmus['FlexibleFrame'])!r}, initialize=False)\n"
+        "try:\n"
+        "    slave.exit_initialization(0.0)\n"
+        "except SlaveError as error:\n"
+        "    print('LOGGED:', error)\n"
+        "slave.close()\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    for text in (out.stdout, out.stderr):
+        assert "scipy" in text and "pip install numpy scipy" in text and "gantry-cosim host-env" in text
 
 
 def test_two_instances_in_one_process_are_independent(fmus):

@@ -1,6 +1,7 @@
 """The FMUs outside this master: exported SSP/OSP files run in libcosim and ecos, and each FMU
 runs standalone in fmpy with its default experiment."""
 import ctypes.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -54,6 +55,23 @@ def test_ecos_reproduces_the_master_jacobi_run(exported):
     check_agreement(run_ecos(exported["ssp"], VARIABLES, exported["steps"], exported["step"]), exported)
 
 
+def test_omsimulator_command_line_runs_the_ssp_as_exported(exported):
+    """OMSimulator's command line, with the environment `gantry-cosim host-env` prints, runs the
+    file at its own step (the org.openmodelica annotation) and reports no algebraic loop while
+    stepping (ModelStructure declares none); skipped without $OMSIMULATOR (its executable)."""
+    executable = os.environ.get("OMSIMULATOR")
+    if not executable or not Path(executable).exists():
+        pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
+    from gantry_cosim.engines import run_omsimulator
+    from gantry_cosim.fmus import host_environment
+    stop = exported["steps"] * exported["step"]
+    data, log = run_omsimulator(exported["ssp"], VARIABLES, stop, executable, host_environment())
+    check_agreement(data, exported)
+    assert "error" not in log.lower().replace("0 errors", "")
+    loops = [line for line in log.splitlines() if "Alg. loop" in line]
+    assert len(loops) <= 1, loops                # at most the coupled initialisation, never per step
+
+
 def test_export_carries_parameters_units_and_initial_inputs(exported):
     import zipfile
     import xml.etree.ElementTree as ET
@@ -68,6 +86,9 @@ def test_export_carries_parameters_units_and_initial_inputs(exported):
     assert -1.3e4 < load < -1.1e4                       # the coupled initial cable pull, not 0
     units = [c.find("ssc:Real", ns).get("unit") for c in ssd.iter(f"{{{ns['ssd']}}}Connector")]
     assert "m" in units and "N" in units
+    defined = {u.get("name"): u.find("ssc:BaseUnit", ns).attrib for u in ssd.iter(f"{{{ns['ssc']}}}Unit")}
+    assert set(units) <= set(defined) and defined["N"] == {"kg": "1", "m": "1", "s": "-2"}   # SSP 1.0 §5.3
+    assert ssd.get("name").isidentifier() and ssd.find("ssd:System", ns).get("name").isidentifier()
     assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 27
     assert (exported["osp"].parent / "TrolleyPayload.fmu").exists()
 

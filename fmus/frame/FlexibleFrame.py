@@ -4,10 +4,14 @@ Equations, conventions and the interface: fmus/frame/README.md and docs/model.md
 """
 import math
 
-import numpy as np
-from crane_frame import frame_from_parameters
-from fmu_support import ModelSlave, StepRejected, Var
+from fmu_support import ModelSlave, StepRejected, Var, missing
 from pythonfmu import DefaultExperiment
+
+try:
+    import numpy as np
+    from crane_frame import frame_from_parameters
+except ImportError as error:            # reported with the fix when initialisation ends
+    np, frame_from_parameters = None, missing("FlexibleFrame", error)
 
 _STIFFNESS = ("K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
 _REFERENCE = ("s_ref_u", "s_ref_v", "s_ref_w")

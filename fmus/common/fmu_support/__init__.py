@@ -4,12 +4,14 @@ A slave declares its variables (name, unit, start, description, dependencies) an
 ``build`` (parameters → model), ``initialize`` (inputs → initial state), ``advance`` (one
 communication step) and ``outputs``. This module does the FMI side once: registration,
 units and ModelStructure in the model description, outputs that follow inputs and
-parameters during initialisation, mode checks, complete state get/set/serialize, and error
-reporting as ISSUE-NOTES.md prescribes for pythonfmu (bad parameters: log + fmi2Fatal when
-initialisation ends; bad step: log + fmi2Discard).
+parameters during initialisation, mode checks, complete state get/set/serialize, and error reporting within
+what pythonfmu 0.7.0 allows (it has no fmi2Error, and its fmi2Fatal path logs with a NULL
+category that aborts some hosts): a bad set-up is logged as an error when initialisation ends
+and every later step is refused with it (fmi2Discard); a bad step is logged and discarded.
 """
 import math
 import pickle
+import sys
 import traceback
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement
@@ -46,6 +48,26 @@ class StepRejected(Exception):
     """Raised by ``advance`` when a step must not be accepted; the message names the value."""
 
 
+class MissingDependency(ValueError):
+    """The Python that runs the FMU lacks a module its model needs (reported when
+    initialisation ends, like a bad parameter)."""
+
+
+def missing(unit, error):
+    """A stand-in for what ``unit`` could not import: it raises MissingDependency naming the
+    module and the fix. The message also goes to standard error at once, for hosts that show
+    no FMU log before instantiation succeeds."""
+    message = (f"{unit} cannot run: {error} (Python {sys.version.split()[0]}). The FMU needs numpy and scipy "
+               "in the Python that runs it: install them there (python -m pip install numpy scipy), or point "
+               "PYTHONPATH at a site-packages folder of the same Python version that has them; "
+               "'gantry-cosim host-env' prints the LD_PRELOAD and PYTHONPATH lines a non-Python host needs.")
+    print(message, file=sys.stderr, flush=True)
+
+    def fail(*args, **kwargs):
+        raise MissingDependency(message)
+    return fail
+
+
 class ModelSlave(Fmi2Slave):
     """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)."""
 
@@ -62,6 +84,8 @@ class ModelSlave(Fmi2Slave):
         self._built_from = None
         self._initial_from = None
         self._initialized = False
+        self._reported = None
+        self._failed = None
         for var in self.PARAMETERS:
             self._register(var, Fmi2Causality.parameter, Fmi2Variability.fixed)
         for var in self.INPUTS:
@@ -117,9 +141,9 @@ class ModelSlave(Fmi2Slave):
 
     def _set(self, var, causality, value):
         if causality == Fmi2Causality.parameter and self._initialized:
-            self.log(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation",
-                     Fmi2Status.error)
-            raise RuntimeError(f"parameter {var.name} set after initialisation")
+            self.log(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation; "
+                     "the value is ignored", Fmi2Status.error)
+            return
         self.values[var.name] = var.kind(value)
 
     def _output(self, name):
@@ -143,7 +167,10 @@ class ModelSlave(Fmi2Slave):
                 self._initial_from = self._snapshot(self.INPUTS)
                 self.out = self.outputs()
         except ValueError as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            message = f"{self.instance_name}: {error}"
+            if message != self._reported:             # once, however often the host asks
+                self.log(message, Fmi2Status.error)
+                self._reported = message
             raise
 
     def _check_finite(self, variables, what):
@@ -155,7 +182,10 @@ class ModelSlave(Fmi2Slave):
     # --- FMI calls ----------------------------------------------------------------------
     def get_real(self, vrs):
         if not self._initialized:
-            self._prepare()
+            try:
+                self._prepare()
+            except ValueError:      # logged; exiting initialisation reports it as fatal. Raising here
+                pass                # would reach pythonfmu's logger with a NULL category (hosts abort)
         out, values, reals = self.out, self.values, self._reals
         result = []
         for vr in vrs:
@@ -167,6 +197,9 @@ class ModelSlave(Fmi2Slave):
                 continue
             value = out.get(entry[0])
             if value is None:                         # an ON_DEMAND output, first read since the step
+                if self._initial_from is None:        # no model yet (its set-up failed): nothing to show
+                    result.append(0.0)
+                    continue
                 out.update(self.outputs_on_demand())
                 value = out[entry[0]]
             result.append(value)
@@ -179,13 +212,20 @@ class ModelSlave(Fmi2Slave):
                 raise TypeError(f"variable with valueReference={vr} is not a settable Real")
             if entry[1] == "parameter" and self._initialized:
                 self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
+                continue
             self.values[entry[0]] = float(value)
 
     def exit_initialization_mode(self):
-        self._prepare()
-        self._initialized = True
+        try:
+            self._prepare()
+        except ValueError as error:     # logged as an error; every step is refused with it. An
+            self._failed = str(error)   # exception would be fmi2Fatal, which pythonfmu 0.7.0 logs with
+        self._initialized = True        # a NULL category that makes some hosts abort (OMSimulator)
 
     def do_step(self, current_time, step_size):
+        if self._failed is not None:
+            self.log(f"{self.instance_name}: cannot step, initialisation failed: {self._failed}", Fmi2Status.error)
+            return False
         values = self.values
         if not all(map(math.isfinite, [values[n] for n in self._input_names])):
             for name in self._input_names:

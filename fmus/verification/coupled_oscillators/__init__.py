@@ -13,10 +13,7 @@ Parameter values of the paper were lost with its figure; these are representativ
 pendulum's √(g/l) = 5.7 rad/s, so the two exchange energy visibly).
 """
 from dataclasses import dataclass
-from math import cos, sin
-
-import numpy as np
-from scipy.integrate import solve_ivp
+from math import ceil, cos, sin
 
 GRAVITY = 9.81
 
@@ -102,7 +99,7 @@ class PendulumRK4:
         return omega, -(a * cos(theta) + self.p.g * sin(theta)) / self.p.l
 
     def step(self, h, a):
-        n = max(1, int(np.ceil(h / self.max_step - 1e-9))) if self.max_step > 0 else 1
+        n = max(1, int(ceil(h / self.max_step - 1e-9))) if self.max_step > 0 else 1
         dt = h / n
         th, om = self.theta, self.omega
         for _ in range(n):
@@ -124,8 +121,11 @@ class PendulumRK4:
 def monolithic(cart, pendulum, times, rtol=1e-11, atol=1e-12):
     """Reference solution of the coupled equations (RK45, the paper's ODE45 check) at ``times``.
 
-    Returns an array (len(times), 4): x, ẋ, θ, θ̇.
+    Returns an array (len(times), 4): x, ẋ, θ, θ̇. (numpy and scipy are needed here only: the
+    FMUs' models are plain Python.)
     """
+    import numpy as np
+    from scipy.integrate import solve_ivp
     M, k, c, F0, W = cart.M, cart.k, cart.c, cart.F0, cart.Omega
     m, l, g = pendulum.m, pendulum.l, pendulum.g
 

@@ -1,0 +1,217 @@
+"""Long-run stability of coupling schemes: does a scheme's energy balance stay bounded?
+
+A study file names a scenario with an energy ([validation] energy, e.g. E − W_drive − W_buffer),
+the cases (settings applied to it), the schemes (algorithm and extrapolation) and the steps,
+and a horizon. Every (case, scheme, step) runs to the horizon in its own process; its energy
+balance error e(t) = |E(t) − E(0)| decides:
+
+- ``unstable``: the run failed before the horizon, or e grew faster than linearly: e(T) more
+  than ``linear_limit`` (2.5) times e(T/2), with the exponential growth rate fitted over the
+  second half;
+- ``stable``: it completed and e(T) ≤ 2.5 e(T/2) (bounded, or drifting no faster than linearly).
+
+The largest stable step of each scheme and case is the report's answer (docs/stability.md).
+"""
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ScenarioError
+from .expressions import parse_expression
+from .runner import JobFailed, run_jobs
+from .scenario import BASE_RUN, load_scenario
+
+LINEAR_LIMIT = 2.5
+
+
+@dataclass
+class Scheme:
+    algorithm: str
+    extrapolation: int = 0
+
+    @property
+    def label(self):
+        return f"{self.algorithm} p={self.extrapolation}"
+
+
+@dataclass
+class Study:
+    scenario: Path
+    horizon: float
+    steps: list
+    schemes: list
+    cases: dict = field(default_factory=dict)      # name → {"instance.variable": value}
+    source: Path = None
+
+
+def load_study(path):
+    """Read a study file; raises ScenarioError naming the file, key and value of every problem."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(["study file not found"], path) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ScenarioError([f"not valid TOML: {error}"], path) from None
+    problems = []
+    scenario = raw.get("scenario")
+    if not isinstance(scenario, str) or not (path.parent / scenario).is_file():
+        problems.append(f"scenario = {scenario!r}: expected the path of a scenario file, relative to this one")
+    horizon = raw.get("horizon")
+    if not isinstance(horizon, (int, float)) or not horizon > 0:
+        problems.append(f"horizon = {horizon!r}: expected a time > 0 [s]")
+    steps = raw.get("steps")
+    if not isinstance(steps, list) or not steps or not all(isinstance(h, (int, float)) and h > 0 for h in steps):
+        problems.append(f"steps = {steps!r}: expected a list of steps > 0 [s]")
+    schemes = []
+    for i, item in enumerate(raw.get("schemes", [])):
+        if not isinstance(item, dict) or not isinstance(item.get("algorithm"), str) or \
+                not isinstance(item.get("extrapolation", 0), int) or set(item) - {"algorithm", "extrapolation"}:
+            problems.append(f"schemes[{i}] = {item!r}: expected {{ algorithm = NAME, extrapolation = ORDER }}")
+        else:
+            schemes.append(Scheme(item["algorithm"], item.get("extrapolation", 0)))
+    if not schemes:
+        problems.append("schemes: at least one { algorithm = NAME } is required")
+    cases = raw.get("cases", {})
+    if not isinstance(cases, dict) or not cases or not all(isinstance(v, dict) for v in cases.values()):
+        problems.append(f"cases = {cases!r}: expected tables of settings, e.g. [cases.parked] \"payload.x_T0\" = 6.0")
+    unknown = set(raw) - {"scenario", "horizon", "steps", "schemes", "cases"}
+    if unknown:
+        problems.append(f"unknown key(s) {', '.join(sorted(unknown))}")
+    if problems:
+        raise ScenarioError(problems, path)
+    study = Study((path.parent / scenario).resolve(), float(horizon), [float(h) for h in steps], schemes,
+                  {name: dict(values) for name, values in cases.items()}, path)
+    for case, settings in study.cases.items():            # every setting checked before anything runs
+        for scheme in study.schemes:
+            try:
+                checked = load_scenario(study.scenario, settings=settings, stop=study.horizon, step=study.steps[0],
+                                        algorithm=scheme.algorithm, extrapolation=scheme.extrapolation)
+            except ScenarioError as error:
+                raise ScenarioError([f"cases.{case}, {scheme.label}: {p}" for p in error.problems], path) from None
+            if not checked.validation.energy:
+                raise ScenarioError([f"scenario {study.scenario}: [validation] energy is required"], path)
+    return study
+
+
+def classify(times, error, horizon, completed):
+    """(verdict, e at T/2, e at the end, growth rate [1/s] of an unstable run or None) of an
+    energy error series."""
+    times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
+    end = times[-1] if len(times) else 0.0
+    half = error[times <= 0.5 * end + 1e-9].max() if len(times) else math.nan
+    last = error.max() if len(error) else math.nan
+    faster_than_linear = last > LINEAR_LIMIT * max(half, 1e-12)
+    verdict = "stable" if completed and end >= horizon - 1e-9 and not faster_than_linear else "unstable"
+    growth = None
+    second = times >= 0.5 * end
+    if verdict == "unstable" and second.sum() > 4 and np.all(error[second] > 0):
+        growth = float(np.polyfit(times[second], np.log(error[second]), 1)[0])
+    return verdict, float(half), float(last), growth
+
+
+def _job(scenario, settings, scheme, step, horizon):
+    """Worker: one long run; returns its row (energy error every 0.1 % of the horizon)."""
+    from .execution import run
+    sc = load_scenario(scenario, settings=settings, stop=horizon, step=step, algorithm=scheme.algorithm,
+                       extrapolation=scheme.extrapolation)
+    result = run(sc, BASE_RUN)
+    data = result.data
+    expression = parse_expression(sc.validation.energy, set(data.dtype.names))
+    energy = np.asarray(expression.evaluate(lambda c: data[c]), float) if len(data) else np.zeros(0)
+    error = energy - energy[0] if len(energy) else energy
+    times = np.asarray(data["time"]) if len(data) else np.zeros(0)
+    verdict, half, last, growth = classify(times, error, horizon, result.completed)
+    stride = max(1, len(times) // 1000)
+    return {"verdict": verdict, "energy_half": half, "energy_end": last, "growth_rate": growth,
+            "completed": result.completed, "end": float(times[-1]) if len(times) else 0.0,
+            "error": result.error, "wall_s": result.stepping_time,
+            "series": [times[::stride].tolist(), error[::stride].tolist()]}
+
+
+def run_study(study, processes=2, progress=None):
+    """Every (case, scheme, step) of ``study``; returns the rows, in study order."""
+    keys = [(case, scheme.label, step) for case in study.cases for scheme in study.schemes for step in study.steps]
+    schemes = {s.label: s for s in study.schemes}
+    jobs = [(key, _job, (str(study.scenario), study.cases[key[0]], schemes[key[1]], key[2], study.horizon))
+            for key in keys]
+    results = run_jobs(jobs, processes=processes, progress=progress)
+    rows = []
+    for case, label, step in keys:
+        r = results[(case, label, step)]
+        if isinstance(r, JobFailed):
+            r = {"verdict": "unstable", "completed": False, "error": str(r.error), "series": [[], []]}
+        rows.append({"case": case, "scheme": label, "step": step, **r})
+    return rows
+
+
+def largest_stable_steps(rows):
+    """{(case, scheme): largest step whose run, and every smaller step's, is stable (or None)}."""
+    out = {}
+    for case, scheme in dict.fromkeys((r["case"], r["scheme"]) for r in rows):
+        mine = sorted((r for r in rows if r["case"] == case and r["scheme"] == scheme), key=lambda r: r["step"])
+        best = None
+        for r in mine:
+            if r["verdict"] != "stable":
+                break
+            best = r["step"]
+        out[(case, scheme)] = best
+    return out
+
+
+def write_report(study, rows, out):
+    """stability.json (strict JSON), stability.md and energy.png into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def number(v):
+        return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+    clean = [{k: (number(v) if k != "series" else v) for k, v in r.items()} for r in rows]
+    (out / "stability.json").write_text(json.dumps({"horizon": study.horizon, "rows": clean}, allow_nan=False))
+    best = largest_stable_steps(rows)
+    md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| at T/2 and T; "
+          f"unstable: failed, or e(T) > {LINEAR_LIMIT:g} e(T/2).", "",
+          "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth [1/s] | note |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
+        growth = r.get("growth_rate")
+        md.append(f"| {r['case']} | {r['scheme']} | {r['step'] * 1e3:g} | {r['verdict']} | "
+                  f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | "
+                  f"{'' if growth is None else f'{growth:.3g}'} | {note} |")
+    md += ["", "Largest stable step (every smaller step of the study stable too):", "",
+           "| case | scheme | largest stable step [ms] |", "|---|---|---|"]
+    md += [f"| {case} | {scheme} | {'none' if h is None else f'{h * 1e3:g}'} |" for (case, scheme), h in best.items()]
+    (out / "stability.md").write_text("\n".join(md) + "\n")
+    _plot(rows, out / "energy.png")
+    return out
+
+
+def _g(v):
+    return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3g}"
+
+
+def _plot(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    fig, axes = plt.subplots(len(cases), 1, figsize=(8, 2.6 * len(cases)), squeeze=False)
+    for ax, case in zip(axes[:, 0], cases):
+        for r in rows:
+            if r["case"] == case and r["series"][0]:
+                ax.semilogy(r["series"][0], np.abs(r["series"][1]) + 1e-6,
+                            label=f"{r['scheme']}, {r['step'] * 1e3:g} ms")
+        ax.set_title(case)
+        ax.set_ylabel("|E − E0| [J]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=2)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
