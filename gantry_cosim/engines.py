@@ -63,7 +63,7 @@ def run_ecos(path, variables, steps, step, parameter_set="scenario"):
 
 
 def agreement(data, reference, variables):
-    """max |a − b| / max |b| per variable over the times both hold (ISSUE-NOTES definition)."""
+    """max |a − b| / max |b| per variable over the times both hold (max |a − b| over the run ÷ max |b|)."""
     ta = np.round(np.asarray(data["time"]) * 1e9).astype(np.int64)
     tb = np.round(np.asarray(reference["time"]) * 1e9).astype(np.int64)
     _, ia, ib = np.intersect1d(ta, tb, return_indices=True)

@@ -12,16 +12,6 @@ from coupled_oscillators import OscillatorParameters, PendulumParameters, monoli
 from .monolithic import crane_run
 
 
-def instance_values(scenario, instance):
-    """{parameter: value} of one FMU instance: its start values, the scenario's base run on top."""
-    convert = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1"),
-               "String": str}
-    values = {v.name: convert[v.type](v.start) for v in scenario.fmus[instance].model.modelVariables
-              if v.causality == "parameter"}
-    values.update(scenario.parameters_for("base")[instance])
-    return values
-
-
 def instances_of(scenario, model_name):
     return [n for n, spec in scenario.fmus.items() if spec.model.modelName == model_name]
 
@@ -31,7 +21,7 @@ def parameter_values(scenario, model_name):
     names = instances_of(scenario, model_name)
     if not names:
         raise KeyError(f"scenario {scenario.name} has no {model_name} FMU")
-    return names[0], instance_values(scenario, names[0])
+    return names[0], scenario.instance_values(names[0])
 
 
 def _rename(data, mapping):
@@ -65,7 +55,7 @@ def two_mass(scenario, step, stop):
     names = instances_of(scenario, "MassSpringDamper")
     if len(names) != 2:
         raise KeyError("the two-mass reference needs exactly two MassSpringDamper instances")
-    (a, va), (b, vb) = [(n, instance_values(scenario, n)) for n in names]
+    (a, va), (b, vb) = [(n, scenario.instance_values(n)) for n in names]
     kc, dc = va["k_c"], va["d_c"]
     A = np.array([[0, 1, 0, 0],
                   [-(va["k"] + kc) / va["M"], -(va["c"] + dc) / va["M"], kc / va["M"], dc / va["M"]],

@@ -16,6 +16,10 @@ FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan"
 _COLUMN = re.compile(r"(?:[A-Za-z_]\w*:)?[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+")
 _ALLOWED = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
             ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
+# conditions (parse_expression(..., condition=True)) may also compare and combine
+_COMPARISONS = {ast.Lt: lambda a, b: a < b, ast.LtE: lambda a, b: a <= b, ast.Gt: lambda a, b: a > b,
+                ast.GtE: lambda a, b: a >= b, ast.Eq: lambda a, b: a == b, ast.NotEq: lambda a, b: a != b}
+_CONDITIONS = (ast.Compare, ast.BoolOp, ast.And, ast.Or, ast.Not) + tuple(_COMPARISONS)
 
 
 class Expression:
@@ -29,8 +33,9 @@ class Expression:
         return _eval(self._tree.body, names)
 
 
-def parse_expression(text, known):
-    """Parse ``text``; every column it names must be in ``known`` (raises ValueError)."""
+def parse_expression(text, known, condition=False):
+    """Parse ``text``; every column it names must be in ``known`` (raises ValueError). A
+    ``condition`` may also use comparisons and and/or/not, e.g. "payload.k > 5e5"."""
     if not isinstance(text, str):
         raise ValueError("expected a string")
     columns = []
@@ -45,8 +50,9 @@ def parse_expression(text, known):
         tree = ast.parse(_COLUMN.sub(placeholder, " ".join(text.split())), mode="eval")
     except SyntaxError as error:
         raise ValueError(f"not an arithmetic expression ({error.msg})") from None
+    allowed = _ALLOWED + _CONDITIONS if condition else _ALLOWED
     for node in ast.walk(tree):
-        if not isinstance(node, _ALLOWED):
+        if not isinstance(node, allowed):
             raise ValueError(f"'{type(node).__name__}' is not allowed")
         if isinstance(node, ast.Name) and not (node.id.startswith("_c") or node.id in FUNCTIONS):
             raise ValueError(f"unknown name '{node.id}'")
@@ -67,9 +73,21 @@ def _eval(node, names):
         return names[node.id]
     if isinstance(node, ast.UnaryOp):
         value = _eval(node.operand, names)
+        if isinstance(node.op, ast.Not):
+            return not value
         return -value if isinstance(node.op, ast.USub) else value
     if isinstance(node, ast.Call):
         return FUNCTIONS[node.func.id](*(_eval(a, names) for a in node.args))
+    if isinstance(node, ast.Compare):
+        left, result = _eval(node.left, names), True
+        for op, right in zip(node.ops, node.comparators):
+            right = _eval(right, names)
+            result = result & _COMPARISONS[type(op)](left, right)
+            left = right
+        return result
+    if isinstance(node, ast.BoolOp):
+        values = [_eval(v, names) for v in node.values]
+        return all(values) if isinstance(node.op, ast.And) else any(values)
     left, right = _eval(node.left, names), _eval(node.right, names)
     op = type(node.op)
     if op is ast.Add:

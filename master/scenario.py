@@ -14,6 +14,7 @@ import fmpy
 
 from .errors import ScenarioError
 from .expressions import parse_expression
+from .limits import exceeded_limits, parse_limits
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 BASE_RUN = "base"
@@ -168,6 +169,7 @@ class Scenario:
     figures: list = field(default_factory=list)
     validation: Validation = field(default_factory=Validation)
     metrics: list = field(default_factory=list)
+    limits: list = field(default_factory=list)        # measured stability limits (limits.py)
     raw: dict = field(default=None, repr=False)
 
     def runs(self):
@@ -185,6 +187,16 @@ class Scenario:
             for key, value in self.variants[run].items():
                 inst, var = key.split(".", 1)
                 values[inst][var] = value
+        return values
+
+    def instance_values(self, instance, run=BASE_RUN):
+        """{parameter: value} of one FMU instance in a run: its model's start values, the
+        run's values on top."""
+        convert = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1"),
+                   "String": str}
+        values = {v.name: convert[v.type](v.start) for v in self.fmus[instance].model.modelVariables
+                  if v.causality == "parameter"}
+        values.update(self.parameters_for(run)[instance])
         return values
 
     def with_overrides(self, step=None, algorithm=None, settings=None, stop=None, extrapolation=None):
@@ -428,7 +440,7 @@ def parse_scenario(raw, source):
     source = Path(source)
     problems = _Problems()
     problems.unknown(raw, {"name", "description", "simulation", "fmus", "parameters", "connections",
-                           "output", "variants", "derived", "figures", "validation", "metrics"}, "")
+                           "output", "variants", "derived", "figures", "validation", "metrics", "limits"}, "")
     sim = _parse_simulation(problems, raw)
     fmus = _parse_fmus(problems, raw, source.parent)
     scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
@@ -443,6 +455,9 @@ def parse_scenario(raw, source):
     _parse_output(problems, raw, scenario)
     _parse_validation(problems, raw, scenario)
     _parse_metrics(problems, raw, scenario)
+    if not problems:
+        scenario.limits = parse_limits(problems, raw, scenario, ALGORITHMS)
+        problems.extend(exceeded_limits(scenario))
     if problems:
         raise ScenarioError(problems, source)
     scenario.raw = raw

@@ -1,7 +1,7 @@
 """Independent symbolic derivation of the trolley–cable–payload equations (sympy).
 
 The Lagrangian of trolley and payload on a prescribed girder motion s(x, t) is built from
-the positions alone (MODEL.md §1, §3) and differentiated by sympy; nothing is shared with
+the positions alone (docs/model.md §1, §3) and differentiated by sympy; nothing is shared with
 crane_payload's hand-written equations.
 """
 from functools import lru_cache

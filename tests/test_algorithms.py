@@ -37,7 +37,7 @@ def orders(algorithm, p, steps=(0.004, 0.002, 0.001)):
 ])
 def test_convergence_orders_match_theory(make, p, expected):
     """Held inputs: order 1 with constant extrapolation, 2 with linear; quadratic extrapolation
-    evaluated at the step midpoint still gives 2 (MODEL.md §4)."""
+    evaluated at the step midpoint still gives 2 (docs/model.md §4)."""
     observed, errors = orders(make(), p)
     assert np.all(np.abs(observed - expected) < 0.25), (observed, errors)
 

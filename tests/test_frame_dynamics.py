@@ -172,7 +172,7 @@ def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_i
 
 
 def test_trolley_point_kinematics_match_finite_differences():
-    """ṡ and s̈ = a⁰ + ẍ s' of MODEL.md against central differences of s(t) = Nᵀ(x(t)) q(t)."""
+    """ṡ and s̈ = a⁰ + ẍ s' of docs/model.md against central differences of s(t) = Nᵀ(x(t)) q(t)."""
     model = FrameModel(GantryGeometry().mesh())
     rng = np.random.default_rng(1)
     amp = rng.normal(size=model.n_modes) * 1e-3 / (1 + np.arange(model.n_modes))

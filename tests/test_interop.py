@@ -36,7 +36,7 @@ def check_agreement(data, exported):
     from gantry_cosim.engines import agreement
     assert len(data) == exported["steps"]
     worst = agreement(data, exported["master"], VARIABLES)
-    # ISSUE-NOTES: max |a − b| / max |b| over the run; measured 7.4e-12 (libcosim), 5.7e-14 (ecos)
+    # max |a − b| / max |b| over the run; measured 7.4e-12 (libcosim), 5.7e-14 (ecos)
     assert max(worst.values()) < 1e-9, worst
 
 

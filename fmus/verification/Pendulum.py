@@ -1,6 +1,6 @@
 """Pendulum: the pendulum of the verification system (RK4) as an FMI 2.0 CS slave.
 
-Equations: coupled_oscillators/__init__.py and ../shared/docs/MODEL.md §6.
+Equations: coupled_oscillators/__init__.py and docs/model.md §6.
 """
 from dataclasses import fields
 

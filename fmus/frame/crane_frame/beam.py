@@ -3,7 +3,7 @@
 DOF order per node: u, v, w, θx, θy, θz (local or global axes). Local axes follow
 OpenSees' elasticBeamColumn: x along the element, y = vecxz × x, z = x × y; ``Iz`` is the
 second moment for bending in the local x–y plane (v, θz), ``Iy`` for the x–z plane (w, θy).
-Consistent mass includes the torsional inertia ρ(Iy + Iz) (MODEL.md §2), no rotary inertia
+Consistent mass includes the torsional inertia ρ(Iy + Iz) (docs/model.md §2), no rotary inertia
 of bending.
 """
 import numpy as np

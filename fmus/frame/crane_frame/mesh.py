@@ -1,4 +1,4 @@
-"""Frame meshes: nodes, elements, sections, supports; the default gantry of MODEL.md §2."""
+"""Frame meshes: nodes, elements, sections, supports; the default gantry of docs/model.md §2."""
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -75,7 +75,7 @@ class Mesh:
 
 @dataclass(frozen=True)
 class GantryGeometry:
-    """Default gantry (MODEL.md §2): girder (0, H_F, 0)–(L_b, H_F, 0), an A-frame of two legs
+    """Default gantry (docs/model.md §2): girder (0, H_F, 0)–(L_b, H_F, 0), an A-frame of two legs
     at each end with feet at (x_end, 0, ±base/2); feet pinned unless ``clamped_feet``."""
     span: float = 12.0
     height: float = 10.6

@@ -119,7 +119,7 @@ def buffer_mode(p, x, xd):
 
 
 def buffer_force(p, x, xd, mode=None):
-    """End-buffer force on the trolley [N] (MODEL.md §3): beyond x_max (x_min) a spring–damper
+    """End-buffer force on the trolley [N] (docs/model.md §3): beyond x_max (x_min) a spring–damper
     −k_b(x − x_max) − c_b ẋ that only pushes. With ``mode`` given (see buffer_mode) the force
     of that mode is returned unclamped, smooth in the state, for use inside an RK4 step."""
     if mode is None:
@@ -186,7 +186,7 @@ def positions(p, y, girder, height):
 
 def energy(p, y, girder, height, datum, kinematics=None):
     """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½kδ² [J],
-    heights measured from ``datum`` = (y_T, y_p) of the initial configuration (MODEL.md §5).
+    heights measured from ``datum`` = (y_T, y_p) of the initial configuration (docs/model.md §5).
     ``kinematics``: the result of ``positions`` when already computed."""
     r_t, v_t, r_p, v_p = kinematics or positions(p, y, girder, height)
     kinetic = 0.5 * (p.m_T * (v_t[0] ** 2 + v_t[1] ** 2 + v_t[2] ** 2)

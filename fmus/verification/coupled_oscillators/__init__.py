@@ -1,4 +1,4 @@
-"""Verification system of the paper (Kyrychko et al., Proc. R. Soc. A 462, 2006; MODEL.md §6):
+"""Verification system of the paper (Kyrychko et al., Proc. R. Soc. A 462, 2006; docs/model.md §6):
 a cart of mass M on a spring k and damper c, driven by F0 sin(Ωt), carrying a pendulum (m, l).
 
     (M + m) ẍ + c ẋ + k x + m l (θ̈ cosθ − θ̇² sinθ) = F(t)

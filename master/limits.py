@@ -1,0 +1,82 @@
+"""Measured stability limits a scenario declares, checked before anything runs.
+
+    [[limits]]
+    algorithm = "jacobi"          # the scheme the limit is for
+    extrapolation = 0             # optional: only for this order ([simulation] extrapolation)
+    when = "payload.k > 5e5"      # optional: a condition on parameter values (instance.variable)
+    max_step = 0.0025             # the largest step measured stable [s]
+    source = "docs/stability.md"  # where the measurement is
+
+A run whose algorithm, extrapolation order and parameters match a limit, with a larger step,
+is refused with the limit and its source: it would diverge, so it is not started.
+"""
+from dataclasses import dataclass
+
+from .expressions import parse_expression
+
+
+@dataclass
+class Limit:
+    algorithm: str
+    max_step: float
+    extrapolation: int = None
+    when: object = None                 # a parsed condition, or None: always
+    source: str = ""
+
+
+def parse_limits(problems, raw, scenario, algorithms):
+    """The [[limits]] of ``raw`` (scenario.fmus must be parsed); problems name key and value."""
+    items = raw.get("limits", [])
+    if not isinstance(items, list):
+        problems.append(f"limits = {items!r}: expected an array of tables [[limits]]")
+        return []
+    known = {f"{inst}.{v.name}" for inst, spec in scenario.fmus.items() if spec.model is not None
+             for v in spec.model.modelVariables if v.causality == "parameter"}
+    limits = []
+    for i, item in enumerate(items):
+        where = f"limits[{i}]."
+        if not isinstance(item, dict):
+            problems.append(f"limits[{i}] = {item!r}: expected a table")
+            continue
+        problems.unknown(item, {"algorithm", "extrapolation", "when", "max_step", "source"}, where)
+        algorithm, step, order = item.get("algorithm"), item.get("max_step"), item.get("extrapolation")
+        if algorithm not in algorithms:
+            problems.append(f"{where}algorithm = {algorithm!r}: expected one of {', '.join(algorithms)}")
+        if not isinstance(step, (int, float)) or isinstance(step, bool) or not step > 0:
+            problems.append(f"{where}max_step = {step!r}: expected a step > 0 [s]")
+        if order is not None and order not in (0, 1, 2):
+            problems.append(f"{where}extrapolation = {order!r}: expected 0, 1 or 2")
+        condition = None
+        if "when" in item:
+            try:
+                condition = parse_expression(item["when"], known, condition=True)
+            except ValueError as error:
+                problems.append(f"{where}when = {item['when']!r}: {error} (parameters are instance.variable)")
+        limits.append(Limit(algorithm, float(step) if isinstance(step, (int, float)) else 0.0, order, condition,
+                            str(item.get("source", ""))))
+    return limits
+
+
+def exceeded_limits(scenario):
+    """Messages for every declared limit the scenario's run would exceed."""
+    sim = scenario.simulation
+    out = []
+    for limit in scenario.limits:
+        if limit.algorithm != sim.algorithm or (limit.extrapolation is not None
+                                                and limit.extrapolation != sim.extrapolation):
+            continue
+        if sim.step <= limit.max_step * (1 + 1e-9):
+            continue
+        if limit.when is not None:
+            values = {}
+            for name in limit.when.columns:
+                inst, var = name.split(".", 1)
+                values[name] = scenario.instance_values(inst)[var]
+            if not limit.when.evaluate(values.__getitem__):
+                continue
+        scheme = f"{sim.algorithm} (extrapolation {sim.extrapolation})"
+        condition = f" when {limit.when.text}" if limit.when is not None else ""
+        source = f"; measured in {limit.source}" if limit.source else ""
+        out.append(f"simulation.step = {sim.step!r}: {scheme} is unstable beyond {limit.max_step:g} s here"
+                   f"{condition}{source}; use step ≤ {limit.max_step:g} s or another algorithm")
+    return out

@@ -1,0 +1,75 @@
+"""The long-run stability study: its verdicts on known series, limits declared by scenarios,
+and a short study through the FMUs."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import REPOSITORY
+from cosim_master import ScenarioError, load_scenario
+from cosim_master.stability import classify, largest_stable_steps, load_study, run_study, write_report
+
+CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
+
+
+def test_linear_drift_is_stable_and_exponential_growth_is_not():
+    t = np.linspace(0, 200, 2001)
+    assert classify(t, 0.01 * t, 200, True)[0] == "stable"                       # e(T) = 2 e(T/2)
+    assert classify(t, 1 + np.sin(t), 200, True)[0] == "stable"                  # bounded
+    verdict, half, end, rate = classify(t, 1e-3 * np.exp(0.05 * t), 200, True)
+    assert verdict == "unstable" and rate == pytest.approx(0.05, rel=1e-6) and end / half == pytest.approx(np.e**5)
+    assert classify(t[:500], 0.01 * t[:500], 200, False)[0] == "unstable"       # stopped early
+
+
+def test_largest_stable_step_needs_every_smaller_step_stable():
+    rows = [{"case": "c", "scheme": "s", "step": h, "verdict": v}
+            for h, v in ((0.01, "unstable"), (0.005, "stable"), (0.0025, "stable"))]
+    assert largest_stable_steps(rows) == {("c", "s"): 0.005}
+    rows[2]["verdict"] = "unstable"
+    assert largest_stable_steps(rows) == {("c", "s"): None}
+
+
+def write_limit(tmp_path, when):
+    path = tmp_path / "limited.toml"
+    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nextrapolation = 0\n'
+                    f'when = "{when}"\nmax_step = 0.0025\nsource = "a study"\n')
+    return path
+
+
+@pytest.mark.fmu
+def test_a_run_beyond_a_declared_limit_is_refused_before_it_starts(fmus, tmp_path):
+    path = write_limit(tmp_path, "payload.k > 5e5")
+    with pytest.raises(ScenarioError, match=r"simulation.step = 0.005: jacobi \(extrapolation 0\) is unstable beyond "
+                                            r"0.0025 s here when payload.k > 5e5; measured in a study"):
+        load_scenario(path, algorithm="jacobi", settings={"payload.k": 1e6})
+    load_scenario(path, algorithm="jacobi")                                     # the default cable: allowed
+    load_scenario(path, algorithm="jacobi", extrapolation=1, settings={"payload.k": 1e6})   # another scheme
+    load_scenario(path, algorithm="jacobi", step=0.0025, settings={"payload.k": 1e6})     # within the limit
+    with pytest.raises(ScenarioError, match="limits\\[0\\].when = 'payload.nope > 1'"):
+        load_scenario(write_limit(tmp_path, "payload.nope > 1"))
+
+
+@pytest.mark.fmu
+def test_a_short_study_through_the_fmus_writes_strict_json(fmus, tmp_path):
+    study_file = tmp_path / "study.toml"
+    study_file.write_text(f'scenario = "{CRANE}"\nhorizon = 2.0\nsteps = [0.01, 0.005]\n'
+                          'schemes = [{ algorithm = "gauss-seidel" }, { algorithm = "jacobi" }]\n'
+                          '[cases.parked]\n"payload.profile" = 0\n"payload.x_T0" = 6.0\n')
+    study = load_study(study_file)
+    rows = run_study(study, processes=2)
+    assert [r["verdict"] for r in rows] == ["stable"] * 4, rows
+    write_report(study, rows, tmp_path / "out")
+    report = json.loads((tmp_path / "out" / "stability.json").read_text(),
+                        parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert len(report["rows"]) == 4 and (tmp_path / "out" / "energy.png").exists()
+    assert "| parked | jacobi p=0 | 10 |" in (tmp_path / "out" / "stability.md").read_text()
+
+
+def test_a_bad_study_file_names_the_key_and_value(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('scenario = "nowhere.toml"\nhorizon = -1\nsteps = [0.0]\n')
+    with pytest.raises(ScenarioError) as caught:
+        load_study(path)
+    text = str(caught.value)
+    for part in ("scenario = 'nowhere.toml'", "horizon = -1", "steps = [0.0]", "schemes:", "cases ="):
+        assert part in text, text
