@@ -32,6 +32,24 @@ def output_folder(scenario_name, out=None, overwrite=False, root="results"):
     return candidate
 
 
+def strict_json(value, indent=1):
+    """JSON text of ``value`` with every non-finite number as null (strict JSON has no NaN);
+    numpy scalars and arrays become numbers and lists."""
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple, np.ndarray)):
+            return [clean(x) for x in v]
+        if isinstance(v, (bool, np.bool_)):
+            return bool(v)
+        if isinstance(v, (int, np.integer)):
+            return int(v)
+        if isinstance(v, (float, np.floating)):
+            return float(v) if np.isfinite(v) else None
+        return v
+    return json.dumps(clean(value), indent=indent, allow_nan=False, default=str)
+
+
 def _atomic_write(path, text):
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
@@ -102,5 +120,5 @@ def write_results(scenario, results, folder, plots=True):
                "runs": {run: r.summary() for run, r in results.items()},
                "files": sorted(p.name for p in folder.iterdir() if not p.name.endswith(".tmp")) + ["summary.json"],
                "figures": [Path(f).name for f in figures]}
-    _atomic_write(folder / "summary.json", json.dumps(summary, indent=2, default=float))
+    _atomic_write(folder / "summary.json", strict_json(summary, indent=2))
     return summary

@@ -12,7 +12,6 @@ balance error e(t) = |E(t) − E(0)| decides:
 
 The largest stable step of each scheme and case is the report's answer (docs/stability.md).
 """
-import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .expressions import parse_expression
+from .results import strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import BASE_RUN, load_scenario
 
@@ -168,11 +168,7 @@ def write_report(study, rows, out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    def number(v):
-        return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
-
-    clean = [{k: (number(v) if k != "series" else v) for k, v in r.items()} for r in rows]
-    (out / "stability.json").write_text(json.dumps({"horizon": study.horizon, "rows": clean}, allow_nan=False))
+    (out / "stability.json").write_text(strict_json({"horizon": study.horizon, "rows": rows}, indent=None))
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| at T/2 and T; "
           f"unstable: failed, or e(T) > {LINEAR_LIMIT:g} e(T/2).", "",

@@ -7,7 +7,6 @@ steps is computed, and a Richardson estimate gives an error without any referenc
 e(h/2) ≈ |y_h − y_{h/2}| / (2^p − 1). Energy drift, cost and stability are reported, and for
 each algorithm the largest step that meets the tolerance is recommended.
 """
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -17,6 +16,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .execution import run
+from .results import strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import ALGORITHMS, load_scenario
 
@@ -243,16 +243,10 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
                                                   "wall_time_s": cheapest.wall_time},
         "wall_time_parallel_s": wall_time, "wall_time_serial_sum_s": serial_time,
     }
-    (folder / "study.json").write_text(json.dumps(result, indent=1, default=_json_default))
+    (folder / "study.json").write_text(strict_json(result))
     (folder / "study.md").write_text(_markdown(result))
     _plot(runs, variables, folder / "study.png", tolerance)
     return result
-
-
-def _json_default(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return float(value)
 
 
 def _markdown(result):

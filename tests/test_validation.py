@@ -1,5 +1,8 @@
 """Step-size study: known orders, recommendations that hold, the monolithic reference,
 adaptive stepping, bad requests, unstable runs."""
+import json
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -49,6 +52,10 @@ def test_unstable_runs_are_reported_not_raised(fmus, tmp_path):
     assert runs[0.02]["unstable"] and runs[0.01]["unstable"] and "diverged" in runs[0.02]["error"]
     assert not runs[0.00025]["unstable"]
     assert "unstable" in (tmp_path / "study.md").read_text()
+    # the diverged runs have no energy drift nor order: null in strict JSON, never NaN
+    strict = json.loads((tmp_path / "study.json").read_text(),
+                        parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert strict["runs"][0]["energy_drift_J"] is None or math.isfinite(strict["runs"][0]["energy_drift_J"])
 
 
 @pytest.mark.parametrize("kwargs, message", [
