@@ -15,9 +15,9 @@ def girder_of(point):
 
 
 def stiffness_matrix(k):
-    """The 3×3 matrix of (K_xx, K_xy, K_xz, K_yy, K_yz, K_zz)."""
-    xx, xy, xz, yy, yz, zz = k
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    """The frame's 3×3 load stiffness (u, v, w) from the payload's (K_yy, K_yz, K_zz)."""
+    yy, yz, zz = k
+    return np.array([[0.0, 0.0, 0.0], [0.0, yy, yz], [0.0, yz, zz]])
 
 
 class TrolleyValues:
@@ -29,7 +29,7 @@ class TrolleyValues:
         self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
         self.load = payload.load
         self.stiffness = stiffness_matrix(payload.stiffness)
-        self.reference = np.array(payload.anchor[0])
+        self.reference = np.array([0.0, payload.anchor[0][1], payload.anchor[0][2]])
 
     def step(self, frame, state, h):
         """The frame's step with these values: (state, trolley point)."""

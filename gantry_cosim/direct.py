@@ -27,17 +27,18 @@ class DirectCrane:
         p = self.payload
         held = self.values                    # Jacobi: the frame steps with the values at t
         t0 = time.perf_counter()
+        p.take_girder(girder_of(self.point))  # as the FMU does: the frame's point at t, then the step
         p.step(t, h)
         t1 = time.perf_counter()
         self.values = TrolleyValues(p)
         self.state, self.point = (held if self.algorithm == "jacobi" else self.values).step(self.frame, self.state, h)
         t2 = time.perf_counter()
-        p.take_girder(girder_of(self.point))
         self.payload_time += t1 - t0
         self.frame_time += t2 - t1
 
     def energy_error(self):
-        """E − E0 − W_drive − W_buffer [J] of frame + payload (heights from the initial state)."""
+        """E − E0 − W_drive − W_buffer [J] of frame + payload (heights from the initial state;
+        the payload's trolley point at its anchor)."""
         p = self.payload
         return p.energy + self.frame.energy(self.state) - p.y[8] - p.y[9] - self.initial_energy
 

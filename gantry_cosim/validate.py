@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim_master import load_scenario
+from cosim_master.stability import Scheme, long_run
 from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, evaluate, run_ladder,
                                      study_report)
 
@@ -54,12 +55,19 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
             extra.append(("reference_coarse", _reference_job, (name, str(path), 2 * h_ref, stop, settings)))
     fixed = [v for v in variants if v.algorithm != "adaptive"]
     adaptive = [v for v in variants if v.algorithm == "adaptive"]
+    horizon = scenario.validation.horizon
+    if horizon:                 # every step also runs to the horizon: bounded energy or not
+        extra += [(("long", (v, h)), long_run, (str(path), settings or {}, Scheme(v.algorithm, v.extrapolation), h,
+                                                horizon)) for v in fixed for h in steps]
     log(f"{scenario.name}: {len(fixed)} variant(s) × {len(steps)} steps"
         + (" + adaptive" if adaptive else "") + (f" + reference ({name})" if name else "")
         + f", {processes} processes")
 
     def progress(done, total, kind, key):
-        what = "reference" if kind == "extra" else f"{key[0].label} h = {key[1]:g} s"
+        if kind == "extra" and isinstance(key, tuple):
+            what = f"{key[1][0].label} h = {key[1][1]:g} s over the {horizon:g} s horizon"
+        else:
+            what = "reference" if kind == "extra" else f"{key[0].label} h = {key[1]:g} s"
         log(f"  [{done}/{total}] {what}")
 
     runs, extras, wall = run_ladder(path, steps, fixed, stop=stop, settings=settings, processes=processes,
@@ -79,6 +87,15 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
                                   "reference's own error at h for an order ≥ 1 scheme")
     v = scenario.validation
     evaluate(runs, reference, variables, v.energy_tree, until=v.until, energy_scale_tree=v.energy_scale_tree)
+    for r in runs:
+        verdict = extras.get(("long", (r.variant, r.step)))
+        if verdict is None:
+            continue
+        if not isinstance(verdict, dict):          # its worker crashed
+            verdict = {"verdict": "unstable", "completed": False, "end": 0.0, "error": str(verdict)}
+        r.long_run = {k: verdict.get(k) for k in ("verdict", "energy_half", "energy_end", "growth_rate",
+                                                   "completed", "end", "error")} | {"horizon": horizon}
+        r.unstable = r.unstable or verdict["verdict"] == "unstable"
     for r in runs:
         if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
             r.step = float(np.mean(np.diff(r.data["time"])))

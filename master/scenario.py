@@ -56,6 +56,7 @@ class Validation:
     energy_scale: str = ""            # drift is also reported relative to max |energy_scale|
     energy_scale_tree: object = None
     until: float = None               # compare up to this time [s] (e.g. before a first contact)
+    horizon: float = None             # also run each step this long and check its energy for growth [s]
 
 
 @dataclass
@@ -594,11 +595,15 @@ def _parse_validation(problems, raw, scenario):
     if not isinstance(table, dict):
         problems.append(f"validation = {table!r}: expected a table")
         return
-    problems.unknown(table, {"reference", "variables", "energy", "energy_scale", "until"}, "validation.")
+    problems.unknown(table, {"reference", "variables", "energy", "energy_scale", "until", "horizon"}, "validation.")
     v = Validation(reference=str(table.get("reference", "")),
                    variables=problems.names(table.get("variables", []), "validation.variables"),
                    energy=str(table.get("energy", "")), energy_scale=str(table.get("energy_scale", "")),
-                   until=table.get("until"))
+                   until=table.get("until"), horizon=table.get("horizon"))
+    if v.horizon is not None and (isinstance(v.horizon, bool) or not isinstance(v.horizon, (int, float))
+                                  or not v.horizon > 0 or not v.energy):
+        problems.append(f"validation.horizon = {v.horizon!r}: expected a time > 0 [s], with validation.energy set")
+        v.horizon = None
     if v.until is not None and (isinstance(v.until, bool) or not isinstance(v.until, (int, float))):
         problems.append(f"validation.until = {v.until!r}: expected a time in s")
         v.until = None

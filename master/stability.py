@@ -110,12 +110,14 @@ def classify(times, error, horizon, completed):
     growth = None
     second = times >= 0.5 * end
     if verdict == "unstable" and second.sum() > 4 and np.all(error[second] > 0):
-        growth = float(np.polyfit(times[second], np.log(error[second]), 1)[0])
+        rate = float(np.polyfit(times[second], np.log(error[second]), 1)[0])
+        growth = rate if rate > 0 else None         # a jump that then settles has no growth rate
     return verdict, float(half), float(last), growth
 
 
-def _job(scenario, settings, scheme, step, horizon):
-    """Worker: one long run; returns its row (energy error every 0.1 % of the horizon)."""
+def long_run(scenario, settings, scheme, step, horizon):
+    """Worker: one run of ``scenario`` (a path) to ``horizon`` with ``scheme`` at ``step``; returns
+    its verdict (``classify``) and the energy balance error every 0.1 % of the horizon."""
     from .execution import run
     sc = load_scenario(scenario, settings=settings, stop=horizon, step=step, algorithm=scheme.algorithm,
                        extrapolation=scheme.extrapolation)
@@ -137,7 +139,7 @@ def run_study(study, processes=2, progress=None):
     """Every (case, scheme, step) of ``study``; returns the rows, in study order."""
     keys = [(case, scheme.label, step) for case in study.cases for scheme in study.schemes for step in study.steps]
     schemes = {s.label: s for s in study.schemes}
-    jobs = [(key, _job, (str(study.scenario), study.cases[key[0]], schemes[key[1]], key[2], study.horizon))
+    jobs = [(key, long_run, (str(study.scenario), study.cases[key[0]], schemes[key[1]], key[2], study.horizon))
             for key in keys]
     results = run_jobs(jobs, processes=processes, progress=progress)
     rows = []

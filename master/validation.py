@@ -48,6 +48,7 @@ class LadderRun:
     energy_drift: float = float("nan")
     energy_relative: float = float("nan")
     unstable: bool = False
+    long_run: dict = None                          # the horizon check (stability.classify), if asked
 
 
 def check_study(steps, variants, tolerance, scenario):
@@ -100,8 +101,8 @@ def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, ext
     runs, extras = [], {}
     for (kind, key), result in results.items():
         if kind == "extra":
-            if isinstance(result, JobFailed):
-                raise result.error
+            if isinstance(result, JobFailed) and not (isinstance(key, tuple) and key[0] == "long"):
+                raise result.error                 # a broken reference; a crashed long run is a verdict
             extras[key] = result
         elif isinstance(result, JobFailed):      # a crash of the worker is an unstable or broken run
             runs.append(LadderRun(variant=key[0], step=key[1], completed=False, error=str(result.error),
@@ -229,6 +230,7 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
                       "wall_time_s": r.wall_time, "stepping_time_s": r.stepping_time, "iterations": r.iterations,
                       "rejected_steps": r.rejected, "energy_drift_J": r.energy_drift,
                       "energy_drift_relative": r.energy_relative, "metrics": r.metrics,
+                      "long_run": r.long_run,
                       "observed_order": orders.get(r.variant.label, {}).get(r.step, {}),
                       "richardson_error": estimates.get(r.variant.label, {}).get(r.step, {})})
     result = {
@@ -264,6 +266,13 @@ def _markdown(result):
     lines += [head, "|" + "---|" * (5 + len(result["variables"]))]
     for r in result["runs"]:
         status = "unstable" if r["unstable"] else ("ok" if r["completed"] else "failed")
+        long = r.get("long_run")
+        if long is not None and long["verdict"] == "unstable":
+            rate = long.get("growth_rate")
+            status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if rate else "")
+                      + (f", stopped at {long['end']:.4g} s" if not long["completed"] else ""))
+        elif long is not None:
+            status += f", stable over {long['horizon']:g} s (|ΔE| {long['energy_end']:.3g} J)"
         cells = []
         for v in result["variables"]:
             m = r["metrics"].get(v)

@@ -27,7 +27,7 @@ def energy_history(algorithm, stop, h=0.005, every=1.0, **payload):
 def test_parked_trolley_energy_drifts_at_most_linearly(algorithm, bound):
     """Trolley parked at midspan (on a node of the girder mesh), released at θ0 = φ0 = 5°,
     no drive, 60 s at 5 ms. Before the interface of docs/model.md this diverged at 35 s
-    (Gauss–Seidel) and 13 s (Jacobi). Measured |ΔE| at 60 s: 0.50 J and 10.2 J; no faster than
+    (Gauss–Seidel) and 13 s (Jacobi). Measured |ΔE| at 60 s: 0.36 J and 9.6 J; no faster than
     linear growth (30 → 60 s ratio ≤ 2.5)."""
     e = energy_history(algorithm, 60.0, profile=0, x_T0=6.0)
     assert e.max() < bound, e.max()

@@ -128,3 +128,22 @@ def test_adaptive_stepping_controls_the_error_of_a_known_solution(fmus):
     # first-order exchange with h ∝ tol^½)
     assert e_loose < 0.05 and e_tight < 0.01
     assert e_tight < e_loose / 1.8 and n_tight > n_loose and rej_loose > 0
+
+
+def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, tmp_path):
+    """A stiff cable (k = 1e6 N/m), the trolley parked: over 2 s every step is accurate, but run
+    60 s Jacobi diverges at 10 and 5 ms (measured: cable slack at 20.7 and 35.5 s) while
+    Gauss–Seidel stays bounded (|ΔE| 0.99 J at 5 ms)."""
+    scenario = tmp_path / "stiff.toml"
+    scenario.write_text(f'extends = "{REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"}"\n'
+                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e6 }\n"
+                        "[validation]\nhorizon = 60.0\nuntil = 2.0\n")
+    report = validate_steps(scenario, steps=(0.01, 0.005, 0.0025), algorithms=("gauss-seidel", "jacobi"),
+                            stop=2.0, out=tmp_path / "out", log=lambda m: None)
+    jacobi, serial = by(report, "jacobi", 0), by(report, "gauss-seidel", 0)
+    for h in (0.01, 0.005):
+        assert jacobi[h]["unstable"] and jacobi[h]["long_run"]["end"] < 60.0
+        assert jacobi[h]["long_run"]["growth_rate"] > 0
+    assert not serial[0.005]["unstable"] and serial[0.005]["long_run"]["verdict"] == "stable"
+    assert report["recommended"]["jacobi (p=0)"] is None
+    assert "unstable over 60 s" in (tmp_path / "out" / "study.md").read_text()

@@ -13,8 +13,8 @@ try:
 except ImportError as error:            # reported with the fix when initialisation ends
     np, frame_from_parameters = None, missing("FlexibleFrame", error)
 
-_STIFFNESS = ("K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
-_REFERENCE = ("s_ref_u", "s_ref_v", "s_ref_w")
+_STIFFNESS = ("K_yy", "K_yz", "K_zz")
+_REFERENCE = ("s_ref_v", "s_ref_w")
 # what the initial (static) state follows in initialisation mode: positions the trolley's
 # place and load; velocities also its speed; accelerations and support forces its acceleration
 _AT_REST = ("x_T", "load_x", "load_y", "load_z")
@@ -67,8 +67,8 @@ class FlexibleFrame(ModelSlave):
         Var("xdd_T", "m/s2", 0.0, "trolley acceleration"),
     ) + tuple(Var(f"load_{c}", "N", 0.0, f"load of the trolley unit on the girder point ({c}), apart from the "
                   "trolley's weight and vertical and lateral inertia (the frame adds them)") for c in "xyz") + tuple(
-        Var(name, "N/m", 0.0, f"stiffness {name[2:]} of the load against the girder displacement: the load changes "
-            "by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
+        Var(name, "N/m", 0.0, f"stiffness {name[2:]} of the load against the girder's vertical and lateral "
+            "displacement: (load_y, load_z) changes by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
         Var(name, "m", 0.0, f"girder displacement at which the load holds ({name[-1]})") for name in _REFERENCE)
     OUTPUTS = (_vector("s", "m", "girder displacement under the trolley")
                + _vector("sd", "m/s", "velocity of the girder point under the trolley", _MOVING)
@@ -101,9 +101,9 @@ class FlexibleFrame(ModelSlave):
         return x, v["xd_T"], v["xdd_T"], (v["load_x"], v["load_y"], v["load_z"])
 
     def _stiffness(self):
-        xx, xy, xz, yy, yz, zz = (self.values[n] for n in _STIFFNESS)
-        return (np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]),
-                np.array([self.values[n] for n in _REFERENCE]))
+        yy, yz, zz = (self.values[n] for n in _STIFFNESS)
+        return (np.array([[0.0, 0.0, 0.0], [0.0, yy, yz], [0.0, yz, zz]]),
+                np.array([0.0] + [self.values[n] for n in _REFERENCE]))
 
     def initialize(self):
         try:

@@ -41,7 +41,7 @@ def _state_output(name, unit, description):
     return Var(name, unit, description=description, depends=())
 
 
-_STIFFNESS = ("K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
+_STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")   # through xdd_T and a0_x
 
 
@@ -65,11 +65,12 @@ class TrolleyPayload(ModelSlave):
                   description=f"load of this unit on the girder point ({c}): the cable's pull, and along x the "
                   "trolley's inertia (so the drive and buffer reactions), without the trolley's weight and "
                   "vertical and lateral inertia, which ride with the girder") for c in "xyz") + tuple(
-        _state_output(name, "N/m", f"stiffness {name[2:]} of the load against the girder displacement at an "
-                      "unmoved payload: the load changes by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
+        _state_output(name, "N/m", f"stiffness {name[2:]} of the load against the girder's vertical and lateral "
+                      "displacement at an unmoved payload: (load_y, load_z) changes by -K (s - s_ref)")
+        for name in _STIFFNESS) + tuple(
         Var(f"s_ref_{c}", "m", depends=(f"s_{c}",),
             description=f"girder displacement under the trolley that the state and the load refer to ({c})")
-        for c in "uvw") + (
+        for c in "vw") + (
         _state_output("F_c_x", "N", "force of the cable on the trolley (x)"),
         _state_output("F_c_y", "N", "force of the cable on the trolley (y)"),
         _state_output("F_c_z", "N", "force of the cable on the trolley (z)"),
@@ -135,7 +136,7 @@ class TrolleyPayload(ModelSlave):
         xdd = m.acceleration
         load = girder_load(m.p, y, xdd, point)
         out = {"x_T": y[0], "xd_T": y[4], "xdd_T": xdd, "load_x": load[0], "load_y": load[1], "load_z": load[2],
-               "s_ref_u": point.s[0], "s_ref_v": point.s[1], "s_ref_w": point.s[2], "F_c_x": f_c[0], "F_c_y": f_c[1],
+               "s_ref_v": point.s[1], "s_ref_w": point.s[2], "F_c_x": f_c[0], "F_c_y": f_c[1],
                 "F_c_z": f_c[2], "theta": y[1], "phi": y[2], "delta": y[3], "theta_d": y[5], "phi_d": y[6],
                 "delta_d": y[7], "tension": m.tension, "f_drive": m.f_drive, "buffer_force": m.buffer_force,
                 "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2],

@@ -47,14 +47,20 @@ class TrolleyPayload:
 
     def start(self, girder):
         """Take the initial girder point as it is: θ0, φ0, δ0 are measured from it; heights
-        are measured from this configuration (call when initialisation ends)."""
+        are measured from this configuration. Until the first step, a newer girder point
+        replaces it the same way (a host may set the inputs only after initialisation)."""
         self.girder = girder
         self.anchor = (girder.s, girder.sd)
         r_t, _, r_p, _ = positions(self.p, self.y, self.girder, self.height)
         self.datum = (r_t[1], r_p[1])
+        self.started = False
 
     def take_girder(self, girder):
         """Hold ``girder`` over the next step, the state moved onto its point (payload unmoved)."""
+        if not self.started:
+            self.start(girder)
+            self.started = True
+            return
         anchor = (girder.s, girder.sd)
         if anchor != self.anchor:
             self.y = reanchor(self.p, self.y, self.anchor, anchor)
@@ -75,11 +81,11 @@ class TrolleyPayload:
     def state(self):
         """Everything a step changes, as an independent copy (for rollback)."""
         return (list(self.y), self.girder, self.anchor, self.f_input, self.f_drive,
-                [list(e) for e in self.contacts.events], self.datum)
+                [list(e) for e in self.contacts.events], self.datum, self.started)
 
     def set_state(self, state):
         """Restore what ``state`` returned."""
-        y, self.girder, self.anchor, self.f_input, self.f_drive, events, self.datum = state
+        y, self.girder, self.anchor, self.f_input, self.f_drive, events, self.datum, self.started = state
         self.y = list(y)
         self.contacts.events = [list(e) for e in events]
 
@@ -112,7 +118,7 @@ class TrolleyPayload:
 
     @property
     def stiffness(self):
-        """(K_xx, K_xy, K_xz, K_yy, K_yz, K_zz) [N/m] of the load against the girder displacement."""
+        """(K_yy, K_yz, K_zz) [N/m] of the load against the girder's v, w displacement."""
         return cable_stiffness(self.p, self.y)
 
     @property
