@@ -8,7 +8,9 @@
     source = "docs/stability.md"  # where the measurement is
 
 A run whose algorithm, extrapolation order and parameters match a limit, with a larger step,
-is refused with the limit and its source: it would diverge, so it is not started.
+is refused with the limit and its source: it would diverge, so it is not started. Where no
+step was found stable, ``unstable_down_to`` (the smallest step measured) replaces
+``max_step``, and every step is refused.
 """
 from dataclasses import dataclass
 
@@ -18,7 +20,8 @@ from .expressions import parse_expression
 @dataclass
 class Limit:
     algorithm: str
-    max_step: float
+    max_step: float = None              # None: no step measured stable
+    unstable_down_to: float = None      # the smallest step measured, all unstable
     extrapolation: int = None
     when: object = None                 # a parsed condition, or None: always
     source: str = ""
@@ -38,12 +41,19 @@ def parse_limits(problems, raw, scenario, algorithms):
         if not isinstance(item, dict):
             problems.append(f"limits[{i}] = {item!r}: expected a table")
             continue
-        problems.unknown(item, {"algorithm", "extrapolation", "when", "max_step", "source"}, where)
-        algorithm, step, order = item.get("algorithm"), item.get("max_step"), item.get("extrapolation")
+        problems.unknown(item, {"algorithm", "extrapolation", "when", "max_step", "unstable_down_to", "source"},
+                         where)
+        algorithm, order = item.get("algorithm"), item.get("extrapolation")
         if algorithm not in algorithms:
             problems.append(f"{where}algorithm = {algorithm!r}: expected one of {', '.join(algorithms)}")
-        if not isinstance(step, (int, float)) or isinstance(step, bool) or not step > 0:
-            problems.append(f"{where}max_step = {step!r}: expected a step > 0 [s]")
+        if ("max_step" in item) == ("unstable_down_to" in item):
+            problems.append(f"{where}: give max_step (the largest step measured stable) or unstable_down_to "
+                            "(the smallest step measured, where none was stable)")
+        steps = {k: item[k] for k in ("max_step", "unstable_down_to") if k in item}
+        for key, step in steps.items():
+            if not isinstance(step, (int, float)) or isinstance(step, bool) or not step > 0:
+                problems.append(f"{where}{key} = {step!r}: expected a step > 0 [s]")
+                steps[key] = None
         if order is not None and order not in (0, 1, 2):
             problems.append(f"{where}extrapolation = {order!r}: expected 0, 1 or 2")
         condition = None
@@ -52,7 +62,7 @@ def parse_limits(problems, raw, scenario, algorithms):
                 condition = parse_expression(item["when"], known, condition=True)
             except ValueError as error:
                 problems.append(f"{where}when = {item['when']!r}: {error} (parameters are instance.variable)")
-        limits.append(Limit(algorithm, float(step) if isinstance(step, (int, float)) else 0.0, order, condition,
+        limits.append(Limit(algorithm, steps.get("max_step"), steps.get("unstable_down_to"), order, condition,
                             str(item.get("source", ""))))
     return limits
 
@@ -65,7 +75,7 @@ def exceeded_limits(scenario):
         if limit.algorithm != sim.algorithm or (limit.extrapolation is not None
                                                 and limit.extrapolation != sim.extrapolation):
             continue
-        if sim.step <= limit.max_step * (1 + 1e-9):
+        if limit.max_step is not None and sim.step <= limit.max_step * (1 + 1e-9):
             continue
         if limit.when is not None:
             values = {}
@@ -77,6 +87,10 @@ def exceeded_limits(scenario):
         scheme = f"{sim.algorithm} (extrapolation {sim.extrapolation})"
         condition = f" when {limit.when.text}" if limit.when is not None else ""
         source = f"; measured in {limit.source}" if limit.source else ""
-        out.append(f"simulation.step = {sim.step!r}: {scheme} is unstable beyond {limit.max_step:g} s here"
-                   f"{condition}{source}; use step ≤ {limit.max_step:g} s or another algorithm")
+        if limit.max_step is not None:
+            out.append(f"simulation.step = {sim.step!r}: {scheme} is unstable beyond {limit.max_step:g} s here"
+                       f"{condition}{source}; use step ≤ {limit.max_step:g} s or another algorithm")
+        else:
+            out.append(f"simulation.algorithm = {sim.algorithm!r}: {scheme} was unstable at every step measured "
+                       f"here, down to {limit.unstable_down_to:g} s{condition}{source}; use another algorithm")
     return out

@@ -16,20 +16,31 @@ from .scenario import BASE_RUN
 
 def output_folder(scenario_name, out=None, overwrite=False, root="results"):
     """The folder for a run's results: ``out`` (refused if it holds files, unless
-    ``overwrite``), else results/NAME, results/NAME-2, ... whichever is free first."""
+    ``overwrite``), else results/NAME, results/NAME-2, ... whichever is free first. It is
+    created and checked writable here, before anything runs."""
     if out is not None:
         out = Path(out)
-        if out.exists() and any(out.iterdir()) and not overwrite:
+        if out.is_dir() and any(out.iterdir()) and not overwrite:
             raise CosimError(f"{out} already holds results; choose another --out or pass --overwrite")
-        out.mkdir(parents=True, exist_ok=True)
-        return out
+        return _writable(out)
     base = Path(root) / scenario_name
     candidate, n = base, 1
-    while candidate.exists() and any(candidate.iterdir()):
+    while candidate.is_dir() and any(candidate.iterdir()):
         n += 1
         candidate = base.with_name(f"{base.name}-{n}")
-    candidate.mkdir(parents=True, exist_ok=True)
-    return candidate
+    return _writable(candidate)
+
+
+def _writable(folder):
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test.tmp"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise CosimError(f"cannot write results to {folder}: {reason}; choose another --out") from None
+    return folder
 
 
 def strict_json(value, indent=1):
@@ -88,6 +99,8 @@ def derived_columns(scenario, results):
     if not usable or BASE_RUN not in results:
         return {}
     n = min(len(r.data) for r in results.values())
+    if n == 0:                              # a run that failed before its first row
+        return {}
 
     def lookup(column):
         run, _, name = column.rpartition(":")

@@ -20,8 +20,7 @@ def anchor():
 
 
 def test_reanchoring_keeps_the_payload_where_it_is():
-    """The payload does not move; the trolley goes with the girder vertically and laterally,
-    and keeps its place and speed along x (it rolls freely)."""
+    """The payload does not move; the trolley keeps its place on the girder and goes with it."""
     for _ in range(20):
         y, old, new = random_state(), anchor(), anchor()
         moved = reanchor(P, y, old, new)
@@ -29,15 +28,15 @@ def test_reanchoring_keeps_the_payload_where_it_is():
         after = positions(P, moved, GirderPoint(*new), 10.6)
         np.testing.assert_allclose(after[2], before[2], atol=1e-12)       # payload position
         np.testing.assert_allclose(after[3], before[3], atol=1e-12)       # payload velocity
-        shift, speed = np.subtract(new[0], old[0]), np.subtract(new[1], old[1])
-        np.testing.assert_allclose(np.subtract(after[0], before[0]), [0.0, shift[1], shift[2]], atol=1e-12)
-        np.testing.assert_allclose(np.subtract(after[1], before[1]), [0.0, speed[1], speed[2]], atol=1e-12)
+        np.testing.assert_allclose(np.subtract(after[0], before[0]), np.subtract(new[0], old[0]), atol=1e-12)
+        np.testing.assert_allclose(np.subtract(after[1], before[1]), np.subtract(new[1], old[1]), atol=1e-12)
+        assert moved[0] == y[0] and moved[4] == y[4]
         np.testing.assert_allclose(reanchor(P, moved, new, old), y, atol=1e-12)   # and back
 
 
 def test_cable_stiffness_is_the_derivative_of_the_cable_force():
     """−∂F_c/∂s at an unmoved payload, by central differences of re-anchored states: the v–w
-    block the payload reports, and nothing against the girder's axial displacement."""
+    block the payload reports."""
     for _ in range(10):
         y = random_state()
         yy, yz, zz = cable_stiffness(P, y)
@@ -51,7 +50,6 @@ def test_cable_stiffness_is_the_derivative_of_the_cable_force():
             minus = reanchor(P, y, ((0, 0, 0), (0, 0, 0)), (tuple(-d), (0, 0, 0)))
             numeric[:, j] = -(np.array(cable_force(P, plus)) - np.array(cable_force(P, minus))) / (2 * eps)
         np.testing.assert_allclose(numeric[1:, 1:], K[1:, 1:], rtol=1e-6, atol=1e-6 * np.abs(K).max())
-        np.testing.assert_allclose(numeric[:, 0], 0.0, atol=1e-6 * np.abs(K).max())   # u: the trolley rolls
 
 
 def test_load_on_the_girder_balances_the_trolley_along_the_rail():

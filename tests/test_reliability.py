@@ -166,3 +166,26 @@ def test_soak_100_runs_in_one_process_repeat_exactly_without_growth(fmus):
         data = run_scenario(scenario)["base"].data
         assert np.array_equal(data.view(np.float64), first.view(np.float64))
     assert _rss_mb() - before < 20
+
+
+CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
+
+
+@pytest.mark.parametrize("setting", ["payload.m_p=-800", "payload.l_p=0"])
+def test_a_crane_run_that_fails_at_t0_ends_cleanly_with_its_summary(fmus, tmp_path, setting):
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "run", str(CRANE), "--set", setting,
+                          "--set", "simulation.stop=0.1", "--out", str(tmp_path / "r"), "--no-plots"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1 and "Traceback" not in out.stderr + out.stdout, out.stderr
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["completed"] is False
+    assert setting.split(".")[1].split("=")[0] in json.dumps(summary["runs"])     # the error names the value
+
+
+def test_an_unwritable_output_folder_is_refused_before_anything_runs(fmus, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--out",
+                          str(blocker / "results")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    assert f"cannot write results to {blocker / 'results'}: Not a directory" in out.stderr

@@ -50,6 +50,21 @@ def test_a_run_beyond_a_declared_limit_is_refused_before_it_starts(fmus, tmp_pat
 
 
 @pytest.mark.fmu
+def test_a_scheme_unstable_at_every_measured_step_is_refused_at_any_step(fmus, tmp_path):
+    path = tmp_path / "none.toml"
+    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nwhen = "payload.k > 5e6"\n'
+                    'unstable_down_to = 0.00125\nsource = "a study"\n')
+    with pytest.raises(ScenarioError, match="unstable at every step measured here, down to 0.00125 s when "
+                                            "payload.k > 5e6; measured in a study; use another algorithm"):
+        load_scenario(path, algorithm="jacobi", step=0.0005, settings={"payload.k": 1e7})
+    load_scenario(path, algorithm="gauss-seidel", settings={"payload.k": 1e7})
+    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nmax_step = 0.001\n'
+                    'unstable_down_to = 0.001\n')
+    with pytest.raises(ScenarioError, match="give max_step .* or unstable_down_to"):
+        load_scenario(path)
+
+
+@pytest.mark.fmu
 def test_a_short_study_through_the_fmus_writes_strict_json(fmus, tmp_path):
     study_file = tmp_path / "study.toml"
     study_file.write_text(f'scenario = "{CRANE}"\nhorizon = 2.0\nsteps = [0.01, 0.005]\n'

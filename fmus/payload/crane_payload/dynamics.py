@@ -209,9 +209,9 @@ def girder_load(p, y, xdd, girder):
 def cable_stiffness(p, y):
     """(K_yy, K_yz, K_zz) [N/m]: the cable's pull on the trolley changes by −K d when the girder
     point moves by d = (d_v, d_w) and the payload does not, K the v–w block of
-    k e eᵀ + (T/l)(I − e eᵀ) (axial and geometric stiffness). The trolley follows the girder
-    vertically and laterally; along x it rolls freely, so the girder's axial motion stretches
-    nothing and the load has no stiffness in u."""
+    k e eᵀ + (T/l)(I − e eᵀ) (axial and geometric stiffness). Along x the load is the drive's
+    and the buffers' reaction, which the girder's displacement does not change; the cable's
+    small v–u cross term (k − T/l) e_y e_x stays explicit."""
     th, ph = y[1], y[2]
     e_y, e_z = -cos(th) * cos(ph), -sin(ph)
     axial, geometric = p.k, p.k * y[3] / (p.l_p + y[3])
@@ -220,10 +220,11 @@ def cable_stiffness(p, y):
 
 
 def reanchor(p, y, old, new):
-    """The state y measured from the girder point ``new`` = (s, ṡ) instead of ``old``: the
-    payload's position and velocity unchanged, and the trolley's too along x (it rolls freely,
-    so x_T and ẋ_T take up the girder's axial difference); vertically and laterally the trolley
-    goes with the girder. Returns a new list; entries past the eighth are kept."""
+    """The state y measured from the girder point ``new`` = (s, ṡ) instead of ``old``, with the
+    payload's position and velocity unchanged; the trolley keeps its place x_T on the girder
+    and goes with it. Returns a new list; entries past the eighth are kept. (Keeping the
+    trolley's absolute x instead, as a free-rolling trolley would, moves the load point along
+    the girder by every step's axial prediction error; measured, it drifts more: docs/model.md §7.)"""
     th, ph, de, thd, phd, ded = y[1], y[2], y[3], y[5], y[6], y[7]
     st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
     length = p.l_p + de
@@ -231,8 +232,8 @@ def reanchor(p, y, old, new):
     e_t = (ct * cp, st * cp, 0.0)
     e_p = (-st * sp, ct * sp, -cp)
     (s0, v0), (s1, v1) = old, new
-    d = [length * e[i] + (s0[i] - s1[i] if i else 0.0) for i in range(3)]   # trolley point → payload
-    dd = [ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + (v0[i] - v1[i] if i else 0.0) for i in range(3)]
+    d = [length * e[i] + s0[i] - s1[i] for i in range(3)]                 # trolley point → payload
+    dd = [ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + v0[i] - v1[i] for i in range(3)]
     length = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     e = [c / length for c in d]
     ph = asin(max(-1.0, min(1.0, -e[2])))
@@ -241,7 +242,6 @@ def reanchor(p, y, old, new):
     e_t = (ct * cp, st * cp, 0.0)
     e_p = (-st * sp, ct * sp, -cp)
     out = list(y)
-    out[0], out[4] = y[0] - (s1[0] - s0[0]), y[4] - (v1[0] - v0[0])
     out[1], out[2], out[3] = th, ph, length - p.l_p
     out[5] = (e_t[0] * dd[0] + e_t[1] * dd[1]) / (length * cp * cp)
     out[6] = (e_p[0] * dd[0] + e_p[1] * dd[1] + e_p[2] * dd[2]) / length
