@@ -16,7 +16,7 @@ from .references import REFERENCES
 
 def _reference_job(name, path, step, stop, settings=None):
     """Worker: the reference at ``step`` (its own process)."""
-    scenario = load_scenario(path, settings=settings)
+    scenario = load_scenario(path, settings=settings, check_limits=False)
     return REFERENCES[name][0](scenario, step, stop)
 
 
@@ -36,7 +36,7 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
                    settings=None, log=print):
     """Run the study and write its report into ``out``; returns the report dict."""
     out = Path(out)
-    scenario = load_scenario(path, stop=stop, settings=settings)
+    scenario = load_scenario(path, stop=stop, settings=settings, check_limits=False)   # it measures them
     steps = sorted(steps, reverse=True)
     variants = variants_of(list(algorithms), list(extrapolations))
     check_study(steps, variants, tolerance, scenario)

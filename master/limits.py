@@ -8,7 +8,8 @@
     source = "docs/stability.md"  # where the measurement is
 
 A run whose algorithm, extrapolation order and parameters match a limit, with a larger step,
-is refused with the limit and its source: it would diverge, so it is not started. Where no
+is refused with the limit and its source: it would diverge (or drift past what the scenario's
+author accepts), so it is not started. Where no
 step was found stable, ``unstable_down_to`` (the smallest step measured) replaces
 ``max_step``, and every step is refused.
 """
@@ -86,10 +87,10 @@ def exceeded_limits(scenario):
                 continue
         scheme = f"{sim.algorithm} (extrapolation {sim.extrapolation})"
         condition = f" when {limit.when.text}" if limit.when is not None else ""
-        source = f"; measured in {limit.source}" if limit.source else ""
+        source = f" (measured: {limit.source})" if limit.source else ""
         if limit.max_step is not None:
-            out.append(f"simulation.step = {sim.step!r}: {scheme} is unstable beyond {limit.max_step:g} s here"
-                       f"{condition}{source}; use step ≤ {limit.max_step:g} s or another algorithm")
+            out.append(f"simulation.step = {sim.step!r}: {scheme} needs step ≤ {limit.max_step:g} s here"
+                       f"{condition}{source}; use a smaller step or another algorithm")
         else:
             out.append(f"simulation.algorithm = {sim.algorithm!r}: {scheme} was unstable at every step measured "
                        f"here, down to {limit.unstable_down_to:g} s{condition}{source}; use another algorithm")

@@ -200,7 +200,8 @@ class Scenario:
         values.update(self.parameters_for(run)[instance])
         return values
 
-    def with_overrides(self, step=None, algorithm=None, settings=None, stop=None, extrapolation=None):
+    def with_overrides(self, step=None, algorithm=None, settings=None, stop=None, extrapolation=None,
+                       check_limits=True):
         """A validated copy with CLI/API overrides; ``settings`` maps "instance.variable" or
         "simulation.key" to values."""
         raw = copy.deepcopy(self.raw)
@@ -220,18 +221,20 @@ class Scenario:
             else:
                 raise ScenarioError([f"--set {key}: '{head}' is neither an FMU instance, a shared "
                                      "parameter nor 'simulation'"], self.source)
-        return parse_scenario(raw, self.source)
+        return parse_scenario(raw, self.source, check_limits)
 
 
-def load_scenario(path, **overrides):
+def load_scenario(path, check_limits=True, **overrides):
     """Read and validate a scenario file; raises ScenarioError listing every problem.
 
     A file may start from another with ``extends = "base.toml"``: tables are merged key by key,
     other values (arrays included) replaced; FMU paths stay relative to the file naming them.
+    ``check_limits``: refuse a run beyond the scenario's [[limits]] (off for the studies that
+    measure them).
     """
     path = Path(path)
-    scenario = parse_scenario(_read(path, ()), path)
-    return scenario.with_overrides(**overrides) if overrides else scenario
+    scenario = parse_scenario(_read(path, ()), path, check_limits and not overrides)
+    return scenario.with_overrides(check_limits=check_limits, **overrides) if overrides else scenario
 
 
 def _read(path, chain):
@@ -436,7 +439,7 @@ def _check_start_value(problems, where, variables, key, value):
             problems.append(f"{where} = {value!r}: must be finite")
 
 
-def parse_scenario(raw, source):
+def parse_scenario(raw, source, check_limits=True):
     """Validate a parsed TOML document; returns a Scenario or raises ScenarioError."""
     source = Path(source)
     problems = _Problems()
@@ -458,7 +461,8 @@ def parse_scenario(raw, source):
     _parse_metrics(problems, raw, scenario)
     if not problems:
         scenario.limits = parse_limits(problems, raw, scenario, ALGORITHMS)
-        problems.extend(exceeded_limits(scenario))
+        if check_limits:                       # measurements (stability, validate-steps) go beyond them
+            problems.extend(exceeded_limits(scenario))
     if problems:
         raise ScenarioError(problems, source)
     scenario.raw = raw

@@ -90,7 +90,8 @@ def load_study(path):
         for scheme in study.schemes:
             try:
                 checked = load_scenario(study.scenario, settings=settings, stop=study.horizon, step=study.steps[0],
-                                        algorithm=scheme.algorithm, extrapolation=scheme.extrapolation)
+                                        algorithm=scheme.algorithm, extrapolation=scheme.extrapolation,
+                                        check_limits=False)
             except ScenarioError as error:
                 raise ScenarioError([f"cases.{case}, {scheme.label}: {p}" for p in error.problems], path) from None
             if not checked.validation.energy:
@@ -120,7 +121,7 @@ def long_run(scenario, settings, scheme, step, horizon):
     its verdict (``classify``) and the energy balance error every 0.1 % of the horizon."""
     from .execution import run
     sc = load_scenario(scenario, settings=settings, stop=horizon, step=step, algorithm=scheme.algorithm,
-                       extrapolation=scheme.extrapolation)
+                       extrapolation=scheme.extrapolation, check_limits=False)
     result = run(sc, BASE_RUN)
     data = result.data
     expression = parse_expression(sc.validation.energy, set(data.dtype.names))

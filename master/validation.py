@@ -82,7 +82,7 @@ def check_study(steps, variants, tolerance, scenario):
 def _one_run(path, step, variant, stop, settings):
     """Worker: one run of the ladder (its own process)."""
     scenario = load_scenario(path, step=step, algorithm=variant.algorithm, extrapolation=variant.extrapolation,
-                             stop=stop, settings=settings)
+                             stop=stop, settings=settings, check_limits=False)
     result = run(scenario)
     return LadderRun(variant=variant, step=step, completed=result.completed, error=result.error,
                      wall_time=result.wall_time, stepping_time=result.stepping_time, iterations=result.iterations,
@@ -272,7 +272,7 @@ def _markdown(result):
             status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if rate else "")
                       + (f", stopped at {long['end']:.4g} s" if not long["completed"] else ""))
         elif long is not None:
-            status += f", stable over {long['horizon']:g} s (|ΔE| {long['energy_end']:.3g} J)"
+            status += f", stable over {long['horizon']:g} s (ΔE {long['energy_end']:.3g} J)"
         cells = []
         for v in result["variables"]:
             m = r["metrics"].get(v)

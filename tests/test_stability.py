@@ -39,8 +39,8 @@ def write_limit(tmp_path, when):
 @pytest.mark.fmu
 def test_a_run_beyond_a_declared_limit_is_refused_before_it_starts(fmus, tmp_path):
     path = write_limit(tmp_path, "payload.k > 5e5")
-    with pytest.raises(ScenarioError, match=r"simulation.step = 0.005: jacobi \(extrapolation 0\) is unstable beyond "
-                                            r"0.0025 s here when payload.k > 5e5; measured in a study"):
+    with pytest.raises(ScenarioError, match=r"simulation.step = 0.005: jacobi \(extrapolation 0\) needs step ≤ "
+                                            r"0.0025 s here when payload.k > 5e5 \(measured: a study\)"):
         load_scenario(path, algorithm="jacobi", settings={"payload.k": 1e6})
     load_scenario(path, algorithm="jacobi")                                     # the default cable: allowed
     load_scenario(path, algorithm="jacobi", extrapolation=1, settings={"payload.k": 1e6})   # another scheme
@@ -54,8 +54,8 @@ def test_a_scheme_unstable_at_every_measured_step_is_refused_at_any_step(fmus, t
     path = tmp_path / "none.toml"
     path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nwhen = "payload.k > 5e6"\n'
                     'unstable_down_to = 0.00125\nsource = "a study"\n')
-    with pytest.raises(ScenarioError, match="unstable at every step measured here, down to 0.00125 s when "
-                                            "payload.k > 5e6; measured in a study; use another algorithm"):
+    with pytest.raises(ScenarioError, match=r"unstable at every step measured here, down to 0.00125 s when "
+                                            r"payload.k > 5e6 \(measured: a study\); use another algorithm"):
         load_scenario(path, algorithm="jacobi", step=0.0005, settings={"payload.k": 1e7})
     load_scenario(path, algorithm="gauss-seidel", settings={"payload.k": 1e7})
     path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nmax_step = 0.001\n'
@@ -88,3 +88,18 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
     text = str(caught.value)
     for part in ("scenario = 'nowhere.toml'", "horizon = -1", "steps = [0.0]", "schemes:", "cases ="):
         assert part in text, text
+
+
+@pytest.mark.fmu
+def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
+    """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
+    scheme at 5 ms; a 1e7 N/m cable needs Gauss–Seidel at ≤ 1.25 ms and no Jacobi with held
+    inputs at all."""
+    for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
+        load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 5e6"):
+        load_scenario(CRANE, settings={"payload.k": 1e7})
+    load_scenario(CRANE, step=0.00125, settings={"payload.k": 1e7})
+    with pytest.raises(ScenarioError, match="unstable at every step measured here"):
+        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e7})
+    load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
