@@ -83,16 +83,18 @@ def test_model_structure_declares_what_the_fmu_does(fmus, name):
     step_mode = declared_dependencies(fmus[name], "Outputs")
     initial = declared_dependencies(fmus[name], "InitialUnknowns")
     outputs = sorted(step_mode)
-    input_names = [v.name for v in instance(fmus[name], initialize=False).model.modelVariables
-                   if v.causality == "input"]
     slave = instance(fmus[name], parameters=parameters, inputs=inputs, initialize=False)
-    observed = observed_dependencies(slave, input_names, outputs)
-    assert all(observed[o] <= initial[o] for o in outputs), {o: observed[o] - initial[o] for o in outputs}
-    assert sum(len(initial[o] - observed[o]) for o in outputs) <= 2
-    slave.exit_initialization(0.0)
-    step(slave, 0.0, 0.005)
-    observed = observed_dependencies(slave, input_names, outputs)
-    assert all(not deps for deps in observed.values()) and all(not deps for deps in step_mode.values())
+    try:
+        input_names = [v.name for v in slave.model.modelVariables if v.causality == "input"]
+        observed = observed_dependencies(slave, input_names, outputs)
+        assert all(observed[o] <= initial[o] for o in outputs), {o: observed[o] - initial[o] for o in outputs}
+        assert sum(len(initial[o] - observed[o]) for o in outputs) <= 2
+        slave.exit_initialization(0.0)
+        step(slave, 0.0, 0.005)
+        observed = observed_dependencies(slave, input_names, outputs)
+        assert all(not deps for deps in observed.values()) and all(not deps for deps in step_mode.values())
+    finally:
+        slave.close()
 
 
 def drive(slave, steps, h=0.005, t0=0.0, inputs=None):
