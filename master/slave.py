@@ -174,7 +174,12 @@ class FmuSlave:
         self._mode = "initialization"
 
     def exit_initialization(self, time):
-        self._call("fmi2ExitInitializationMode", time, self._fmu.exitInitializationMode)
+        try:
+            self._call("fmi2ExitInitializationMode", time, self._fmu.exitInitializationMode)
+        except SlaveError as error:
+            if not error.fatal:          # it left initialisation (and logged why it cannot go on):
+                self._mode = "step"      # close() terminates it before freeing, as FMI asks
+            raise
         self._mode = "step"
 
     def do_step(self, t, h):
