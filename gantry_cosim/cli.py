@@ -187,7 +187,7 @@ def cmd_export(args):
 
 def cmd_stability(args):
     from cosim_master import ScenarioError
-    from cosim_master.stability import largest_stable_steps, load_study, run_study, write_report
+    from cosim_master.stability import load_study, run_study, write_report
     try:
         study = load_study(args.study)
     except ScenarioError as error:

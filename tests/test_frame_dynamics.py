@@ -160,7 +160,7 @@ def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_i
                - af * (Cn @ qd + Kn @ q - Fn))
         qdd_new = np.linalg.solve(lhs, rhs)
         if rho_inf == 1.0:
-            a0, a1, a2, a3, a4, a5, a6, a7 = (4 / h**2, 2 / h, 4 / h, 1.0, 1.0, 0.0, h / 2, h / 2)
+            a0, a1, a2, a3, a4, a5 = 4 / h**2, 2 / h, 4 / h, 1.0, 1.0, 0.0     # Table 1, β = 1/4, γ = 1/2
             R = F + Mt @ (a0 * q + a2 * qd + a3 * qdd) + Ct @ (a1 * q + a4 * qd + a5 * qdd)
             q_bathe = np.linalg.solve(Kt + a0 * Mt + a1 * Ct, R)
             np.testing.assert_allclose(d_pred + beta * h * h * qdd_new, q_bathe, atol=1e-9 * np.abs(q_bathe).max())
