@@ -128,10 +128,9 @@ def cmd_run(args):
         summary = write_results(scenario, results, folder, plots=not args.no_plots)
         for name, result in results.items():
             state = "completed" if result.completed else f"INCOMPLETE: {result.error}"
-            rtf = (scenario.simulation.stop - scenario.simulation.start) / result.stepping_time \
-                if result.stepping_time else float("nan")
             print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
-                  f"{result.stepping_time:.3f} s ({rtf:.0f}x real time), {len(result.warnings)} warnings: {state}")
+                  f"{result.stepping_time:.3f} s ({result.real_time_factor:.0f}x real time over "
+                  f"{result.simulated_time:g} s), {len(result.warnings)} warnings: {state}")
         print(f"  wrote {', '.join(summary['files'])}")
         if not summary["completed"]:
             status = 1
@@ -188,6 +187,9 @@ def cmd_export(args):
 def cmd_stability(args):
     from cosim_master import ScenarioError
     from cosim_master.stability import load_study, run_study, write_report
+    if args.processes < 1:
+        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+        return 2
     try:
         study = load_study(args.study)
     except ScenarioError as error:

@@ -113,6 +113,9 @@ def main_validate(args):
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    if args.processes < 1:
+        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+        return 2
     from cosim_master import ScenarioError
     out = Path(args.out) if args.out else Path("results") / "validation" / Path(args.scenario).stem
     try:

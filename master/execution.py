@@ -36,10 +36,20 @@ class RunResult:
     step: float = 0.0
     extrapolation: int = 0
 
+    @property
+    def simulated_time(self):
+        """Simulated time covered [s]: to the last recorded point (a failed run stops early)."""
+        return float(self.data["time"][-1] - self.data["time"][0]) if len(self.data) else 0.0
+
+    @property
+    def real_time_factor(self):
+        return self.simulated_time / self.stepping_time if self.stepping_time > 0 else float("nan")
+
     def summary(self):
         return {"scenario": self.scenario, "run": self.run, "algorithm": self.algorithm, "step": self.step,
                 "extrapolation": self.extrapolation, "completed": self.completed, "error": self.error,
                 "steps": self.steps, "iterations": self.iterations, "rejected_steps": self.rejected,
+                "simulated_time_s": self.simulated_time, "real_time_factor": self.real_time_factor,
                 "wall_time_s": round(self.wall_time, 6), "stepping_wall_time_s": round(self.stepping_time, 6),
                 "warnings": self.warnings, "columns": self.units}
 
@@ -202,22 +212,24 @@ def _check_shared(scenario, slaves):
         raise ScenarioError(problems, scenario.source)
 
 
-def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None):
+def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None, tally=None):
     """Advance an initialised ``system`` from sim.start to sim.stop, recording every
-    communication point; returns (iterations, rejected steps)."""
+    communication point; returns (iterations, rejected steps). ``tally`` (a list [iterations])
+    counts as it goes, so a run that fails keeps its count."""
     if hasattr(algorithm, "run"):
         return algorithm.run(system, recorder, sim, interrupt, progress)
-    n_steps, iterations = sim.steps, 0
+    tally = [0] if tally is None else tally
+    n_steps = sim.steps
     every = max(1, n_steps // 100)
     for k in range(n_steps):
         t = sim.start + k * sim.step
         if interrupt is not None and interrupt.raised:
             raise Interrupted(f"interrupted by the user at t = {t:.9g} s")
-        iterations += algorithm.step(system, t, sim.step).iterations
+        tally[0] += algorithm.step(system, t, sim.step).iterations
         recorder.record(sim.start + (k + 1) * sim.step)
         if progress and (k + 1) % every == 0:
             progress((k + 1) / n_steps, sim.start + (k + 1) * sim.step)
-    return iterations, 0
+    return tally[0], 0
 
 
 def run(scenario, run_name=BASE_RUN, progress=None, log=None):
@@ -244,7 +256,7 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
     algorithm = make_algorithm(sim, warn)
     parameters = scenario.parameters_for(run_name)
     slaves, recorder, error = {}, None, None
-    iterations, rejected = 0, 0
+    iterations, rejected, tally = 0, 0, [0]
     started = clock.perf_counter()
     t0 = None
     try:
@@ -262,11 +274,12 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
         recorder.record(sim.start)
         with _InterruptFlag() as interrupt:
             t0 = clock.perf_counter()
-            iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress)
+            iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress, tally)
     except ScenarioError:
         raise
     except CosimError as caught:
         error = str(caught)
+        iterations = tally[0]                  # the steps taken before the failure
     finally:
         stepping = clock.perf_counter() - t0 if t0 is not None else 0.0
         for slave in slaves.values():

@@ -118,8 +118,12 @@ def test_failure_mid_run_keeps_partial_results_marked_incomplete(fmus, tmp_path)
     assert not result.completed and result.error.startswith("payload: fmi2DoStep failed at t = ")
     assert "cable slack" in result.error or "left the girder" in result.error, result.error
     assert 100 < len(result.data) < 4001
+    assert result.iterations == len(result.data) - 1          # one per completed Gauss–Seidel step
     folder = tmp_path / "out"
     summary = write_results(scenario, {"base": result}, folder, plots=False)
+    reached = summary["runs"]["base"]["simulated_time_s"]
+    assert reached == pytest.approx(result.data["time"][-1]) and reached < 20.0
+    assert summary["runs"]["base"]["real_time_factor"] == pytest.approx(reached / result.stepping_time)
     assert not summary["completed"] and (folder / "results.incomplete.csv").exists()
     assert not (folder / "results.csv").exists()
     assert len(read_csv(folder / "results.incomplete.csv")) == len(result.data)

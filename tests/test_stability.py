@@ -103,3 +103,13 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     with pytest.raises(ScenarioError, match="unstable at every step measured here"):
         load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e7})
     load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
+
+
+@pytest.mark.parametrize("command", ["stability", "validate-steps"])
+def test_zero_processes_are_refused(command):
+    import subprocess
+    import sys
+    target = (REPOSITORY / "scenarios" / "studies" / "crane-stability.toml") if command == "stability" else CRANE
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", command, str(target), "--processes", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "--processes 0: give at least 1" in out.stderr and "Traceback" not in out.stderr
