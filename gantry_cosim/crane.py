@@ -4,7 +4,8 @@ and the coupled initial state (the fixed point of that exchange at t0). docs/mod
 "Interface", gives the meaning of each value."""
 import numpy as np
 
-from crane_payload import GirderPoint
+from crane_frame import riding_load
+from crane_payload import GirderPoint, girder_load
 
 
 def girder_of(point):
@@ -14,12 +15,6 @@ def girder_of(point):
                        tuple(point.slope.tolist()))
 
 
-def stiffness_matrix(k):
-    """The frame's 3×3 load stiffness (u, v, w) from the payload's (K_yy, K_yz, K_zz)."""
-    yy, yz, zz = k
-    return np.array([[0.0, 0.0, 0.0], [0.0, yy, yz], [0.0, yz, zz]])
-
-
 class TrolleyValues:
     """The payload unit's values for the frame: x_T, ẋ_T, ẍ_T, load (3), stiffness (3×3),
     reference (3), taken when constructed (outputs change only in a step)."""
@@ -27,9 +22,8 @@ class TrolleyValues:
 
     def __init__(self, payload):
         self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
-        self.load = payload.load
-        self.stiffness = stiffness_matrix(payload.stiffness)
-        self.reference = np.array([0.0, payload.anchor[0][1], payload.anchor[0][2]])
+        self.load = girder_load(payload.p, payload.y, self.xdd, payload.girder)
+        self.stiffness, self.reference = riding_load(*payload.stiffness, *payload.anchor[0][1:])
 
     def step(self, frame, state, h):
         """The frame's step with these values: (state, trolley point)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim_master import load_scenario
-from cosim_master.stability import Scheme, long_run
+from cosim_master.stability import long_run
 from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, evaluate, run_ladder,
                                      study_report)
 
@@ -57,7 +57,7 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
     adaptive = [v for v in variants if v.algorithm == "adaptive"]
     horizon = scenario.validation.horizon
     if horizon:                 # every step also runs to the horizon: bounded energy or not
-        extra += [(("long", (v, h)), long_run, (str(path), settings or {}, Scheme(v.algorithm, v.extrapolation), h,
+        extra += [(("long", (v, h)), long_run, (str(path), settings or {}, v, h,
                                                 horizon)) for v in fixed for h in steps]
     log(f"{scenario.name}: {len(fixed)} variant(s) × {len(steps)} steps"
         + (" + adaptive" if adaptive else "") + (f" + reference ({name})" if name else "")

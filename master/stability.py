@@ -24,18 +24,14 @@ from .expressions import parse_expression
 from .results import strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import BASE_RUN, load_scenario
+from .validation import Variant
 
 LINEAR_LIMIT = 2.5
 
 
-@dataclass
-class Scheme:
-    algorithm: str
-    extrapolation: int = 0
-
-    @property
-    def label(self):
-        return f"{self.algorithm} p={self.extrapolation}"
+def scheme_label(scheme):
+    """A scheme (a validation Variant: algorithm and extrapolation) as the report names it."""
+    return f"{scheme.algorithm} p={scheme.extrapolation}"
 
 
 @dataclass
@@ -45,7 +41,6 @@ class Study:
     steps: list
     schemes: list
     cases: dict = field(default_factory=dict)      # name → {"instance.variable": value}
-    source: Path = None
 
 
 def load_study(path):
@@ -73,7 +68,7 @@ def load_study(path):
                 not isinstance(item.get("extrapolation", 0), int) or set(item) - {"algorithm", "extrapolation"}:
             problems.append(f"schemes[{i}] = {item!r}: expected {{ algorithm = NAME, extrapolation = ORDER }}")
         else:
-            schemes.append(Scheme(item["algorithm"], item.get("extrapolation", 0)))
+            schemes.append(Variant(item["algorithm"], item.get("extrapolation", 0)))
     if not schemes:
         problems.append("schemes: at least one { algorithm = NAME } is required")
     cases = raw.get("cases", {})
@@ -85,7 +80,7 @@ def load_study(path):
     if problems:
         raise ScenarioError(problems, path)
     study = Study((path.parent / scenario).resolve(), float(horizon), [float(h) for h in steps], schemes,
-                  {name: dict(values) for name, values in cases.items()}, path)
+                  {name: dict(values) for name, values in cases.items()})
     for case, settings in study.cases.items():            # every setting checked before anything runs
         for scheme in study.schemes:
             try:
@@ -93,7 +88,7 @@ def load_study(path):
                                         algorithm=scheme.algorithm, extrapolation=scheme.extrapolation,
                                         check_limits=False)
             except ScenarioError as error:
-                raise ScenarioError([f"cases.{case}, {scheme.label}: {p}" for p in error.problems], path) from None
+                raise ScenarioError([f"cases.{case}, {scheme_label(scheme)}: {p}" for p in error.problems], path) from None
             if not checked.validation.energy:
                 raise ScenarioError([f"scenario {study.scenario}: [validation] energy is required"], path)
     return study
@@ -138,8 +133,8 @@ def long_run(scenario, settings, scheme, step, horizon):
 
 def run_study(study, processes=2, progress=None):
     """Every (case, scheme, step) of ``study``; returns the rows, in study order."""
-    keys = [(case, scheme.label, step) for case in study.cases for scheme in study.schemes for step in study.steps]
-    schemes = {s.label: s for s in study.schemes}
+    keys = [(case, scheme_label(scheme), step) for case in study.cases for scheme in study.schemes for step in study.steps]
+    schemes = {scheme_label(s): s for s in study.schemes}
     jobs = [(key, long_run, (str(study.scenario), study.cases[key[0]], schemes[key[1]], key[2], study.horizon))
             for key in keys]
     results = run_jobs(jobs, processes=processes, progress=progress)

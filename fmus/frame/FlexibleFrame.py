@@ -9,7 +9,7 @@ from pythonfmu import DefaultExperiment
 
 try:
     import numpy as np
-    from crane_frame import frame_from_parameters
+    from crane_frame import frame_from_parameters, riding_load
 except ImportError as error:            # reported with the fix when initialisation ends
     np, frame_from_parameters = None, missing("FlexibleFrame", error)
 
@@ -101,9 +101,7 @@ class FlexibleFrame(ModelSlave):
         return x, v["xd_T"], v["xdd_T"], (v["load_x"], v["load_y"], v["load_z"])
 
     def _stiffness(self):
-        yy, yz, zz = (self.values[n] for n in _STIFFNESS)
-        return (np.array([[0.0, 0.0, 0.0], [0.0, yy, yz], [0.0, yz, zz]]),
-                np.array([0.0] + [self.values[n] for n in _REFERENCE]))
+        return riding_load(*(self.values[n] for n in _STIFFNESS + _REFERENCE))
 
     def initialize(self):
         try:

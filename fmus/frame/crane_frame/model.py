@@ -183,6 +183,13 @@ class FrameModel:
         return self.point_rows(x) @ self.static_state(x, load).eta
 
 
+def riding_load(k_yy, k_yz, k_zz, s_v, s_w):
+    """(3×3 stiffness [N/m], 3 reference [m]) of ``FrameModel.step`` from the load's stiffness
+    against the girder's vertical and lateral displacement and the (v, w) it holds at (along x
+    the load does not depend on the girder's displacement)."""
+    return (np.array([[0.0, 0.0, 0.0], [0.0, k_yy, k_yz], [0.0, k_yz, k_zz]]), np.array([0.0, s_v, s_w]))
+
+
 def _point_polynomial(t, length):
     """Coefficients P_k (4, 9, 12) with [Nᵀ; N'ᵀ; N''ᵀ](ξ) = Σ ξ^k P_k in global axes.
 

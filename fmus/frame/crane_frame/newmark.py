@@ -97,6 +97,7 @@ class MovingMassIntegrator:
         self.m_T = float(m_T)
         self.g = float(g)
         self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho_inf)
+        self._diagonal = {}                       # step h → 1 / diag of the effective matrix
 
     def load(self, load):
         """The total load f = L − m_T g ŷ at the trolley point [N] (global axes)."""
@@ -146,7 +147,11 @@ class MovingMassIntegrator:
             + (cf * beta * h * h * m)[:, None] * (xd * xd * N2 + xdd * N1)
         if stiffness is not None:
             W = W + (cf * beta * h * h) * (stiffness @ N)
-        d_inv = 1.0 / (ca + cf * (gamma * h * self.c + beta * h * h * self.omega2))
+        d_inv = self._diagonal.get(h)
+        if d_inv is None:
+            if len(self._diagonal) > 32:
+                self._diagonal.clear()
+            d_inv = self._diagonal[h] = 1.0 / (ca + cf * (gamma * h * self.c + beta * h * h * self.omega2))
         y = rhs * d_inv
         Z = N * d_inv
         a = y - solve3(_I3 + W @ Z.T, W @ y) @ Z

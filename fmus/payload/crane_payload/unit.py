@@ -2,7 +2,7 @@
 from math import isfinite, sin
 
 from .dynamics import (GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness, derivatives,
-                       energy, girder_load, positions, reanchor)
+                       energy, positions, reanchor)
 from .integrator import Contacts, advance, bang_bang
 
 
@@ -110,11 +110,6 @@ class TrolleyPayload:
     @property
     def cable_force(self):
         return cable_force(self.p, self.y)
-
-    @property
-    def load(self):
-        """The unit's load on the girder point (x, y, z) [N] (``girder_load``), at the anchor."""
-        return girder_load(self.p, self.y, self.acceleration, self.girder)
 
     @property
     def stiffness(self):
