@@ -103,7 +103,8 @@ def cmd_list(args):
 
 
 def cmd_run(args):
-    from cosim_master import CosimError, ScenarioError, load_scenario, output_folder, run_scenario, write_results
+    from cosim_master import (CosimError, ScenarioError, begin_results, load_scenario, output_folder, run_scenario,
+                              write_results)
     status = 0
     for path in args.scenarios:
         try:
@@ -118,14 +119,17 @@ def cmd_run(args):
         except CosimError as error:
             print(f"error: {error}", file=sys.stderr)
             return 2
-        print(f"{scenario.name}: {scenario.simulation.algorithm}, h = {scenario.simulation.step:g} s, "
-              f"{scenario.simulation.steps} steps, runs {', '.join(scenario.runs())} -> {folder}")
-        try:
-            results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=_log)
-        except ScenarioError as error:
-            print(f"error: {error}", file=sys.stderr)
-            return 2
-        summary = write_results(scenario, results, folder, plots=not args.no_plots)
+        with folder:
+            print(f"{scenario.name}: {scenario.simulation.algorithm}, h = {scenario.simulation.step:g} s, "
+                  f"{scenario.simulation.steps} steps, runs {', '.join(scenario.runs())} -> {folder.path}")
+            try:
+                begin_results(scenario, folder.path)
+                results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=_log,
+                                       folder=folder.path)
+                summary = write_results(scenario, results, folder.path, plots=not args.no_plots)
+            except CosimError as error:
+                print(f"error: {error}", file=sys.stderr)
+                return 1
         for name, result in results.items():
             state = "completed" if result.completed else f"INCOMPLETE: {result.error}"
             print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
@@ -135,6 +139,18 @@ def cmd_run(args):
         if not summary["completed"]:
             status = 1
     return status
+
+
+def _report_folder(args, kind, source=None):
+    """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
+    None after printing why it cannot be used."""
+    from cosim_master import CosimError, output_folder
+    try:
+        return output_folder(Path(source or args.scenario).stem, args.out, overwrite=args.overwrite,
+                             root=Path("results") / kind)
+    except CosimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return None
 
 
 def cmd_sweep(args):
@@ -150,18 +166,26 @@ def cmd_sweep(args):
     if not grid:
         print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else Path("results") / "sweep" / Path(args.scenario).stem
+    if args.processes < 1:
+        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+        return 2
+    folder = _report_folder(args, "sweep")
+    if folder is None:
+        return 2
     total = 1
     for values in grid.values():
         total *= len(values)
-    print(f"{args.scenario}: {total} runs " + ("on the Dask scheduler " + args.dask if args.dask
-                                              else f"on {args.processes} processes") + f" -> {out}")
-    try:
-        rows = sweep(args.scenario, grid, out, processes=args.processes, dask=args.dask, plots=args.plots,
-                     progress=lambda done, n, key: print(f"  [{done}/{n}]", flush=True))
-    except ScenarioError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    with folder:
+        out = folder.path
+        print(f"{args.scenario}: {total} runs " + ("on the Dask scheduler " + args.dask if args.dask
+                                                  else f"on {args.processes} processes") + f" -> {out}")
+        try:
+            rows = sweep(args.scenario, grid, out, processes=args.processes, dask=args.dask, plots=args.plots,
+                         progress=lambda done, n, key: print(f"  [{done}/{n}]", flush=True),
+                         overwrite=args.overwrite)
+        except ScenarioError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     print((out / "sweep.md").read_text())
     return 0 if all(r.get("completed") for r in rows) else 1
 
@@ -195,13 +219,17 @@ def cmd_stability(args):
     except ScenarioError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else Path("results") / "stability" / Path(args.study).stem
-    total = len(study.cases) * len(study.schemes) * len(study.steps)
-    print(f"{args.study}: {total} runs of {study.horizon:g} s on {args.processes} processes -> {out}")
-    rows = run_study(study, processes=args.processes,
-                     progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, {key[2] * 1e3:g} ms",
-                                                         flush=True))
-    write_report(study, rows, out)
+    folder = _report_folder(args, "stability", args.study)
+    if folder is None:
+        return 2
+    with folder:
+        out = folder.path
+        total = len(study.cases) * len(study.schemes) * len(study.steps)
+        print(f"{args.study}: {total} runs of {study.horizon:g} s on {args.processes} processes -> {out}")
+        rows = run_study(study, processes=args.processes,
+                         progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, "
+                                                             f"{key[2] * 1e3:g} ms", flush=True))
+        write_report(study, rows, out)
     print((out / "stability.md").read_text())
     return 0
 
@@ -264,14 +292,16 @@ def build_parser():
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--reference-step", type=float, help="reference step [s] (default per reference)")
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
-    p.add_argument("--out", help="report folder (default results/validation/NAME)")
+    p.add_argument("--out", help="report folder (default results/validation/NAME, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
 
     p = sub.add_parser("stability", help="long runs of coupling schemes: bounded energy balance or not, "
                                          "largest stable step (a study file, e.g. scenarios/studies/)")
     p.add_argument("study")
     p.add_argument("--processes", type=int, default=2)
-    p.add_argument("--out", help="report folder (default results/stability/NAME)")
+    p.add_argument("--out", help="report folder (default results/stability/NAME, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
     p.set_defaults(func=cmd_stability)
 
     p = sub.add_parser("sweep", help="run the product of parameter values, tabulate the scenario's metrics")
@@ -280,7 +310,8 @@ def build_parser():
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--dask", metavar="SCHEDULER_ADDRESS", help="run on a Dask cluster (tcp://host:8786)")
     p.add_argument("--plots", action="store_true", help="write each run's plots too")
-    p.add_argument("--out", help="folder (default results/sweep/NAME)")
+    p.add_argument("--out", help="folder (default results/sweep/NAME, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("export", help="write the scenario as an SSP archive and/or an OSP system structure")

@@ -117,13 +117,17 @@ def main_validate(args):
         print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
         return 2
     from cosim_master import ScenarioError
-    out = Path(args.out) if args.out else Path("results") / "validation" / Path(args.scenario).stem
-    try:
-        from .cli import _settings
-        validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
-                       args.processes, args.reference_step, out, settings=_settings(args.set))
-    except ScenarioError as error:
-        print(f"error: {error}", file=sys.stderr)
+    from .cli import _report_folder, _settings
+    folder = _report_folder(args, "validation")
+    if folder is None:
         return 2
+    with folder:
+        out = folder.path
+        try:
+            validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
+                           args.processes, args.reference_step, out, settings=_settings(args.set))
+        except ScenarioError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     print(f"report: {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
     return 0

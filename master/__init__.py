@@ -10,21 +10,22 @@ System description (scenario), algorithm (algorithms, adaptive), execution and r
 """
 from .errors import CosimError, Interrupted, ScenarioError, SlaveError
 from .execution import RunResult, run
-from .results import output_folder, read_csv, write_results
+from .results import ResultFolder, begin_results, output_folder, read_csv, write_results
 from .scenario import BASE_RUN, Scenario, load_scenario, parse_scenario
 
 
-def run_scenario(scenario, runs=None, progress=None, log=None):
+def run_scenario(scenario, runs=None, progress=None, log=None, folder=None):
     """Run the base run and every variant (or the named ``runs``); returns {run: RunResult}.
-    A failed run stops the rest; its partial result is included."""
+    A failed run stops the rest; its partial result is included. With a ``folder``, rows
+    stream to disk as the runs go (see ``run``)."""
     results = {}
     for name in runs or scenario.runs():
         results[name] = run(scenario, name, progress=(lambda f, t, n=name: progress(n, f, t)) if progress else None,
-                            log=log)
+                            log=log, folder=folder)
         if not results[name].completed:
             break
     return results
 
 
-__all__ = ["BASE_RUN", "CosimError", "Interrupted", "RunResult", "Scenario", "ScenarioError", "SlaveError",
-           "load_scenario", "output_folder", "parse_scenario", "read_csv", "run", "run_scenario", "write_results"]
+__all__ = ["BASE_RUN", "CosimError", "Interrupted", "ResultFolder", "RunResult", "Scenario", "ScenarioError", "SlaveError",
+           "begin_results", "load_scenario", "output_folder", "parse_scenario", "read_csv", "run", "run_scenario", "write_results"]

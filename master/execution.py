@@ -4,14 +4,18 @@ Time is counted in steps: t_k = start + k·h. A failure or an interrupt ends the
 rows recorded so far, marked incomplete; every FMU is terminated and freed (except after
 fmi2Fatal, when FMI forbids any further call on it).
 """
+import os
 import signal
 import time as clock
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from .algorithms import make_algorithm
 from .errors import CosimError, Interrupted, ScenarioError
+from .recording import CsvStream, Recorder, Table, Thinned, structured
+from .results import csv_name
 from .scenario import BASE_RUN, INPUT_POINTS
 from .slave import FmuSlave
 from .system import CoupledSystem
@@ -19,7 +23,8 @@ from .system import CoupledSystem
 
 @dataclass
 class RunResult:
-    """One run of a scenario. ``data`` is a structured array with a ``time`` column."""
+    """One run of a scenario. ``data`` is a structured array with a ``time`` column: every
+    row, or with a ``file``, a thinned copy (every ``stride``-th row and the last)."""
     scenario: str
     run: str
     data: np.ndarray
@@ -35,6 +40,8 @@ class RunResult:
     algorithm: str = ""
     step: float = 0.0
     extrapolation: int = 0
+    file: Path = None       # the CSV holding every row, when the run streamed to disk
+    stride: int = 1         # data holds every stride-th row (1: all)
 
     @property
     def simulated_time(self):
@@ -54,45 +61,30 @@ class RunResult:
                 "warnings": self.warnings, "columns": self.units}
 
 
-class Recorder:
-    """Recorded outputs at every communication point, one row each. With a ``system``, the
-    values of slaves whose coupling outputs the algorithm reads come from that same read."""
+def recorded_reader(slaves, names, system=None):
+    """A function t -> values of ``names`` ("instance.variable"). With a ``system``, slaves
+    whose coupling outputs the algorithm reads give their values from that same read."""
+    groups = {}
+    for i, full in enumerate(names):
+        inst, var = full.split(".", 1)
+        groups.setdefault(inst, ([], []))
+        groups[inst][0].append(i)
+        groups[inst][1].append(var)
+    shared, own = [], []
+    for inst, (idx, variables) in groups.items():
+        if system is not None and system.also_read(inst, variables):
+            shared.append((inst, np.array(idx)))
+        else:
+            own.append((slaves[inst], np.array(idx), slaves[inst].refs(variables)))
+    values = np.empty(len(names))
 
-    def __init__(self, slaves, names, capacity, system=None):
-        self.names = list(names)
-        groups = {}
-        for i, full in enumerate(self.names):
-            inst, var = full.split(".", 1)
-            groups.setdefault(inst, ([], []))
-            groups[inst][0].append(i)
-            groups[inst][1].append(var)
-        self.shared, self.refs = {}, {}
-        for inst, (idx, variables) in groups.items():
-            if system is not None and system.also_read(inst, variables):
-                self.shared[inst] = (np.array(idx) + 1, system)
-            else:
-                self.refs[inst] = (np.array(idx) + 1, slaves[inst].refs(variables))
-        self.slaves = slaves
-        self.rows = np.empty((max(capacity, 1), len(self.names) + 1))
-        self.count = 0
-
-    def record(self, t):
-        if self.count == len(self.rows):
-            self.rows = np.concatenate([self.rows, np.empty_like(self.rows)])
-        row = self.rows[self.count]
-        row[0] = t
-        for inst, (idx, system) in self.shared.items():
-            row[idx] = system.recorded[inst][1]
-        for inst, (idx, refs) in self.refs.items():
-            row[idx] = self.slaves[inst].get_real(refs, t)
-        self.count += 1
-
-    def drop_last(self):
-        self.count -= 1
-
-    def result(self):
-        dtype = [("time", float)] + [(n, float) for n in self.names]
-        return np.rec.fromarrays(self.rows[:self.count].T.copy(), dtype=dtype) if self.count else np.zeros(0, dtype)
+    def read(t):
+        for inst, idx in shared:
+            values[idx] = system.recorded[inst][1]
+        for slave, idx, refs in own:
+            values[idx] = slave.get_real(refs, t)
+        return values
+    return read
 
 
 def gauss_seidel_order(scenario):
@@ -136,6 +128,8 @@ class _InterruptFlag:
         return self
 
     def _handler(self, signum, frame):
+        if self.raised:                       # a second Ctrl-C: the user insists
+            raise KeyboardInterrupt
         self.raised = True
 
     def __exit__(self, *exc):
@@ -212,6 +206,11 @@ def _check_shared(scenario, slaves):
         raise ScenarioError(problems, scenario.source)
 
 
+def _check_interrupt(interrupt, when):
+    if interrupt.raised:
+        raise Interrupted(f"interrupted by the user {when}")
+
+
 def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None, tally=None):
     """Advance an initialised ``system`` from sim.start to sim.stop, recording every
     communication point; returns (iterations, rejected steps). ``tally`` (a list [iterations])
@@ -232,11 +231,23 @@ def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None, t
     return tally[0], 0
 
 
-def run(scenario, run_name=BASE_RUN, progress=None, log=None):
+def _units(scenario):
+    units = {"time": "s"}
+    for full in scenario.outputs:
+        inst, var = full.split(".", 1)
+        variable = next(v for v in scenario.fmus[inst].model.modelVariables if v.name == var)
+        units[full] = variable.unit or (variable.declaredType.unit if variable.declaredType else "") or ""
+    return units
+
+
+def run(scenario, run_name=BASE_RUN, progress=None, log=None, folder=None):
     """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
 
     progress(fraction, t) is called about a hundred times; log(instance, status, message)
-    receives every FMU message and the master's warnings (instance "master").
+    receives every FMU message and the master's warnings (instance "master"). With a
+    ``folder``, rows stream to its ``*.incomplete.csv`` while the run goes (renamed to the
+    final name when it completes) and ``data`` is a thinned copy of bounded size; without,
+    every row is kept in ``data``.
     """
     sim = scenario.simulation
     warnings = []
@@ -253,44 +264,67 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None):
         if log:
             log(instance, status, message)
 
+    units = _units(scenario)
+    width = len(scenario.outputs) + 1
+    memory = Thinned(width) if folder is not None else Table(width)
+    file = Path(folder) / csv_name(run_name, completed=False) if folder is not None else None
     algorithm = make_algorithm(sim, warn)
     parameters = scenario.parameters_for(run_name)
     slaves, recorder, error = {}, None, None
     iterations, rejected, tally = 0, 0, [0]
     started = clock.perf_counter()
     t0 = None
+    interrupt = _InterruptFlag()
     try:
-        for name, spec in scenario.fmus.items():
-            slaves[name] = FmuSlave(spec.path, name, spec.model, fmu_log)
-        if algorithm.needs_state:
-            missing = [n for n, s in slaves.items() if not s.can_get_state]
-            if missing:
-                raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
-                                     f"which {', '.join(missing)} lack(s)"], scenario.source)
-        system = _system(scenario, slaves)
-        recorder = Recorder(slaves, scenario.outputs, sim.steps + 1, system)
-        _initialize(system, scenario, slaves, parameters, warn)
-        system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})
-        recorder.record(sim.start)
-        with _InterruptFlag() as interrupt:
+        with interrupt:
+            sinks = [memory]
+            if file is not None:
+                sinks.append(CsvStream(file, ["time"] + list(scenario.outputs), units))
+            recorder = Recorder(scenario.outputs, lambda t: np.zeros(0), sinks)
+            for name, spec in scenario.fmus.items():
+                slaves[name] = FmuSlave(spec.path, name, spec.model, fmu_log)
+                _check_interrupt(interrupt, f"while loading {name}")
+            if algorithm.needs_state:
+                missing = [n for n, s in slaves.items() if not s.can_get_state]
+                if missing:
+                    raise ScenarioError([f"simulation.algorithm = {sim.algorithm!r} needs canGetAndSetFMUstate, "
+                                         f"which {', '.join(missing)} lack(s)"], scenario.source)
+            system = _system(scenario, slaves)
+            recorder.read = recorded_reader(slaves, scenario.outputs, system)
+            _initialize(system, scenario, slaves, parameters, warn)
+            system.commit(sim.start, {n: system.read(n, sim.start) for n in system.outputs})
+            recorder.record(sim.start)
+            _check_interrupt(interrupt, "during initialisation")
             t0 = clock.perf_counter()
             iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress, tally)
-    except ScenarioError:
-        raise
     except CosimError as caught:
+        if isinstance(caught, ScenarioError) and folder is None:
+            raise
         error = str(caught)
         iterations = tally[0]                  # the steps taken before the failure
+    except KeyboardInterrupt:                  # a second Ctrl-C, or one outside the flag's reach
+        error = "interrupted by the user"
+        iterations = tally[0]
+    except Exception as caught:                # a bug or a broken FMU: reported, results kept
+        error = f"unexpected failure: {type(caught).__name__}: {caught}"
+        iterations = tally[0]
     finally:
         stepping = clock.perf_counter() - t0 if t0 is not None else 0.0
         for slave in slaves.values():
             slave.close()
-    data = recorder.result() if recorder else np.zeros(0)
-    units = {"time": "s"}
-    for full in scenario.outputs:
-        inst, var = full.split(".", 1)
-        variable = next(v for v in scenario.fmus[inst].model.modelVariables if v.name == var)
-        units[full] = variable.unit or (variable.declaredType.unit if variable.declaredType else "") or ""
+        if recorder is not None:
+            try:
+                recorder.close()
+            except CosimError as caught:
+                error = error or str(caught)
+    if file is not None and error is None:
+        final = file.with_name(csv_name(run_name, completed=True))
+        os.replace(file, final)
+        file = final
+    data = structured(memory.rows(), scenario.outputs)
+    steps = (recorder.count - 1) if recorder is not None and recorder.count else 0
     return RunResult(scenario=scenario.name, run=run_name, data=data, units=units, completed=error is None,
-                     error=error, warnings=warnings, steps=max(len(data) - 1, 0), iterations=iterations,
+                     error=error, warnings=warnings, steps=steps, iterations=iterations,
                      rejected=rejected, wall_time=clock.perf_counter() - started, stepping_time=stepping,
-                     algorithm=sim.algorithm, step=sim.step, extrapolation=sim.extrapolation)
+                     algorithm=sim.algorithm, step=sim.step, extrapolation=sim.extrapolation,
+                     file=file, stride=getattr(memory, "stride", 1))

@@ -1,9 +1,11 @@
 """Writing a scenario's results: CSV per run, derived columns, JSON summary, PNG plots.
 
-Files are written to a temporary name and renamed, so no half-written file ever exists under
-its final name; an incomplete run's CSV is named ``*.incomplete.csv``. A result folder is
-never overwritten silently: ``output_folder`` picks a fresh one or refuses.
+A run streams its rows to ``*.incomplete.csv``, renamed to the final name when it completes;
+every other file is written to a temporary name and renamed, so no half-written file ever
+exists under its final name. A result folder is locked while in use and never overwritten
+silently: ``output_folder`` picks a fresh one or refuses.
 """
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -11,36 +13,105 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CosimError
+from .recording import CsvStream, Thinned, header, read_chunks
 from .scenario import BASE_RUN
 
 
-def output_folder(scenario_name, out=None, overwrite=False, root="results"):
-    """The folder for a run's results: ``out`` (refused if it holds files, unless
-    ``overwrite``), else results/NAME, results/NAME-2, ... whichever is free first. It is
-    created and checked writable here, before anything runs."""
+RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp")
+LOCK = ".cosim.lock"
+
+
+class FolderTaken(CosimError):
+    """The folder is in use by another run, or holds results and may not be overwritten."""
+
+
+class ResultFolder:
+    """A results folder, locked (an flock on ``.cosim.lock``, released if the process dies)
+    from creation until ``close``, so two runs never write into one folder. ``path`` is the
+    folder."""
+
+    def __init__(self, path: Path, overwrite: bool = False):
+        self.path = Path(path)
+        self._fd = None
+        self._made = [f for f in [self.path, *self.path.absolute().parents] if not f.exists()]
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as error:
+            reason = error.strerror or type(error).__name__
+            raise CosimError(f"cannot write results to {self.path}: {reason}; choose another --out") from None
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            owner = os.pread(self._fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            self._release(unlink=False)
+            raise FolderTaken(f"{self.path} is in use by another run (process {owner}); wait for it to end "
+                             f"or choose another --out") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, str(os.getpid()).encode(), 0)
+        previous = self.entries()
+        if previous and not overwrite:
+            self._release()
+            raise FolderTaken(f"{self.path} already holds results; choose another --out or pass --overwrite")
+        for entry in previous:               # --overwrite: the earlier results go first
+            if entry.is_file() and entry.suffix in RESULT_SUFFIXES:
+                entry.unlink()
+
+    def entries(self) -> list:
+        """What the folder holds besides its lock."""
+        return [e for e in self.path.iterdir() if e.name != LOCK]
+
+    def _release(self, unlink: bool = True) -> None:
+        if self._fd is not None:
+            if unlink:
+                (self.path / LOCK).unlink(missing_ok=True)
+            os.close(self._fd)
+            self._fd = None
+            for folder in self._made:            # folders made here and left empty go again
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
+
+    def close(self) -> None:
+        self._release()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __fspath__(self):
+        return str(self.path)
+
+
+def output_folder(name: str, out=None, overwrite: bool = False, root="results") -> ResultFolder:
+    """A locked folder for results: ``out`` (refused if it holds files or is in use, unless
+    ``overwrite``, which removes the earlier result files), else results/NAME,
+    results/NAME-2, ..., whichever is free first. Created and checked writable here, before
+    anything runs."""
     if out is not None:
-        out = Path(out)
-        if out.is_dir() and any(out.iterdir()) and not overwrite:
-            raise CosimError(f"{out} already holds results; choose another --out or pass --overwrite")
-        return _writable(out)
-    base = Path(root) / scenario_name
+        return ResultFolder(out, overwrite)
+    base = Path(root) / name
     candidate, n = base, 1
-    while candidate.is_dir() and any(candidate.iterdir()):
-        n += 1
+    while True:
+        try:
+            return ResultFolder(candidate)
+        except FolderTaken:
+            n += 1
         candidate = base.with_name(f"{base.name}-{n}")
-    return _writable(candidate)
 
 
-def _writable(folder):
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".write-test.tmp"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        reason = error.strerror or type(error).__name__
-        raise CosimError(f"cannot write results to {folder}: {reason}; choose another --out") from None
-    return folder
+def begin_results(scenario, folder) -> None:
+    """A provisional summary.json (``completed: false``), replaced when the run ends, so a
+    killed run's folder says what happened."""
+    summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
+               "completed": False,
+               "error": "the run has not ended: it is still running, or it was killed; the rows computed "
+                        "so far are in the *.incomplete.csv files",
+               "pid": os.getpid()}
+    atomic_write(Path(folder) / "summary.json", strict_json(summary, indent=2))
 
 
 def strict_json(value, indent=1):
@@ -61,7 +132,7 @@ def strict_json(value, indent=1):
     return json.dumps(clean(value), indent=indent, allow_nan=False, default=str)
 
 
-def _atomic_write(path, text):
+def atomic_write(path, text):
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
@@ -74,9 +145,8 @@ def csv_name(run, completed):
 
 def to_csv(data, units):
     """CSV text with a header 'name [unit]' per column."""
-    header = ",".join(f"{n} [{units.get(n, '')}]" if units.get(n) else n for n in data.dtype.names)
     body = np.column_stack([data[n] for n in data.dtype.names]) if len(data) else np.zeros((0, len(data.dtype.names)))
-    lines = [header] + [",".join(f"{v:.17g}" for v in row) for row in body]
+    lines = [header(data.dtype.names, units)] + [",".join(f"{v:.17g}" for v in row) for row in body]
     return "\n".join(lines) + "\n"
 
 
@@ -92,38 +162,93 @@ def _runs_of(expression):
     return {column.rpartition(":")[0] or BASE_RUN for column in expression.columns}
 
 
-def derived_columns(scenario, results):
-    """Derived columns on the base run's time grid (runs must share it); a column whose runs
-    did not all run (a failure stopped them) is left out."""
+def chunks(result, rows: int = 8192):
+    """A run's rows in record-array chunks: read from its CSV when it streamed to disk (every
+    row, in bounded memory), else sliced from ``data``."""
+    if result.file is not None and Path(result.file).exists():
+        yield from read_chunks(result.file, rows)
+    else:
+        for i in range(0, len(result.data), rows):
+            yield result.data[i:i + rows]
+
+
+def metric_value(metric, result) -> float:
+    """A [[metrics]] entry's value for one run, over every row (read in chunks from disk when
+    the run streamed there); NaN for a run without rows after ``metric.after``."""
+    low, high, total, count, last, peak = np.inf, -np.inf, 0.0, 0, np.nan, 0.0
+    for chunk in chunks(result):
+        values = np.asarray(metric.tree.evaluate(lambda c: chunk[c]), float) * np.ones(len(chunk))
+        if metric.after is not None:
+            values = values[chunk["time"] >= metric.after - 1e-12]
+        if not len(values):
+            continue
+        low, high = min(low, values.min()), max(high, values.max())
+        total, count, last = total + values.sum(), count + len(values), values[-1]
+        peak = max(peak, np.abs(values).max())
+    if count == 0:
+        return float("nan")
+    return float({"max": high, "min": low, "mean": total / count, "final": last, "ptp": high - low,
+                  "maxabs": peak}[metric.reduce])
+
+
+def _derived_rows(scenario, results):
+    """Chunks (time, derived columns...) of the derived columns whose runs all ran, on the
+    base run's time grid, to the shortest run's length; also the usable definitions."""
     usable = [d for d in scenario.derived if _runs_of(d.tree) <= set(results)]
     if not usable or BASE_RUN not in results:
-        return {}
-    n = min(len(r.data) for r in results.values())
-    if n == 0:                              # a run that failed before its first row
-        return {}
+        return usable, iter(())
+    runs = sorted({BASE_RUN} | set().union(*(_runs_of(d.tree) for d in usable)))
 
-    def lookup(column):
-        run, _, name = column.rpartition(":")
-        return results[run or BASE_RUN].data[name][:n]
+    def generate():
+        for parts in zip(*(chunks(results[r]) for r in runs)):
+            tables = dict(zip(runs, parts))
+            n = min(len(t) for t in parts)
 
-    out = {"time": results[BASE_RUN].data["time"][:n]}
-    for d in usable:
-        out[d.name] = np.asarray(d.tree.evaluate(lookup), float) * np.ones(n)
-    return out
+            def lookup(column):
+                run, _, name = column.rpartition(":")
+                return tables[run or BASE_RUN][name][:n]
+            block = np.empty((n, len(usable) + 1))
+            block[:, 0] = tables[BASE_RUN]["time"][:n]
+            for j, d in enumerate(usable):
+                block[:, j + 1] = np.asarray(d.tree.evaluate(lookup), float) * np.ones(n)
+            yield block                     # zip ends with the shortest run
+    return usable, generate()
+
+
+def write_derived(scenario, results, folder):
+    """derived.csv (every row) and a thinned copy {name: array} for plots; {} without any."""
+    usable, blocks = _derived_rows(scenario, results)
+    if not usable or BASE_RUN not in results:
+        return {}
+    names = ["time"] + [d.name for d in usable]
+    units = {d.name: d.unit for d in usable} | {"time": "s"}
+    path = Path(folder) / "derived.csv"
+    tmp = path.with_name(path.name + ".tmp")
+    stream, thinned = CsvStream(tmp, names, units, interval=float("inf")), Thinned(len(names))
+    try:
+        for block in blocks:
+            for row in block:
+                stream.add(row)
+                thinned.add(row)
+    finally:
+        stream.close()
+    if thinned.seen == 0:
+        tmp.unlink()
+        return {}
+    os.replace(tmp, path)
+    rows = thinned.rows()
+    return {name: rows[:, j] for j, name in enumerate(names)}
 
 
 def write_results(scenario, results, folder, plots=True):
-    """Write every run's CSV, derived.csv, summary.json and (optionally) the PNG plots."""
+    """Write every run's CSV (unless it streamed there), derived.csv, summary.json and
+    (optionally) the PNG plots."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     for run, result in results.items():
-        _atomic_write(folder / csv_name(run, result.completed), to_csv(result.data, result.units))
-    derived = derived_columns(scenario, results)
-    if derived:
-        names = list(derived)
-        array = np.rec.fromarrays([derived[k] for k in names], names=names)
-        units = {d.name: d.unit for d in scenario.derived} | {"time": "s"}
-        _atomic_write(folder / "derived.csv", to_csv(array, units))
+        if result.file is None:
+            atomic_write(folder / csv_name(run, result.completed), to_csv(result.data, result.units))
+    derived = write_derived(scenario, results, folder)
     figures = []
     if plots:
         from .plotting import plot_figures, plot_recorded
@@ -131,7 +256,10 @@ def write_results(scenario, results, folder, plots=True):
     summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
                "completed": all(r.completed for r in results.values()),
                "runs": {run: r.summary() for run, r in results.items()},
-               "files": sorted(p.name for p in folder.iterdir() if not p.name.endswith(".tmp")) + ["summary.json"],
+               "files": sorted(p.name for p in folder.iterdir()
+                               if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],
                "figures": [Path(f).name for f in figures]}
-    _atomic_write(folder / "summary.json", strict_json(summary, indent=2))
+    if "summary.json" in summary["files"][:-1]:
+        summary["files"].pop()
+    atomic_write(folder / "summary.json", strict_json(summary, indent=2))
     return summary

@@ -69,16 +69,6 @@ class Metric:
     after: float = None
     tree: object = None
 
-    def value(self, data):
-        import numpy as np
-        values = np.asarray(self.tree.evaluate(lambda c: data[c]), float) * np.ones(len(data))
-        if self.after is not None:
-            values = values[data["time"] >= self.after - 1e-12]
-        if not len(values):
-            return float("nan")
-        return float({"max": np.max, "min": np.min, "mean": np.mean, "final": lambda v: v[-1], "ptp": np.ptp,
-                      "maxabs": lambda v: np.max(np.abs(v))}[self.reduce](values))
-
 
 @dataclass
 class Simulation:
@@ -228,7 +218,9 @@ def load_scenario(path, check_limits=True, **overrides):
     """Read and validate a scenario file; raises ScenarioError listing every problem.
 
     A file may start from another with ``extends = "base.toml"``: tables are merged key by key,
-    other values (arrays included) replaced; FMU paths stay relative to the file naming them.
+    arrays of tables ([[connections]], [[derived]], [[figures]], [[metrics]], [[limits]]) are
+    appended to, unless listed in ``replace = [...]``, and other values are replaced; FMU paths
+    stay relative to the file naming them.
     ``check_limits``: refuse a run beyond the scenario's [[limits]] (off for the studies that
     measure them).
     """
@@ -251,17 +243,63 @@ def _read(path, chain):
         if isinstance(spec, dict) and isinstance(spec.get("path"), str):
             spec["path"] = str((path.parent / spec["path"]).resolve())
     base = raw.pop("extends", None)
+    replace = raw.pop("replace", [])
     if base is None:
+        if replace:
+            raise ScenarioError([f"replace = {replace!r}: only a scenario that extends another replaces"], path)
         return raw
     if not isinstance(base, str):
         raise ScenarioError([f"extends = {base!r}: expected the path of a scenario file"], path)
-    return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw)
+    if not isinstance(replace, list) or not all(r in TABLE_ARRAYS for r in replace):
+        raise ScenarioError([f"replace = {replace!r}: expected a list of {', '.join(TABLE_ARRAYS)}"], path)
+    return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw, set(replace))
 
 
-def _merge(base, override):
+TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
+MAX_STEPS = 10 ** 9
+
+
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _unit(model, name):
+    """(unit name, (exponents, factor, offset) or None) of variable ``name``; ("", None) for none."""
+    variable = next(v for v in model.modelVariables if v.name == name)
+    unit = variable.unit or (variable.declaredType.unit if variable.declaredType else None) or ""
+    definition = next((u for u in model.unitDefinitions if u.name == unit), None)
+    base = definition.baseUnit if definition is not None else None
+    return unit, (None if base is None else (tuple(getattr(base, k) for k in BASE_UNITS), base.factor, base.offset))
+
+
+def unit_mismatch(source_model, source, target_model, target):
+    """Why a value of ``source`` cannot feed ``target`` unconverted, or None. Accepted: a side
+    without a unit, equal unit names, or units whose FMI definitions are the same (SI
+    exponents, factor and offset). The master converts no values."""
+    (a, da), (b, db) = _unit(source_model, source), _unit(target_model, target)
+    if not a or not b or a == b:
+        return None
+    if da is None or db is None:
+        return f"units {a!r} and {b!r} differ and the FMUs do not define them as the same unit"
+    if da == db:
+        return None
+    if da[0] == db[0]:
+        return (f"units {a!r} and {b!r} measure the same quantity on different scales (factor {da[1]:g} vs "
+                f"{db[1]:g}, offset {da[2]:g} vs {db[2]:g}); the master does not convert values")
+    return f"incompatible units: {a!r} -> {b!r}"
+
+
+def _merge(base, override, replace=frozenset()):
+    """Tables merge key by key; the arrays of tables (TABLE_ARRAYS) append the override's
+    entries to the base's, unless named in ``replace``; every other value is replaced."""
     out = dict(base)
     for key, value in override.items():
-        out[key] = _merge(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            out[key] = _merge(base[key], value)
+        elif key in TABLE_ARRAYS and key not in replace and isinstance(value, list) \
+                and isinstance(base.get(key), list):
+            out[key] = base[key] + value
+        else:
+            out[key] = value
     return out
 
 
@@ -347,7 +385,10 @@ def _parse_simulation(problems, raw):
         problems.append(f"{where}stop = {sim.stop!r}: must exceed start = {sim.start!r}")
     elif sim.step > 0:
         n = (sim.stop - sim.start) / sim.step
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        if n > MAX_STEPS:
+            problems.append(f"{where}step = {sim.step!r}: gives {n:.3g} steps over [{sim.start}, {sim.stop}], more "
+                            f"than the {MAX_STEPS:.0e} a run may take; use a larger step or a shorter interval")
+        elif abs(n - round(n)) > 1e-9 * max(1.0, n):
             problems.append(f"{where}step = {sim.step!r}: does not divide [{sim.start}, {sim.stop}] into whole "
                             f"steps ({n:.6g}); e.g. step = {(sim.stop - sim.start) / max(1, round(n)):.9g}")
     iteration = table.get("iteration", {})
@@ -522,6 +563,8 @@ def _parse_connections(problems, raw, scenario):
                 problems.append(f"{where}: {c['from']} ({ts}) -> {c['to']} ({td}): incompatible types")
             elif ts != "Real":
                 problems.append(f"{where}: {c['from']} is {ts}; only Real connections are supported")
+            elif unit_mismatch(ms, src[1], md, dst[1]):
+                problems.append(f"{where}: {c['from']} -> {c['to']}: {unit_mismatch(ms, src[1], md, dst[1])}")
         if dst in seen:
             problems.append(f"{where}.to = {c['to']!r}: already driven by connections[{seen[dst]}]")
         seen[dst] = i

@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .expressions import parse_expression
-from .results import strict_json
+from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import BASE_RUN, load_scenario
 from .validation import Variant
@@ -166,7 +166,7 @@ def write_report(study, rows, out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    (out / "stability.json").write_text(strict_json({"horizon": study.horizon, "rows": rows}, indent=None))
+    atomic_write(out / "stability.json", strict_json({"horizon": study.horizon, "rows": rows}, indent=None))
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| at T/2 and T; "
           f"unstable: failed, or e(T) > {LINEAR_LIMIT:g} e(T/2).", "",
@@ -181,7 +181,7 @@ def write_report(study, rows, out):
     md += ["", "Largest stable step (every smaller step of the study stable too):", "",
            "| case | scheme | largest stable step [ms] |", "|---|---|---|"]
     md += [f"| {case} | {scheme} | {'none' if h is None else f'{h * 1e3:g}'} |" for (case, scheme), h in best.items()]
-    (out / "stability.md").write_text("\n".join(md) + "\n")
+    atomic_write(out / "stability.md", "\n".join(md) + "\n")
     _plot(rows, out / "energy.png")
     return out
 

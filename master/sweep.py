@@ -8,10 +8,10 @@ writes its results into a folder named after the values; the scenario's [[metric
 tabulated in sweep.csv / sweep.md / sweep.json. A failed run is a row marked failed.
 """
 import itertools
-import json
 import math
 from pathlib import Path
 
+from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import BASE_RUN, load_scenario
 
@@ -21,22 +21,26 @@ def _label(settings):
                     for k, v in settings.items())
 
 
-def _sweep_job(path, settings, folder, plots):
-    """Worker: one combination; returns its row."""
+def _sweep_job(path, settings, folder, plots, overwrite):
+    """Worker: one combination, streamed into its own locked folder; returns its row."""
     from .execution import run
-    from .results import write_results
+    from .results import ResultFolder, begin_results, metric_value, write_results
     scenario = load_scenario(path, settings=settings)
-    result = run(scenario, BASE_RUN)
-    write_results(scenario, {BASE_RUN: result}, folder, plots=plots)
+    with ResultFolder(folder, overwrite) as place:
+        begin_results(scenario, place.path)
+        result = run(scenario, BASE_RUN, folder=place.path)
+        write_results(scenario, {BASE_RUN: result}, place.path, plots=plots)
     row = {"folder": str(folder), "completed": result.completed, "error": result.error,
            "stepping_s": result.stepping_time}
     for metric in scenario.metrics:
-        row[metric.name] = metric.value(result.data) if len(result.data) else float("nan")
+        row[metric.name] = metric_value(metric, result)
     return row
 
 
-def sweep(path, grid, out, processes=2, dask=None, plots=False, progress=None):
-    """Run every combination of ``grid`` ({"instance.variable": [values]}); returns the rows."""
+def sweep(path, grid, out, processes=2, dask=None, plots=False, progress=None, overwrite=False):
+    """Run every combination of ``grid`` ({"instance.variable": [values]}) into folders below
+    ``out`` (which the caller has checked and locked; ``overwrite`` lets a run replace an earlier
+    run's folder); returns the rows."""
     scenario = load_scenario(path)                      # validated once, up front
     for key, values in grid.items():                   # every value checked before anything runs
         for value in values:
@@ -44,7 +48,7 @@ def sweep(path, grid, out, processes=2, dask=None, plots=False, progress=None):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
-    jobs = [(i, _sweep_job, (str(path), c, out / _label(c), plots)) for i, c in enumerate(combos)]
+    jobs = [(i, _sweep_job, (str(path), c, out / _label(c), plots, overwrite)) for i, c in enumerate(combos)]
     results = run_jobs(jobs, processes=processes, dask=dask, progress=progress)
     rows = []
     for i, settings in enumerate(combos):
@@ -66,11 +70,11 @@ def _write_table(rows, keys, metrics, out):
         return "" if v is None else str(v)
 
     lines = [",".join(columns)] + [",".join(cell(r.get(c)) for c in columns) for r in rows]
-    (out / "sweep.csv").write_text("\n".join(lines) + "\n")
+    atomic_write(out / "sweep.csv", "\n".join(lines) + "\n")
     md = ["| " + " | ".join(columns[:-1]) + " |", "|" + "---|" * (len(columns) - 1)]
     md += ["| " + " | ".join(cell(r.get(c)) for c in columns[:-1]) + " |" for r in rows]
     failed = [r for r in rows if not r.get("completed")]
     if failed:
         md += ["", "Failed runs:"] + [f"- {r['folder']}: {r.get('error')}" for r in failed]
-    (out / "sweep.md").write_text("\n".join(md) + "\n")
-    (out / "sweep.json").write_text(json.dumps(rows, indent=1, default=str))
+    atomic_write(out / "sweep.md", "\n".join(md) + "\n")
+    atomic_write(out / "sweep.json", strict_json(rows))

@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .execution import run
-from .results import strict_json
+from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import ALGORITHMS, load_scenario
 
@@ -245,8 +245,8 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
                                                   "wall_time_s": cheapest.wall_time},
         "wall_time_parallel_s": wall_time, "wall_time_serial_sum_s": serial_time,
     }
-    (folder / "study.json").write_text(strict_json(result))
-    (folder / "study.md").write_text(_markdown(result))
+    atomic_write(folder / "study.json", strict_json(result))
+    atomic_write(folder / "study.md", _markdown(result))
     _plot(runs, variables, folder / "study.png", tolerance)
     return result
 

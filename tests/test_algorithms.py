@@ -5,7 +5,8 @@ import pytest
 from scipy.linalg import expm
 
 from cosim_master.algorithms import GaussSeidel, Iterative, Jacobi
-from cosim_master.execution import Recorder, step_loop
+from cosim_master.execution import recorded_reader, step_loop
+from cosim_master.recording import memory_recorder
 from cosim_master.scenario import Iteration, Simulation
 from cosim_master.system import CoupledSystem, lagrange
 from mock_units import two_mass_oscillator
@@ -17,7 +18,7 @@ def simulate(algorithm, h, p, order=("a", "b")):
     units, connections, A, x0 = two_mass_oscillator()
     system = CoupledSystem(units, connections, order, extrapolation=p)
     system.commit(0.0, {n: system.read(n) for n in system.outputs})
-    recorder = Recorder(units, ["a.x1", "b.x2"], int(T / h) + 1)
+    recorder = memory_recorder(["a.x1", "b.x2"], recorded_reader(units, ["a.x1", "b.x2"]))
     recorder.record(0.0)
     sim = Simulation(start=0.0, stop=T, step=h)
     iterations, _ = step_loop(system, algorithm, recorder, sim)
@@ -86,7 +87,7 @@ def test_a_connection_can_hold_its_input_while_the_others_extrapolate():
         units, _, A, x0 = two_mass_oscillator()
         system = CoupledSystem(units, conns, ("a", "b"), extrapolation=p)
         system.commit(0.0, {n: system.read(n) for n in system.outputs})
-        recorder = Recorder(units, ["a.x1"], int(T / h) + 1)
+        recorder = memory_recorder(["a.x1"], recorded_reader(units, ["a.x1"]))
         recorder.record(0.0)
         step_loop(system, Jacobi(), recorder, Simulation(start=0.0, stop=T, step=h))
         data = recorder.result()

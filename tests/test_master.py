@@ -58,22 +58,30 @@ def test_msd_pendulum_cosimulation_agrees_with_monolithic_rk45(fmus):
     assert np.all((ratio > 1.8) & (ratio < 2.2)), ratio
 
 
-def test_results_are_written_with_units_and_summary(fmus, tmp_path):
+def test_results_stream_into_a_locked_folder_with_units_and_summary(fmus, tmp_path):
     scenario = load_scenario(write(tmp_path, GOOD, fmus))
-    results = run_scenario(scenario)
-    folder = output_folder(scenario.name, tmp_path / "out")
-    summary = write_results(scenario, results, folder)
+    with output_folder(scenario.name, tmp_path / "out") as place:
+        folder = place.path
+        with pytest.raises(CosimError, match="in use by another run"):
+            output_folder(scenario.name, folder, overwrite=True)
+        results = run_scenario(scenario, folder=folder)
+        summary = write_results(scenario, results, folder)
     data = read_csv(folder / "results.csv")
     assert len(data) == 101 and data["time"][-1] == pytest.approx(1.0)
+    assert np.array_equal(data["cart.x"], results["base"].data["cart.x"])     # short run: nothing thinned
     assert (folder / "results.csv").read_text().splitlines()[0] == "time [s],cart.x [m],pendulum.theta [rad]"
     saved = json.loads((folder / "summary.json").read_text())
     assert saved["completed"] and saved["runs"]["base"]["steps"] == 100 and (folder / "recorded.png").exists()
     assert summary["runs"]["base"]["algorithm"] == "gauss-seidel"
+    assert not (folder / ".cosim.lock").exists() and not list(folder.glob("*.tmp"))
     with pytest.raises(CosimError, match="already holds results"):
         output_folder(scenario.name, folder)
-    first = output_folder("again", root=tmp_path)
-    (first / "results.csv").write_text("")
-    assert output_folder("again", root=tmp_path) == tmp_path / "again-2"
+    with output_folder("again", root=tmp_path) as first:
+        (first.path / "results.csv").write_text("")
+    with output_folder("again", root=tmp_path) as second:
+        assert second.path == tmp_path / "again-2"
+    with output_folder("again", root=tmp_path, out=tmp_path / "again", overwrite=True) as replaced:
+        assert replaced.entries() == []                      # --overwrite removes the earlier results
 
 
 def test_every_scenario_problem_is_reported_at_once(fmus, tmp_path):

@@ -146,9 +146,9 @@ def test_existing_results_are_not_overwritten(fmus, tmp_path):
     assert (out / "results.csv").read_bytes() == first
 
 
-def test_cli_names_file_key_and_value_of_a_bad_override(fmus):
+def test_cli_names_file_key_and_value_of_a_bad_override(fmus, tmp_path):
     out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--set",
-                          "left.M=-3", "--no-plots"], capture_output=True, text=True)
+                          "left.M=-3", "--no-plots"], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 1 or out.returncode == 2
     text = out.stdout + out.stderr
     assert "M = -3" in text and "left" in text and "Traceback" not in text

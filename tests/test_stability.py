@@ -31,7 +31,7 @@ def test_largest_stable_step_needs_every_smaller_step_stable():
 
 def write_limit(tmp_path, when):
     path = tmp_path / "limited.toml"
-    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nextrapolation = 0\n'
+    path.write_text(f'extends = "{CRANE}"\nreplace = ["limits"]\n[[limits]]\nalgorithm = "jacobi"\nextrapolation = 0\n'
                     f'when = "{when}"\nmax_step = 0.0025\nsource = "a study"\n')
     return path
 
@@ -52,13 +52,13 @@ def test_a_run_beyond_a_declared_limit_is_refused_before_it_starts(fmus, tmp_pat
 @pytest.mark.fmu
 def test_a_scheme_unstable_at_every_measured_step_is_refused_at_any_step(fmus, tmp_path):
     path = tmp_path / "none.toml"
-    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nwhen = "payload.k > 5e6"\n'
+    path.write_text(f'extends = "{CRANE}"\nreplace = ["limits"]\n[[limits]]\nalgorithm = "jacobi"\nwhen = "payload.k > 5e6"\n'
                     'unstable_down_to = 0.00125\nsource = "a study"\n')
     with pytest.raises(ScenarioError, match=r"unstable at every step measured here, down to 0.00125 s when "
                                             r"payload.k > 5e6 \(measured: a study\); use another algorithm"):
         load_scenario(path, algorithm="jacobi", step=0.0005, settings={"payload.k": 1e7})
     load_scenario(path, algorithm="gauss-seidel", settings={"payload.k": 1e7})
-    path.write_text(f'extends = "{CRANE}"\n[[limits]]\nalgorithm = "jacobi"\nmax_step = 0.001\n'
+    path.write_text(f'extends = "{CRANE}"\nreplace = ["limits"]\n[[limits]]\nalgorithm = "jacobi"\nmax_step = 0.001\n'
                     'unstable_down_to = 0.001\n')
     with pytest.raises(ScenarioError, match="give max_step .* or unstable_down_to"):
         load_scenario(path)

@@ -1,0 +1,186 @@
+"""Recording a run: one row per committed communication point (time first, then the recorded
+variables), handed to sinks.
+
+- ``Table``: every row in memory (studies, tests);
+- ``CsvStream``: rows appended to a CSV file, flushed and synced at least once per second of
+  wall time, so a killed run keeps what it computed;
+- ``Thinned``: a copy of bounded size (every k-th row, k doubling as the run grows) for plots
+  of a run whose full rows are on disk, so memory does not grow with the run's length.
+"""
+import itertools
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CosimError
+
+
+class Table:
+    """Every row, in blocks of ``block`` rows."""
+
+    def __init__(self, width: int, block: int = 4096):
+        self.width, self.block = width, block
+        self.blocks, self.count = [], 0
+
+    def add(self, row: np.ndarray) -> None:
+        if self.count == len(self.blocks) * self.block:
+            self.blocks.append(np.empty((self.block, self.width)))
+        self.blocks[-1][self.count % self.block] = row
+        self.count += 1
+
+    def rows(self) -> np.ndarray:
+        if not self.blocks:
+            return np.zeros((0, self.width))
+        return np.concatenate(self.blocks)[:self.count]
+
+
+class Thinned:
+    """At most ``capacity`` rows: every ``stride``-th row plus the latest one."""
+
+    def __init__(self, width: int, capacity: int = 1 << 15):
+        self.kept = np.empty((capacity, width))
+        self.count = 0          # rows kept
+        self.seen = 0           # rows offered
+        self.stride = 1
+        self.latest = None
+
+    def add(self, row: np.ndarray) -> None:
+        if self.seen % self.stride == 0:
+            if self.count == len(self.kept):
+                half = self.kept[::2].copy()
+                self.kept[:len(half)] = half
+                self.count, self.stride = len(half), 2 * self.stride
+            if self.seen % self.stride == 0:
+                self.kept[self.count] = row
+                self.count += 1
+        self.latest = row.copy()
+        self.seen += 1
+
+    def rows(self) -> np.ndarray:
+        kept = self.kept[:self.count]
+        if self.latest is not None and (self.count == 0 or kept[-1, 0] != self.latest[0]):
+            kept = np.vstack([kept, self.latest])
+        return kept
+
+
+def header(names: list, units: dict) -> str:
+    """The CSV header: 'name [unit]' per column (no brackets without a unit)."""
+    return ",".join(f"{n} [{units[n]}]" if units.get(n) else n for n in names)
+
+
+class CsvStream:
+    """Rows appended to ``path`` as CSV (17 significant digits); flushed to disk and synced
+    when ``interval`` seconds of wall time have passed since the last flush, and on close."""
+
+    def __init__(self, path: Path, names: list, units: dict, interval: float = 1.0):
+        self.path, self.interval = Path(path), interval
+        self.format = ",".join(["%.17g"] * len(names)) + "\n"
+        self.pending = []
+        try:
+            self.file = open(self.path, "w", encoding="utf-8")
+            self.file.write(header(names, units) + "\n")
+        except OSError as error:
+            raise CosimError(f"cannot write results to {self.path}: {error.strerror}") from None
+        self.flushed = time.monotonic()
+        self.flush()
+
+    def add(self, row: np.ndarray) -> None:
+        self.pending.append(self.format % tuple(row.tolist()))
+        if time.monotonic() - self.flushed >= self.interval or len(self.pending) >= 4096:
+            self.flush()
+
+    def flush(self) -> None:
+        try:
+            self.file.write("".join(self.pending))
+            self.file.flush()
+            os.fsync(self.file.fileno())
+        except OSError as error:
+            raise CosimError(f"writing results to {self.path} failed: {error.strerror}") from None
+        self.pending.clear()
+        self.flushed = time.monotonic()
+
+    def close(self) -> None:
+        if not self.file.closed:
+            try:
+                self.flush()
+            finally:
+                self.file.close()
+
+
+class Recorder:
+    """Reads the recorded variables at each communication point and passes the row to the
+    sinks. The newest row is held back until the next one (``drop_last`` takes it back, for
+    adaptive steps); ``close`` releases it. ``read(t)`` returns the variables' values."""
+
+    def __init__(self, names: list, read, sinks: list):
+        self.names = list(names)
+        self.read = read
+        self.sinks = sinks
+        self.held = None
+        self.count = 0
+
+    def record(self, t: float) -> None:
+        row = np.empty(len(self.names) + 1)
+        row[0] = t
+        row[1:] = self.read(t)
+        self._release()
+        self.held = row
+
+    def drop_last(self) -> None:
+        self.held = None
+
+    def _release(self) -> None:
+        if self.held is not None:
+            for sink in self.sinks:
+                sink.add(self.held)
+            self.count += 1
+            self.held = None
+
+    def result(self) -> np.ndarray:
+        """The rows of the first sink as a record array (the held row released first)."""
+        self._release()
+        return structured(self.sinks[0].rows(), self.names)
+
+    def close(self) -> None:
+        """Release the held row and close the sinks that hold files (each is tried)."""
+        errors = []
+        try:
+            self._release()
+        except CosimError as error:
+            errors.append(error)
+        for sink in self.sinks:
+            if hasattr(sink, "close"):
+                try:
+                    sink.close()
+                except CosimError as error:
+                    errors.append(error)
+        if errors:
+            raise errors[0]
+
+
+def memory_recorder(names: list, read) -> "Recorder":
+    """A Recorder keeping every row in memory; ``result()`` gives them."""
+    return Recorder(names, read, [Table(len(names) + 1)])
+
+
+def structured(rows: np.ndarray, names: list) -> np.ndarray:
+    """A record array with a ``time`` column and one per name, from rows [time, values...]."""
+    dtype = [("time", float)] + [(n, float) for n in names]
+    if not len(rows):
+        return np.zeros(0, dtype)
+    return np.rec.fromarrays(np.asarray(rows).T.copy(), dtype=dtype)
+
+
+def read_chunks(path: Path, rows: int = 8192):
+    """Yield a CSV written by this module in record-array chunks of ``rows`` rows (units
+    dropped from the names), so a long run is processed in bounded memory."""
+    with open(path, encoding="utf-8") as f:
+        names = [h.split(" [")[0] for h in f.readline().strip().split(",")]
+        while True:
+            lines = list(itertools.islice(f, rows))
+            if not lines:
+                return
+            values = np.loadtxt(lines, delimiter=",", ndmin=2)
+            yield np.rec.fromarrays(values.T, names=names)
