@@ -1,4 +1,6 @@
 """Build the project's FMUs with pythonfmu (sources under fmus/, outputs under build/fmus/)."""
+import sys
+import tempfile
 from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
@@ -6,25 +8,48 @@ from pythonfmu.builder import FmuBuilder
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 DEFAULT_OUT = Path("build") / "fmus"
 
-# FMU name → (slave script, physics packages bundled into resources/)
+# FMU name (= its slave class) → (adapter module, physics packages bundled into resources/)
 FMUS = {
-    "FlexibleFrame": ("frame/FlexibleFrame.py", ["frame/crane_frame"]),
-    "TrolleyPayload": ("payload/TrolleyPayload.py", ["payload/crane_payload"]),
-    "MassSpringDamper": ("verification/MassSpringDamper.py", ["verification/coupled_oscillators"]),
-    "Pendulum": ("verification/Pendulum.py", ["verification/coupled_oscillators"]),
+    "FlexibleFrame": ("frame/flexible_frame.py", ["frame/crane_frame"]),
+    "TrolleyPayload": ("payload/trolley_payload.py", ["payload/crane_payload"]),
+    "MassSpringDamper": ("verification/mass_spring_damper.py", ["verification/coupled_oscillators"]),
+    "Pendulum": ("verification/pendulum.py", ["verification/coupled_oscillators"]),
 }
+
+# The FMU's entry module. pythonfmu 0.7.0's wrapper runs this file once more for every
+# instance, in a throwaway namespace whose globals are this module's dict, and afterwards
+# releases a reference to that dict that it never took (PyModule_GetDict is borrowed). A file
+# that defines the slave class would create the class anew per instance, and the wrapper
+# keeps each copy (it leaks the MRO lists it inspects): 17-64 KB per instance. So this file
+# only imports the class (Python imports the adapter once) and holds one reference to its own
+# dict per run, which balances the one the wrapper drops.
+ENTRY = '''"""Entry module of the {name} FMU (written by gantry-cosim build-fmus; the slave is in
+{module}.py). See gantry_cosim/fmus.py for why it is this small."""
+from {module} import {name}  # noqa: F401
+
+globals().setdefault("_held_by_the_wrapper", []).append(globals())
+'''
 
 
 def build_fmu(name, out=DEFAULT_OUT):
     """Build one FMU into ``out`` and return its path."""
-    script, packages = FMUS[name]
-    if not (SOURCE / script).exists():
-        raise FileNotFoundError(f"FMU source {SOURCE / script} not found: gantry-cosim must be "
+    adapter, packages = FMUS[name]
+    if not (SOURCE / adapter).exists():
+        raise FileNotFoundError(f"FMU source {SOURCE / adapter} not found: gantry-cosim must be "
                                 "installed from its repository (pip install -e .)")
-    files = [SOURCE / p for p in packages] + [SOURCE / "common" / "fmu_support"]
+    files = [SOURCE / adapter] + [SOURCE / p for p in packages] + [SOURCE / "common" / "fmu_support"]
     Path(out).mkdir(parents=True, exist_ok=True)
-    return FmuBuilder.build_FMU(SOURCE / script, dest=Path(out), project_files=files,
-                                canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    folders = [str((SOURCE / adapter).parent), str(SOURCE / "common")]
+    with tempfile.TemporaryDirectory() as tmp:
+        entry = Path(tmp) / f"{name}.py"
+        entry.write_text(ENTRY.format(name=name, module=(SOURCE / adapter).stem), encoding="utf-8")
+        sys.path[:0] = folders                    # the builder imports the entry module
+        try:
+            return FmuBuilder.build_FMU(entry, dest=Path(out), project_files=files,
+                                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        finally:
+            for folder in folders:
+                sys.path.remove(folder)
 
 
 def build_all(out=DEFAULT_OUT, names=None, log=print):

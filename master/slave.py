@@ -5,6 +5,8 @@ Every call's status is checked here; the FMU's log messages are collected per in
 that an error names what the FMU said. After fmi2Fatal nothing more is called on the
 instance (FMI 2.0 §2.1.3), not even terminate or free.
 """
+import atexit
+import os
 import shutil
 from ctypes import byref, c_double, c_uint
 
@@ -35,6 +37,26 @@ _CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 addLoggerProxy(byref(_CALLBACKS))
 
 
+_EXTRACTED = {}   # FMU file → (its modification time and size, the folder it is unpacked in)
+
+
+def _extracted(path):
+    """The folder ``path`` is unpacked in, once per process and file version: instances share
+    it (one shared library loaded, not one per instance); removed when the process exits."""
+    stat = os.stat(path)
+    key = (stat.st_mtime_ns, stat.st_size)
+    known = _EXTRACTED.get(path)
+    if known is None or known[0] != key:
+        _EXTRACTED[path] = (key, fmpy.extract(path))
+    return _EXTRACTED[path][1]
+
+
+@atexit.register
+def _remove_extracted():
+    for _, folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 class Refs:
     """Value references of some Real variables with preallocated ctypes buffers (hot path)."""
     __slots__ = ("vr", "n", "buffer")
@@ -59,7 +81,7 @@ class FmuSlave:
         self.messages = []
         self.dead = False
         self._log = log
-        self._unzipped = fmpy.extract(self.path)
+        self._unzipped = _extracted(self.path)
         self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=self.capabilities.modelIdentifier, instanceName=name)
         _LIVE[name] = self
@@ -213,7 +235,7 @@ class FmuSlave:
 
     def close(self):
         """Terminate (from step mode only, as FMI allows) and free the instance, both skipped
-        after a fatal error, and remove its files."""
+        after a fatal error (its unpacked files stay for the next instance)."""
         if self._instantiated and not self.dead:
             if self._mode == "step":
                 try:
@@ -224,4 +246,3 @@ class FmuSlave:
         self._instantiated = False
         if _LIVE.get(self.name) is self:
             del _LIVE[self.name]
-        shutil.rmtree(self._unzipped, ignore_errors=True)

@@ -1,4 +1,5 @@
 """The built FMUs through fmpy: validation, units, state rollback and serialization, bad input."""
+import json
 import math
 import subprocess
 import sys
@@ -248,3 +249,41 @@ def test_on_demand_outputs_follow_every_step(fmus):
     drive(slave, 20, t0=0.03)
     assert reals(slave, ["M_cp"])[0] > first * 1.2
     slave.close()
+
+
+MISUSE = {"doStep before initialisation": "before initialisation has ended",
+          "doStep in initialisation": "before initialisation has ended",
+          "getReal of a missing value reference": "does not exist",
+          "setReal of a missing value reference": "does not exist",
+          "setReal of an output": "is an output",
+          "getReal of an Integer": "is Integer, not Real",
+          "getInteger of a Real": "is Real, not Integer",
+          "getBoolean of a Real": "is Real, not Boolean",
+          "setReal of a fixed parameter": "is fixed",
+          "doStep with h = 0": "h = 0.0: h must be > 0",
+          "doStep with h = NaN": "h = nan: h must be > 0",
+          "doStep with h < 0": "h = -0.01: h must be > 0",
+          "doStep at a time the instance is not at": "t = 5.0 s, but this instance is at t = 0.0 s",
+          "doStep after terminate": "after terminate"}
+
+
+@pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload", "MassSpringDamper", "Pendulum"])
+def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, name):
+    """Each wrong call gets an error in the log naming the value; a wrong doStep returns
+    fmi2Discard; nothing reaches fmi2Fatal, and the instance answers the next call."""
+    out = subprocess.run([sys.executable, str(Path(__file__).parent / "fmi_misuse.py"), str(fmus[name])],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    tries = {r["try"]: r for r in map(json.loads, out.stdout.splitlines())}
+    for label, said in MISUSE.items():
+        if label not in tries:                   # getReal of an Integer: only FMUs with an Integer
+            assert label == "getReal of an Integer"
+            continue
+        r = tries[label]
+        assert r["answers"] and r["status"] < 4, r
+        assert r["status"] == (2 if label.startswith("doStep") else 0), r
+        assert r["log_status"] == 3 and any(said in m for m in r["messages"]), r
+    valid = tries["a valid doStep"]
+    assert valid["status"] == 0 and valid["messages"] == []
+    both = tries["two non-finite parameters"]
+    assert all(f"{n} = nan is not finite" in " ".join(both["messages"]) for n in both["names"])

@@ -97,22 +97,60 @@ def _rss_mb():
         return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024.0
 
 
-def test_instantiate_and_free_500_times_without_memory_growth(fmus):
-    def cycle(i):
-        slave = FmuSlave(fmus["TrolleyPayload"], f"cycle{i}")
-        slave.setup(0.0, 1.0)
-        slave.enter_initialization(0.0)
-        slave.exit_initialization(0.0)
-        slave.do_step(0.0, 0.005)
-        slave.close()
-    for i in range(50):                              # warm-up: imports, caches
-        cycle(i)
-    before = _rss_mb()
-    for i in range(50, 500):
-        cycle(i)
-    growth = _rss_mb() - before
-    # measured a few MB at most; a leak of one state or instance per cycle would show tens of MB
-    assert growth < 15, f"RSS grew by {growth:.1f} MB over 450 cycles"
+CYCLES = """
+import gc, os, sys
+from cosim_master.slave import FmuSlave
+def rss_kb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
+def cycle(i):
+    slave = FmuSlave(sys.argv[1], f"cycle{i}")
+    slave.setup(0.0, 1.0)
+    slave.enter_initialization(0.0)
+    slave.exit_initialization(0.0)
+    slave.do_step(0.0, 0.005)
+    slave.close()
+for i in range(200):                  # warm-up: imports, caches, allocator arenas
+    cycle(i)
+gc.collect()
+before = rss_kb()
+for i in range(200, 1200):
+    cycle(i)
+gc.collect()
+print((rss_kb() - before) / 1000)
+"""
+
+
+def _growth_per_cycle_kb(path):
+    out = subprocess.run([sys.executable, "-c", CYCLES, str(path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return float(out.stdout.split()[-1])
+
+
+# pythonfmu 0.7.0's wrapper itself keeps about 1.3-1.5 KB per instance (the MRO list and reprs
+# it inspects, a sys.path string); before the entry-module fix it was 17-71 KB. 2 KB per cycle
+# over 1000 cycles is the target; RSS moves in pages, so 1000 cycles resolve it to 4 B.
+@pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload"])
+def test_instantiate_and_free_1000_times_grows_at_most_2_kb_per_cycle(fmus, name):
+    assert _growth_per_cycle_kb(fmus[name]) <= 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["MassSpringDamper", "Pendulum"])
+def test_every_fmu_instantiates_and_frees_1000_times_within_2_kb_per_cycle(fmus, name):
+    assert _growth_per_cycle_kb(fmus[name]) <= 2.0
+
+
+def test_the_fmu_module_keeps_its_references_balanced_across_instances(fmus):
+    """pythonfmu 0.7.0 drops a reference to the entry module's dict per instance that it never
+    took; the entry module holds one per run to balance it (gantry_cosim/fmus.py). Unbalanced,
+    the count drifts by one per instance and the dict is freed while in use (heap corruption;
+    seen as 'corrupted double-linked list' at exit)."""
+    counts = []
+    for i in range(6):
+        FmuSlave(fmus["MassSpringDamper"], f"balance{i}").close()
+        counts.append(sys.getrefcount(sys.modules["MassSpringDamper"].__dict__))
+    assert len(set(counts)) == 1, counts
 
 
 def test_ctrl_c_keeps_partial_results_marked_incomplete(fmus, tmp_path):

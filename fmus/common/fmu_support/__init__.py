@@ -68,6 +68,18 @@ def missing(unit, error):
     return fail
 
 
+def _raise_all(problems):
+    if problems:
+        raise ValueError("; ".join(problems))
+
+
+def _drop_repeated_path(resources):
+    """pythonfmu's wrapper puts the resources folder at the front of sys.path for every
+    instance: keep one entry per folder, so sys.path does not grow with each instance."""
+    if resources and sys.path.count(resources) > 1:
+        sys.path.remove(resources)
+
+
 class ModelSlave(Fmi2Slave):
     """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)."""
 
@@ -78,6 +90,7 @@ class ModelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _drop_repeated_path(kwargs.get("resources"))
         self.values = {}
         self.model = None
         self.out = {}
@@ -86,6 +99,8 @@ class ModelSlave(Fmi2Slave):
         self._initialized = False
         self._reported = None
         self._failed = None
+        self._phase = "instantiated"     # → "initialization" → "step" → "terminated" (FMI 2.0 §4.2.4)
+        self._time = 0.0                 # where the next step must start [s]
         for var in self.PARAMETERS:
             self._register(var, Fmi2Causality.parameter, Fmi2Variability.fixed)
         for var in self.INPUTS:
@@ -141,8 +156,8 @@ class ModelSlave(Fmi2Slave):
 
     def _set(self, var, causality, value):
         if causality == Fmi2Causality.parameter and self._initialized:
-            self.log(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation; "
-                     "the value is ignored", Fmi2Status.error)
+            self._misuse(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation; "
+                         "the value is ignored")
             return
         self.values[var.name] = var.kind(value)
 
@@ -154,15 +169,15 @@ class ModelSlave(Fmi2Slave):
         return tuple(self.values[v.name] for v in variables)
 
     def _prepare(self):
-        """Build the model and its initial state if parameters or inputs changed."""
+        """Build the model and its initial state if parameters or inputs changed; a ValueError
+        names every bad value at once."""
         try:
             if self._built_from != self._snapshot(self.PARAMETERS):
-                self._check_finite(self.PARAMETERS, "parameter")
-                self.build()
+                self._built_from = self._initial_from = None
+                self._build_checked()
                 self._built_from = self._snapshot(self.PARAMETERS)
-                self._initial_from = None
             if self._initial_from != self._snapshot(self.INPUTS):
-                self._check_finite(self.INPUTS, "input")
+                _raise_all(self._not_finite(self.INPUTS, "input"))
                 self.initialize()
                 self._initial_from = self._snapshot(self.INPUTS)
                 self.out = self.outputs()
@@ -173,58 +188,159 @@ class ModelSlave(Fmi2Slave):
                 self._reported = message
             raise
 
-    def _check_finite(self, variables, what):
-        for var in variables:
-            value = self.values[var.name]
-            if var.kind is float and not math.isfinite(value):
-                raise ValueError(f"{what} {var.name} = {value!r} is not finite")
+    def _build_checked(self):
+        """build(), with the non-finite parameters reported beside the model's own complaints."""
+        problems = self._not_finite(self.PARAMETERS, "parameter")
+        try:
+            self.build()
+        except ValueError as error:
+            named = [p.split(" = ")[0].split()[-1] for p in problems]
+            problems += [p for p in str(error).split("; ") if p.split(" = ")[0] not in named]
+        except Exception as error:           # a model that cannot even start from NaN
+            if not problems:
+                raise
+        _raise_all(problems)
+
+    def _not_finite(self, variables, what):
+        return [f"{what} {var.name} = {self.values[var.name]!r} is not finite" for var in variables
+                if var.kind is float and not math.isfinite(self.values[var.name])]
 
     # --- FMI calls ----------------------------------------------------------------------
+    # pythonfmu 0.7.0 turns an exception into fmi2Fatal and then releases the Python instance,
+    # so the host's next call crashes inside the wrapper; it has no fmi2Error. So no call
+    # raises: misuse is logged as an error (which names the call and the value), a refused
+    # step returns False (fmi2Discard), a bad read gives NaN, a bad write is ignored.
+    def _misuse(self, message):
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    def _entry(self, vr, kind, writing=False):
+        """(name, role) of the Real ``vr``; None (logged) for an unknown or non-Real one."""
+        entry = self._reals.get(vr)
+        if entry is None:
+            var = self.vars.get(vr)
+            what = f"is {type(var).__name__}, not Real" if var is not None else "does not exist"
+            self._misuse(f"{'set' if writing else 'get'}{kind}: value reference {vr} {what}")
+        elif writing and entry[1] == "output":
+            self._misuse(f"setReal: {entry[0]} (value reference {vr}) is an output; it cannot be set")
+            return None
+        return entry
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._phase != "instantiated":
+            self._misuse(f"setupExperiment called in {self._phase} mode; it belongs before initialisation")
+            return
+        self._time = float(start_time)
+
+    def enter_initialization_mode(self):
+        if self._phase != "instantiated":
+            self._misuse(f"enterInitializationMode called in {self._phase} mode")
+            return
+        self._phase = "initialization"
+
     def get_real(self, vrs):
-        if not self._initialized:
+        if self._phase in ("instantiated", "initialization"):
             try:
                 self._prepare()
-            except ValueError:      # logged; exiting initialisation reports it as fatal. Raising here
-                pass                # would reach pythonfmu's logger with a NULL category (hosts abort)
+            except ValueError:      # logged; exiting initialisation refuses the steps
+                pass
         out, values, reals = self.out, self.values, self._reals
         result = []
         for vr in vrs:
-            entry = reals.get(vr)
+            entry = reals.get(vr) or self._entry(vr, "Real")
             if entry is None:
-                raise TypeError(f"variable with valueReference={vr} is not of type Real")
-            if entry[1] != "output":
+                result.append(math.nan)
+            elif entry[1] != "output":
                 result.append(values[entry[0]])
-                continue
-            value = out.get(entry[0])
-            if value is None:                         # an ON_DEMAND output, first read since the step
-                if self._initial_from is None:        # no model yet (its set-up failed): nothing to show
-                    result.append(0.0)
-                    continue
-                out.update(self.outputs_on_demand())
-                value = out[entry[0]]
-            result.append(value)
+            else:
+                value = out.get(entry[0])
+                if value is None:                     # an ON_DEMAND output, first read since the step
+                    if self._initial_from is None:    # no model yet (its set-up failed): nothing to show
+                        result.append(0.0)
+                        continue
+                    out.update(self.outputs_on_demand())
+                    value = out[entry[0]]
+                result.append(value)
         return result
 
     def set_real(self, vrs, values):
         for vr, value in zip(vrs, values):
-            entry = self._reals.get(vr)
-            if entry is None or entry[1] == "output":
-                raise TypeError(f"variable with valueReference={vr} is not a settable Real")
+            entry = self._entry(vr, "Real", writing=True)
+            if entry is None:
+                continue
             if entry[1] == "parameter" and self._initialized:
                 self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
                 continue
             self.values[entry[0]] = float(value)
 
+    def _other(self, vrs, kind, values=None):
+        """get/set of Integer, Boolean and String variables, with misuse logged, not raised."""
+        result = []
+        for i, vr in enumerate(vrs):
+            var = self.vars.get(vr)
+            if var is None or type(var).__name__ != kind:
+                what = f"is {type(var).__name__}, not {kind}" if var is not None else "does not exist"
+                self._misuse(f"{'set' if values is not None else 'get'}{kind}: value reference {vr} {what}")
+                result.append({"Integer": 0, "Boolean": False, "String": ""}[kind])
+            elif values is not None:
+                if var.setter is None:
+                    self._misuse(f"set{kind}: {var.name} (value reference {vr}) cannot be set")
+                else:
+                    var.setter(values[i])
+            else:
+                result.append(var.getter())
+        return result
+
+    def get_integer(self, vrs):
+        return [int(v) for v in self._other(vrs, "Integer")]
+
+    def get_boolean(self, vrs):
+        return [bool(v) for v in self._other(vrs, "Boolean")]
+
+    def get_string(self, vrs):
+        return [str(v) for v in self._other(vrs, "String")]
+
+    def set_integer(self, vrs, values):
+        self._other(vrs, "Integer", values)
+
+    def set_boolean(self, vrs, values):
+        self._other(vrs, "Boolean", values)
+
+    def set_string(self, vrs, values):
+        self._other(vrs, "String", values)
+
     def exit_initialization_mode(self):
+        if self._phase != "initialization":
+            self._misuse(f"exitInitializationMode called in {self._phase} mode, not in initialisation")
+            return
         try:
             self._prepare()
-        except ValueError as error:     # logged as an error; every step is refused with it. An
-            self._failed = str(error)   # exception would be fmi2Fatal, which pythonfmu 0.7.0 logs with
-        self._initialized = True        # a NULL category that makes some hosts abort (OMSimulator)
+        except ValueError as error:     # logged as an error; every step is refused with it
+            self._failed = f"initialisation failed: {error}"
+        self._initialized = True
+        self._phase = "step"
+
+    def terminate(self):
+        self._phase = "terminated"
+
+    def _step_refused(self, t, h):
+        """Why doStep(t, h) may not run (logged), or None."""
+        if self._phase != "step":
+            when = "before initialisation has ended" if self._phase != "terminated" else "after terminate"
+            return f"doStep at t = {t!r} s called {when}; step refused"
+        if not (math.isfinite(h) and h > 0):
+            return f"doStep at t = {t!r} s with step size h = {h!r}: h must be > 0 and finite; step refused"
+        if not math.isfinite(t) or abs(t - self._time) > 1e-9 * max(1.0, abs(self._time)):
+            return (f"doStep at t = {t!r} s, but this instance is at t = {self._time!r} s (a communication "
+                    "point must be where the previous step ended); step refused")
+        return None
 
     def do_step(self, current_time, step_size):
+        refused = self._step_refused(current_time, step_size)
+        if refused:
+            self._misuse(refused)
+            return False
         if self._failed is not None:
-            self.log(f"{self.instance_name}: cannot step, initialisation failed: {self._failed}", Fmi2Status.error)
+            self._misuse(f"cannot step, {self._failed}")
             return False
         values = self.values
         if not all(map(math.isfinite, [values[n] for n in self._input_names])):
@@ -238,15 +354,18 @@ class ModelSlave(Fmi2Slave):
         except StepRejected as error:
             self.log(f"{self.instance_name}: {error}", Fmi2Status.discard)
             return False
-        except Exception:
-            self.log(f"{self.instance_name}: unexpected failure at t = {current_time:.9g} s\n"
-                     + traceback.format_exc(), Fmi2Status.fatal)
-            raise
+        except Exception:               # a bug: reported in full; the instance refuses every later step
+            self._failed = f"the model failed at t = {current_time:.9g} s"
+            self._misuse(f"unexpected failure at t = {current_time:.9g} s; every later step is refused\n"
+                         + traceback.format_exc())
+            return False
         self.out = self.outputs()
+        self._time = current_time + step_size
         return True
 
     def _get_fmu_state(self):
         return {"values": dict(self.values), "out": dict(self.out), "initialized": self._initialized,
+                "phase": self._phase, "time": self._time, "failed": self._failed,
                 "built_from": self._built_from, "initial_from": self._initial_from,
                 "model": self.model_state() if self.model is not None else None}
 
@@ -259,6 +378,7 @@ class ModelSlave(Fmi2Slave):
             self.restore_model_state(pickle.loads(pickle.dumps(state["model"])))
         self.out = dict(state["out"])
         self._initialized = state["initialized"]
+        self._phase, self._time, self._failed = state["phase"], state["time"], state["failed"]
 
     @staticmethod
     def _fmu_state_to_bytes(state):

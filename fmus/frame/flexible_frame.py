@@ -28,6 +28,12 @@ def _vector(prefix, unit, description, depends=_AT_REST):
     return tuple(Var(f"{prefix}_{c}", unit, description=f"{description} ({c})", depends=depends) for c in "uvw")
 
 
+
+# parameter values → FrameModel. A FrameModel holds no state of a run (the state is passed
+# explicitly), so instances with equal parameters share one: a second instance starts in
+# about a millisecond instead of a modal analysis's tens. The last four are kept.
+_BUILT = {}
+
 class FlexibleFrame(ModelSlave):
     """Flexible gantry crane framework carrying a trolley on its girder."""
 
@@ -89,7 +95,12 @@ class FlexibleFrame(ModelSlave):
     ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
 
     def build(self):
-        self.model = frame_from_parameters(self.values)
+        key = self._snapshot(self.PARAMETERS)
+        model = _BUILT.pop(key, None) or frame_from_parameters(self.values)
+        _BUILT[key] = model                           # newest last
+        while len(_BUILT) > 4:
+            del _BUILT[next(iter(_BUILT))]
+        self.model = model
         self.state = None
 
     def _inputs(self, t):
