@@ -1,6 +1,7 @@
 """gantry-cosim: build the FMUs, inspect the frame, run scenarios (see README.md)."""
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -85,7 +86,11 @@ def cmd_frame_info(args):
         data = mesh.to_json(frequencies_hz=freqs)
         data["static_midpoint_deflection"] = {"load_N": [0.0, -load, 0.0], "at_x": geometry.span / 2,
                                               "v_m": float(deflection[1])}
-        Path(args.json).write_text(json.dumps(data, indent=1))
+        try:
+            Path(args.json).write_text(json.dumps(data, indent=1))
+        except OSError as error:
+            print(f"error: cannot write {args.json}: {error.strerror}", file=sys.stderr)
+            return 2
         print(f"mesh written to {args.json}")
     return 0 if np.isfinite(freqs).all() else 1
 
@@ -132,9 +137,10 @@ def cmd_run(args):
                 return 1
         for name, result in results.items():
             state = "completed" if result.completed else f"INCOMPLETE: {result.error}"
+            speed = (f"{result.real_time_factor:.0f}x real time over {result.simulated_time:g} s"
+                     if result.steps else "no step taken")
             print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
-                  f"{result.stepping_time:.3f} s ({result.real_time_factor:.0f}x real time over "
-                  f"{result.simulated_time:g} s), {len(result.warnings)} warnings: {state}")
+                  f"{result.stepping_time:.3f} s ({speed}), {len(result.warnings)} warnings: {state}")
         print(f"  wrote {', '.join(summary['files'])}")
         if not summary["completed"]:
             status = 1
@@ -346,6 +352,13 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as error:                 # a bug: one line for the user, the details on request
+        if os.environ.get("GANTRY_COSIM_DEBUG") == "1":
+            raise
+        print(f"error: gantry-cosim {args.command} failed unexpectedly: {type(error).__name__}: {error}\n"
+              "  (a bug: please report it with this line; GANTRY_COSIM_DEBUG=1 shows the traceback)",
+              file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -113,6 +113,8 @@ def paper_figures(folder, out=None, log=print):
     """Draw every figure whose scenarios have results in ``folder``; returns the paths."""
     folder = Path(folder)
     out = Path(out) if out else folder / "figures"
+    if not any((folder / c / "results.csv").exists() for c in ("msd-pendulum", *BANG_BANG, *HARMONIC)):
+        return []
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     if (folder / "msd-pendulum" / "results.csv").exists():

@@ -6,8 +6,10 @@ that an error names what the FMU said. After fmi2Fatal nothing more is called on
 instance (FMI 2.0 §2.1.3), not even terminate or free.
 """
 import atexit
+import ctypes
 import os
 import shutil
+from pathlib import Path
 from ctypes import byref, c_double, c_uint
 
 import fmpy
@@ -52,9 +54,53 @@ def _extracted(path):
 
 
 @atexit.register
-def _remove_extracted():
+def _at_exit():
+    _release_pythonfmu_libraries()
     for _, folder in _EXTRACTED.values():
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def _release_pythonfmu_libraries():
+    """Work around an exit crash in pythonfmu 0.7.0's wrapper ("corrupted double-linked
+    list", rc 134). Its library cannot be unloaded (C++ unique symbols), so it stays until the
+    process exits; the C++ exit handlers then destroy its static ``pyState`` pointer, and
+    afterwards the library's destructor (``finalizePythonInterpreter``) resets that destroyed
+    pointer and frees its object a second time (found with valgrind). Calling
+    ``finalizePythonInterpreter`` here, while Python still runs and no instance is left,
+    empties the pointer first (an instance still alive holds its own reference), so both later
+    steps find nothing to free. Only libraries still
+    loaded are touched (RTLD_NOLOAD)."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as maps:
+            paths = {line.split(None, 5)[5].strip() for line in maps if len(line.split(None, 5)) == 6}
+    except OSError:
+        return
+    for path in sorted(p for p in paths if p.endswith(fmpy.sharedLibraryExtension) and "/binaries/" in p):
+        try:
+            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
+        except OSError:
+            continue
+        if hasattr(library, "finalizePythonInterpreter"):
+            library.finalizePythonInterpreter()
+
+
+def _unloadable(folder, identifier):
+    """Why the unpacked FMU in ``folder`` cannot be loaded safely here, or None: no binary for
+    this platform, or a pythonfmu FMU without the Python module its wrapper runs (the wrapper
+    then dereferences a null class and crashes the host)."""
+    folder = Path(folder)
+    binary = folder / "binaries" / fmpy.platform / (identifier + fmpy.sharedLibraryExtension)
+    if not binary.is_file():
+        platforms = sorted(p.name for p in (folder / "binaries").iterdir()) if (folder / "binaries").is_dir() else []
+        return (f"has no binary for this platform ({fmpy.platform}; it has "
+                f"{', '.join(platforms) or 'none'}): rebuild it for {fmpy.platform}")
+    module = folder / "resources" / "slavemodule.txt"
+    if module.is_file():
+        name = module.read_text(encoding="utf-8").strip()
+        if not (folder / "resources" / f"{name}.py").is_file():
+            return (f"is a pythonfmu FMU whose module resources/{name}.py is missing (named in "
+                    "resources/slavemodule.txt): rebuild it")
+    return None
 
 
 class Refs:
@@ -82,6 +128,9 @@ class FmuSlave:
         self.dead = False
         self._log = log
         self._unzipped = _extracted(self.path)
+        problem = _unloadable(self._unzipped, self.capabilities.modelIdentifier)
+        if problem:
+            raise SlaveError(name, "load", None, [f"{path} {problem}"])
         self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=self.capabilities.modelIdentifier, instanceName=name)
         _LIVE[name] = self
@@ -119,7 +168,8 @@ class FmuSlave:
         except FMICallException as error:
             self._fail(call, time, error.status, str(error))
         except Exception as error:             # instantiate raises a plain Exception
-            raise SlaveError(self.name, call, time, [str(error)]) from None
+            said = [m.removeprefix(f"{self.name}: ") for _, m in self.messages[logged:]]
+            raise SlaveError(self.name, call, time, said or [str(error)]) from None
         if any(status >= 3 for status, _ in self.messages[logged:]):
             self._fail(call, time, 3)
         return result
