@@ -227,3 +227,141 @@ def test_an_unwritable_output_folder_is_refused_before_anything_runs(fmus, tmp_p
                           str(blocker / "results")], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     assert f"cannot write results to {blocker / 'results'}: Not a directory" in out.stderr
+
+
+def _cli(*args, cwd=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "gantry_cosim.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, cwd=cwd)
+
+
+def test_a_killed_run_keeps_its_rows_and_a_summary_saying_it_did_not_end(fmus, tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--step", "0.0001",
+                             "--set", "simulation.stop=200", "--out", str(out), "--no-plots", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = out / "results.incomplete.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (partial.exists() and partial.stat().st_size > 100_000):
+        time.sleep(0.2)
+    time.sleep(1.5)                                   # rows are synced at least once a second
+    proc.kill()
+    proc.communicate(timeout=60)
+    rows = partial.read_text().splitlines()
+    assert len(rows) > 1000 and rows[0].startswith("time [s],")
+    last = [float(v) for v in rows[-2].split(",")]     # the last line may be cut mid-write
+    assert last[0] > 0.1 and all(np.isfinite(last))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is False and "has not ended" in summary["error"]
+    assert not (out / "results.csv").exists()
+    # the folder's lock died with the process: a new run may take the folder over
+    again = _cli("run", TWO_MASS, "--out", out, "--overwrite", "--no-plots", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert (out / "results.csv").exists() and not partial.exists()
+
+
+PEAK_RSS = """
+import resource, sys
+from gantry_cosim.cli import main
+status = main(sys.argv[1:])
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+sys.exit(status)
+"""
+
+
+def test_peak_memory_of_a_run_streaming_to_disk_does_not_grow_with_its_length(fmus, tmp_path):
+    peaks = {}
+    for stop in (20, 400):                            # 1e4 and 2e5 steps
+        out = subprocess.run([sys.executable, "-c", PEAK_RSS, "run", str(TWO_MASS), "--set",
+                              f"simulation.stop={stop}", "--out", str(tmp_path / str(stop)), "--quiet"],
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        peaks[stop] = int(out.stdout.split()[-1])
+    # 1.9e5 more rows held in memory would be 1.9e5 x 5 columns x 8 B = 7.6 MB at the least; the
+    # thinned plot copy is capped at 32768 rows (1.3 MB), reached by both runs' plots
+    assert peaks[400] <= 1.10 * peaks[20], peaks
+
+
+def test_absurd_step_counts_are_refused_before_anything_loads(fmus, tmp_path):
+    for setting in (["--step", "1e-300"], ["--set", "simulation.stop=1e9"]):
+        out = _cli("run", TWO_MASS, *setting, "--out", tmp_path / "x", "--quiet")
+        assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+        assert "more than the 1e+09 a run may take" in out.stderr
+        assert not (tmp_path / "x").exists()
+
+
+def test_an_extending_scenario_appends_connections_unless_it_replaces_them(fmus, tmp_path):
+    extra = ('\n[[connections]]\nfrom = "left.x"\nto = "right.x_c"\n')
+    appended = tmp_path / "appended.toml"                # the inherited four are kept: a fifth
+    appended.write_text(f'extends = "{TWO_MASS}"' + extra)  # into the same input is a conflict
+    with pytest.raises(ScenarioError, match=r"connections\[4\].to = 'right.x_c': already driven by connections\[0\]"):
+        load_scenario(appended)
+    replaced = tmp_path / "replaced.toml"
+    replaced.write_text(f'extends = "{TWO_MASS}"\nreplace = ["connections"]' + extra)
+    assert [c.target for c in load_scenario(replaced).connections] == [("right", "x_c")]
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text(f'extends = "{TWO_MASS}"\nreplace = ["fmus"]\n')
+    with pytest.raises(ScenarioError, match="replace = \\['fmus'\\]: expected a list of connections"):
+        load_scenario(wrong)
+
+
+def test_a_connection_between_incompatible_units_is_refused(fmus, tmp_path):
+    bad = tmp_path / "units.toml"                     # a velocity into a force
+    bad.write_text(f'extends = "{TWO_MASS}"\n[[connections]]\nfrom = "right.v"\nto = "left.F_ext"\n')
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(bad)
+    problems = caught.value.problems
+    assert problems == ["connections[4]: right.v -> left.F_ext: incompatible units: 'm/s' -> 'N'"]
+
+
+def test_same_unit_under_two_names_is_accepted_and_a_scale_factor_refused():
+    from cosim_master.scenario import unit_mismatch
+
+    def model(unit, kg=0, m=0, s=0, factor=1.0):
+        base = type("Base", (), dict(kg=kg, m=m, s=s, A=0, K=0, mol=0, cd=0, rad=0, factor=factor, offset=0.0))
+        variable = type("V", (), dict(name="v", unit=unit, declaredType=None))
+        return type("M", (), dict(modelVariables=[variable], unitDefinitions=[type("U", (), dict(
+            name=unit, baseUnit=base))]))
+    assert unit_mismatch(model("N", kg=1, m=1, s=-2), "v", model("kg.m/s2", kg=1, m=1, s=-2), "v") is None
+    assert "different scales" in unit_mismatch(model("mm", m=1, factor=1e-3), "v", model("m", m=1), "v")
+    assert unit_mismatch(model(""), "v", model("m", m=1), "v") is None
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("module", "is a pythonfmu FMU whose module resources/MassSpringDamper.py is missing"),
+    ("binary", "has no binary for this platform (linux64; it has win64)"),
+    ("import", "RuntimeError('broken on purpose')")])
+def test_a_broken_fmu_ends_the_run_with_its_reason_not_a_crash(fmus, tmp_path, damage, message):
+    import zipfile
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(fmus["MassSpringDamper"]) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if damage == "module" and item.filename == "resources/MassSpringDamper.py":
+                continue
+            if damage == "binary" and item.filename.startswith("binaries/linux64/"):
+                continue
+            if damage == "import" and item.filename == "resources/mass_spring_damper.py":
+                data += b"\nraise RuntimeError('broken on purpose')\n"
+            target.writestr(item, data)
+    scenario = tmp_path / "broken.toml"
+    scenario.write_text(TWO_MASS.read_text().replace('"../build/fmus/MassSpringDamper.fmu"', f'"{broken}"', 1)
+                        .replace("../build/fmus/", str(fmus["MassSpringDamper"].parent) + "/"))
+    out = _cli("run", scenario, "--out", tmp_path / "r", "--no-plots", "--quiet")
+    assert out.returncode == 1 and "Traceback" not in out.stdout + out.stderr, out.stderr
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["completed"] is False and message in summary["runs"]["base"]["error"]
+
+
+def test_studies_follow_the_folder_rule_of_run(fmus, tmp_path):
+    out = tmp_path / "sweep"
+    first = _cli("sweep", TWO_MASS, "--set", "left.k=10,20", "--out", out, "--processes", "1")
+    assert first.returncode == 0, first.stderr
+    again = _cli("sweep", TWO_MASS, "--set", "left.k=10,20", "--out", out, "--processes", "1")
+    assert again.returncode == 2 and "already holds results" in again.stderr
+    replaced = _cli("sweep", TWO_MASS, "--set", "left.k=30", "--out", out, "--processes", "1", "--overwrite")
+    assert replaced.returncode == 0, replaced.stderr
+    assert "k=30" in (out / "sweep.csv").read_text() and "k=10" not in (out / "sweep.csv").read_text()
+    busy = tmp_path / "busy"
+    with __import__("cosim_master").output_folder("x", busy):
+        taken = _cli("validate-steps", TWO_MASS, "--out", busy, "--overwrite", "--steps", "0.004,0.002,0.001")
+    assert taken.returncode == 2 and "in use by another run" in taken.stderr
