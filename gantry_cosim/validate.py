@@ -6,10 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim_master import load_scenario
+from cosim_master import ScenarioError, load_scenario
+from cosim_master.execution import variable_units
 from cosim_master.stability import long_run
-from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, evaluate, run_ladder,
-                                     study_report)
+from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
+                                     read_reference, run_ladder, study_report)
 
 from .references import REFERENCES
 
@@ -44,9 +45,15 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
     name = scenario.validation.reference
     variables = scenario.validation.variables or list(scenario.outputs)
     extra, info = [], {"name": name or None}
-    if name:
+    reference = None
+    if name.endswith(".csv"):
+        units = variable_units(scenario)
+        reference = read_reference(Path(name), variables, units, scenario)
+        info.update(description=f"the values in {name}", file=name)
+    elif name:
         if name not in REFERENCES:
-            raise SystemExit(f"{path}: validation.reference = {name!r}: unknown ({', '.join(REFERENCES)})")
+            raise ScenarioError([f"validation.reference = {name!r}: unknown; give a CSV file (time, "
+                                 f"instance.variable columns) or one of {', '.join(REFERENCES)}"], scenario.source)
         provider, description, own_order, fraction = REFERENCES[name]
         h_ref = reference_step or min(steps) * fraction
         info.update(description=description, step=h_ref)
@@ -77,7 +84,7 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
                                             settings=settings, processes=1, progress=progress)
         runs += more
         wall += wall_adaptive
-    reference = extras.get("reference")
+    reference = extras.get("reference", reference)
     if reference is not None and "reference_coarse" in extras:
         coarse = extras["reference_coarse"]
         window = reference["time"] <= (scenario.validation.until or np.inf) + 1e-12
@@ -87,6 +94,10 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
                                   "reference's own error at h for an order ≥ 1 scheme")
     v = scenario.validation
     evaluate(runs, reference, variables, v.energy_tree, until=v.until, energy_scale_tree=v.energy_scale_tree)
+    if reference is None:                          # reference-free: Richardson estimates decide
+        estimate_errors(runs, variables, until=v.until)
+        info["description"] = ("none: every error is a Richardson estimate from the neighbouring steps, "
+                               "trusted only where the observed order has settled")
     for r in runs:
         verdict = extras.get(("long", (r.variant, r.step)))
         if verdict is None:

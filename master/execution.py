@@ -231,7 +231,8 @@ def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None, t
     return tally[0], 0
 
 
-def _units(scenario):
+def variable_units(scenario):
+    """{"instance.variable": unit} of the recorded outputs, and "time": "s"."""
     units = {"time": "s"}
     for full in scenario.outputs:
         inst, var = full.split(".", 1)
@@ -264,7 +265,7 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None, folder=None):
         if log:
             log(instance, status, message)
 
-    units = _units(scenario)
+    units = variable_units(scenario)
     width = len(scenario.outputs) + 1
     memory = Thinned(width) if folder is not None else Table(width)
     file = Path(folder) / csv_name(run_name, completed=False) if folder is not None else None

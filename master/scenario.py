@@ -47,7 +47,8 @@ class Adaptive:
 @dataclass
 class Validation:
     """What a step-size study compares: ``reference`` names a reference solver known to the
-    tool running the study (none: Richardson estimates only), ``variables`` the compared
+    tool running the study, or a CSV file of reference values (a path relative to the scenario
+    file; none: Richardson estimates only), ``variables`` the compared
     outputs, ``energy`` an expression whose drift from its initial value is reported."""
     reference: str = ""
     variables: list = field(default_factory=list)
@@ -242,6 +243,9 @@ def _read(path, chain):
     for spec in (fmus.values() if isinstance(fmus, dict) else []):
         if isinstance(spec, dict) and isinstance(spec.get("path"), str):
             spec["path"] = str((path.parent / spec["path"]).resolve())
+    validation = raw.get("validation")
+    if isinstance(validation, dict) and str(validation.get("reference", "")).endswith(".csv"):
+        validation["reference"] = str((path.parent / validation["reference"]).resolve())
     base = raw.pop("extends", None)
     replace = raw.pop("replace", [])
     if base is None:

@@ -20,6 +20,10 @@ from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
 from .scenario import ALGORITHMS, load_scenario
 
+# An estimate must be this far within the tolerance: the Richardson estimate assumes the order
+# observed between neighbours, which varies by up to ±0.5 where it counts as settled; on the
+# two-mass benchmark estimates were 0.56-1.05 times the true errors.
+ESTIMATE_SAFETY = 1.5
 DEFAULT_LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625)
 
 
@@ -49,6 +53,7 @@ class LadderRun:
     energy_relative: float = float("nan")
     unstable: bool = False
     long_run: dict = None                          # the horizon check (stability.classify), if asked
+    asymptotic: bool = True                        # reference-free: the observed order is settled here
 
 
 def check_study(steps, variants, tolerance, scenario):
@@ -110,6 +115,94 @@ def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, ext
         else:
             runs.append(result)
     return runs, extras, time.perf_counter() - started
+
+
+def read_reference(path, variables, units, scenario):
+    """A reference solution from a CSV file: a first column ``time`` and columns named
+    ``instance.variable``, each optionally followed by `` [unit]``. Returns a record array with
+    ``time`` and the compared ``variables`` (interpolated onto any run's points by the study).
+    Refuses, naming the file and what is wrong: a missing column, a unit other than the
+    variable's, non-finite values, time not increasing or not covering the run."""
+    where = f"validation.reference = {str(path)!r}"
+    try:
+        with open(path, encoding="utf-8") as f:
+            header = [h.strip() for h in f.readline().strip().split(",")]
+        values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as error:
+        raise ScenarioError([f"{where}: cannot be read as CSV ({error})"], scenario.source) from None
+    names = [h.split(" [")[0].strip() for h in header]
+    given = {n: h.split(" [", 1)[1].rstrip("]").strip() for n, h in zip(names, header) if " [" in h}
+    problems = []
+    if not names or names[0].lower() != "time":
+        problems.append(f"{where}: the first column must be time (found {header[0] if header else 'nothing'!r})")
+    missing = [v for v in variables if v not in names]
+    if missing:
+        problems.append(f"{where}: no column for {', '.join(missing)} (columns: {', '.join(names[1:])})")
+    for v in variables:
+        if v in given and units.get(v) and given[v] != units[v]:
+            problems.append(f"{where}: column {v} is in {given[v]!r}, the variable in {units[v]!r}")
+    if not problems and values.shape[1] != len(names):
+        problems.append(f"{where}: {values.shape[1]} values per row but {len(names)} columns in the header")
+    if problems:
+        raise ScenarioError(problems, scenario.source)
+    data = np.rec.fromarrays(values.T, names=["time"] + names[1:])
+    t = data["time"]
+    sim = scenario.simulation
+    end = min(sim.stop, scenario.validation.until or sim.stop)
+    if len(t) < 2 or not np.all(np.diff(t) > 0):
+        problems.append(f"{where}: time must increase from row to row")
+    elif t[0] > sim.start + 1e-9 or t[-1] < end - 1e-9:
+        problems.append(f"{where}: covers [{t[0]:g}, {t[-1]:g}] s, not the compared [{sim.start:g}, {end:g}] s")
+    bad = [v for v in variables if not np.all(np.isfinite(data[v]))]
+    if bad:
+        problems.append(f"{where}: non-finite values in {', '.join(bad)}")
+    if problems:
+        raise ScenarioError(problems, scenario.source)
+    return data
+
+
+def estimate_errors(runs, variables, until=None):
+    """Reference-free: each run's error estimated by Richardson extrapolation from its coarser
+    neighbour (``richardson``), filled into ``metrics`` (marked ``estimated``) relative to the
+    run's largest magnitude. A run is ``asymptotic`` when the orders observed around it lie in
+    [0.5, 4] and, where two can be observed, differ by at most 0.5: only there is the estimate
+    trustworthy. A variable that does not change with the step (differences below 1e-12 of its
+    magnitude) passes."""
+    estimates = richardson(runs, variables, until)
+    for label, items in _by_variant(runs).items():
+        items = [r for r in items if r.data is not None and r.completed]
+        for i, r in enumerate(items):
+            est = estimates.get(label, {}).get(r.step)
+            orders = [o for j in (i - 1, i) if (o := _pair_orders(items, j, variables)) is not None]
+            if not est or not orders:
+                r.asymptotic = False
+                continue
+            settled = all(o[v] is None or 0.5 <= o[v] <= 4.0 for o in orders for v in variables)
+            if len(orders) == 2:
+                settled = settled and all(None in (orders[0][v], orders[1][v]) or
+                                          abs(orders[0][v] - orders[1][v]) <= 0.5 for v in variables)
+            r.asymptotic = settled
+            for v in variables:
+                scale = float(np.max(np.abs(r.data[v]))) or 1.0
+                r.metrics[v] = {"max": est[v], "relative": est[v] / scale, "scale": scale, "estimated": True}
+
+
+def _pair_orders(items, j, variables):
+    """{variable: order} observed from the differences (items[j-1], items[j]) and (items[j],
+    items[j+1]); None for a variable that does not change with the step; None if j has no
+    two neighbours."""
+    if j < 1 or j + 1 >= len(items):
+        return None
+    a, b, c = items[j - 1], items[j], items[j + 1]
+    out = {}
+    for v in variables:
+        d1 = float(np.max(np.abs(_on_grid(a.data, b.data["time"], v) - b.data[v])))
+        d2 = float(np.max(np.abs(_on_grid(b.data, c.data["time"], v) - c.data[v])))
+        scale = float(np.max(np.abs(c.data[v]))) or 1.0
+        out[v] = None if max(d1, d2) <= 1e-12 * scale else _order(d1, d2, a.step, b.step)
+        if out[v] is not None and not math.isfinite(out[v]):
+            out[v] = -1.0                               # one difference vanished: not settled
+    return out
 
 
 def _on_grid(data, times, column):
@@ -206,8 +299,9 @@ def recommend(runs, variables, tolerance):
     (a scheme that breaks when the step is refined is not recommended); and the cheapest."""
     per_variant = {}
     for label, items in _by_variant(runs).items():
-        ok = [r for r in items if not r.unstable and r.metrics
-              and all(r.metrics[v]["relative"] <= tolerance for v in variables)
+        ok = [r for r in items if not r.unstable and r.metrics and r.asymptotic
+              and all(r.metrics[v]["relative"] * (ESTIMATE_SAFETY if r.metrics[v].get("estimated") else 1.0)
+                      <= tolerance for v in variables)
               and not r.energy_relative > tolerance
               and not any(q.unstable for q in items if q.step < r.step)]   # refining must not break it
         per_variant[label] = max(ok, key=lambda r: r.step) if ok else None
@@ -230,12 +324,14 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
                       "wall_time_s": r.wall_time, "stepping_time_s": r.stepping_time, "iterations": r.iterations,
                       "rejected_steps": r.rejected, "energy_drift_J": r.energy_drift,
                       "energy_drift_relative": r.energy_relative, "metrics": r.metrics,
-                      "long_run": r.long_run,
+                      "long_run": r.long_run, "asymptotic": r.asymptotic,
                       "observed_order": orders.get(r.variant.label, {}).get(r.step, {}),
                       "richardson_error": estimates.get(r.variant.label, {}).get(r.step, {})})
     result = {
         "scenario": scenario.name, "source": str(scenario.source), "tolerance": tolerance,
-        "tolerance_meaning": "max |y - y_ref| <= tol * max |y_ref| for every compared variable",
+        "tolerance_meaning": ("max |y - y_ref| <= tol * max |y_ref| for every compared variable"
+                              if reference_info.get("step") or reference_info.get("file") else
+                              "estimated max error <= tol * max |y| for every compared variable"),
         "variables": variables, "until": until, "reference": reference_info, "runs": table,
         "recommended": {label: (None if r is None else {"step": r.step, "wall_time_s": r.wall_time,
                                                         "energy_drift_J": r.energy_drift,
@@ -252,11 +348,18 @@ def study_report(scenario, runs, variables, tolerance, reference_info, wall_time
 
 
 def _markdown(result):
+    estimated = result["reference"].get("step") is None and not result["reference"].get("file")
     lines = [f"# Step-size study: {result['scenario']}", "",
              f"Tolerance: {result['tolerance']:g} ({result['tolerance_meaning']}"
              + (f", over t ≤ {result['until']:g} s" if result.get("until") is not None else "") + ").",
              f"Reference: {result['reference'].get('description', 'none')}"
              + (f" at h = {result['reference']['step']:g} s" if result['reference'].get('step') else ""), ""]
+    if estimated:
+        lines += ["**No reference: every error below is an estimate** (≈, Richardson extrapolation from the "
+                  "next coarser step, |y(2h) − y(h)| / (2^p − 1) with the observed order p). A step is only "
+                  "recommended where the observed order has settled (in [0.5, 4], two neighbouring orders "
+                  f"within 0.5) and where {ESTIMATE_SAFETY:g} × the estimate meets the tolerance; \"not settled\" "
+                  "marks the others.", ""]
     own = result["reference"].get("own_error")
     if own:
         lines += ["Reference's own error, max |ref(2h) − ref(h)|: "
@@ -277,8 +380,11 @@ def _markdown(result):
         for v in result["variables"]:
             m = r["metrics"].get(v)
             order = r["observed_order"].get(v)
-            cells.append("–" if m is None else f"{m['relative']:.2e}" + (f" / {order:.2f}" if order is not None
-                                                                      and math.isfinite(order) else ""))
+            mark = "≈" if m is not None and m.get("estimated") else ""
+            cells.append("–" if m is None else f"{mark}{m['relative']:.2e}" + (f" / {order:.2f}" if order is not None
+                                                                             and math.isfinite(order) else ""))
+        if estimated and r["metrics"] and not r.get("asymptotic", True):
+            status += ", not settled"
         drift, rel = r["energy_drift_J"], r["energy_drift_relative"]
         drift_text = "–" if drift is None or not math.isfinite(drift) else f"{drift:.3g}"
         if rel is not None and math.isfinite(rel):
@@ -290,15 +396,18 @@ def _markdown(result):
                 for r in result["runs"] if r["unstable"]}
     for label, rec in result["recommended"].items():
         reason = ("no step: it is unstable at some step of the ladder and so not robust to refining"
-                  if label in unstable else "no step of the ladder meets the tolerance")
+                  if label in unstable else
+                  "no step of the ladder meets the tolerance with a settled order" if estimated else
+                  "no step of the ladder meets the tolerance")
         lines.append(f"- {label}: " + (reason if rec is None else
                                        f"largest step meeting the tolerance: **{rec['step']:g} s** "
                                        f"(wall time {rec['wall_time_s']:.2f} s)"))
     if result["cheapest"]:
         c = result["cheapest"]
         lines.append(f"\nCheapest way to meet it: **{c['variant']} at {c['step']:g} s** ({c['wall_time_s']:.2f} s).")
-    lines.append(f"\nWall time: {result['wall_time_parallel_s']:.1f} s in parallel processes, including the "
-                 f"reference solve; the ladder's runs alone sum to {result['wall_time_serial_sum_s']:.1f} s.")
+    solve = ", including the reference solve" if result["reference"].get("step") else ""
+    lines.append(f"\nWall time: {result['wall_time_parallel_s']:.1f} s in parallel processes{solve}; the "
+                 f"ladder's runs alone sum to {result['wall_time_serial_sum_s']:.1f} s.")
     return "\n".join(lines) + "\n"
 
 

@@ -147,3 +147,71 @@ def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, 
     assert not serial[0.005]["unstable"] and serial[0.005]["long_run"]["verdict"] == "stable"
     assert report["recommended"]["jacobi (p=0)"] is None
     assert "unstable over 60 s" in (tmp_path / "out" / "study.md").read_text()
+
+
+def _two_mass_with(tmp_path, reference):
+    """The two-mass scenario with [validation] reference = ``reference`` ("" for none)."""
+    text = TWO_MASS.read_text().replace('reference = "two-mass"', f'reference = "{reference}"' if reference else "")
+    path = tmp_path / "two-mass.toml"
+    path.write_text(text.replace("../build/fmus/", str(REPOSITORY / "build" / "fmus") + "/"))
+    return path
+
+
+def _strict(text):
+    def refuse(constant):
+        raise ValueError(f"not strict JSON: {constant}")
+    return json.loads(text, parse_constant=refuse)
+
+
+LADDER = (0.008, 0.004, 0.002, 0.001, 0.0005)
+
+
+def test_a_reference_csv_on_its_own_grid_gives_the_errors_of_the_exact_solution(fmus, tmp_path):
+    times = np.linspace(0.0, 2.0, 3001)                  # not the communication grid
+    exact = exact_two_mass(times)
+    csv = tmp_path / "reference.csv"
+    csv.write_text("time [s],left.x [m],right.x [m]\n" + "".join(
+        f"{t:.17g},{a:.17g},{b:.17g}\n" for t, a, b in zip(times, exact[:, 0], exact[:, 2])))
+    from_csv = validate_steps(_two_mass_with(tmp_path, "reference.csv"), steps=LADDER, algorithms=("jacobi",),
+                              extrapolations=(1,), out=tmp_path / "csv", log=lambda m: None)
+    built_in = validate_steps(TWO_MASS, steps=LADDER, algorithms=("jacobi",), extrapolations=(1,),
+                              out=tmp_path / "built-in", log=lambda m: None)
+    for h, run in by(from_csv, "jacobi", 1).items():   # interpolation error of a 0.67 ms grid: < 1e-4
+        for v in ("left.x", "right.x"):
+            true = by(built_in, "jacobi", 1)[h]["metrics"][v]["max"]
+            assert abs(run["metrics"][v]["max"] - true) <= 1e-4 + 0.02 * true
+    assert ({k: r["step"] for k, r in from_csv["recommended"].items()}
+            == {k: r["step"] for k, r in built_in["recommended"].items()})
+    _strict((tmp_path / "csv" / "study.json").read_text())
+
+
+def test_without_a_reference_the_study_recommends_from_estimates_that_hold(fmus, tmp_path):
+    free = validate_steps(_two_mass_with(tmp_path, ""), steps=LADDER, algorithms=("jacobi", "gauss-seidel"),
+                          extrapolations=(0, 1), out=tmp_path / "free", log=lambda m: None)
+    report = (tmp_path / "free" / "study.md").read_text()
+    assert "No reference: every error below is an estimate" in report and "reference solve" not in report
+    assert "≈" in report
+    _strict((tmp_path / "free" / "study.json").read_text())
+    for label, rec in free["recommended"].items():
+        assert rec is not None, label
+        algorithm, p = label.split(" (p=")
+        data = run_scenario(load_scenario(TWO_MASS, step=rec["step"], algorithm=algorithm,
+                                          extrapolation=int(p.rstrip(")"))))["base"].data
+        ref = exact_two_mass(data["time"])                 # independent: the matrix exponential
+        for k, name in ((0, "left.x"), (2, "right.x")):
+            assert np.max(np.abs(data[name] - ref[:, k])) <= 0.01 * np.max(np.abs(ref[:, k])), (label, name)
+        # not needlessly small: at most one rung below the largest step that truly meets 1 %
+        assert rec["step"] >= min(LADDER) and rec["step"] >= 0.001 * (1 if int(p.rstrip(")")) else 0.5)
+
+
+@pytest.mark.parametrize("content, message", [
+    ("t,left.x\n0,1\n2,1\n", "the first column must be time"),
+    ("time,left.x [m]\n0,1\n2,1\n", "no column for right.x"),
+    ("time,left.x [mm],right.x\n0,1,0\n2,1,0\n", "column left.x is in 'mm', the variable in 'm'"),
+    ("time,left.x,right.x\n0,1,0\n1,1,0\n", "covers [0, 1] s, not the compared [0, 2] s"),
+    ("time,left.x,right.x\n0,1,0\n2,nan,0\n", "non-finite values in left.x")])
+def test_a_bad_reference_csv_is_refused_naming_the_file_and_the_problem(fmus, tmp_path, content, message):
+    (tmp_path / "reference.csv").write_text(content)
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        validate_steps(_two_mass_with(tmp_path, "reference.csv"), steps=LADDER[:3], algorithms=("jacobi",),
+                       out=tmp_path / "o", log=lambda m: None)
