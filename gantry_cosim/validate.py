@@ -2,6 +2,7 @@
 import itertools
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,10 @@ def _reference_job(name, path, step, stop, settings=None):
     """Worker: the reference at ``step`` (its own process)."""
     scenario = load_scenario(path, settings=settings, check_limits=False)
     return REFERENCES[name][0](scenario, step, stop)
+
+
+def _duration(seconds):
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
 def variants_of(algorithms, extrapolations):
@@ -70,15 +75,33 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
         + (" + adaptive" if adaptive else "") + (f" + reference ({name})" if name else "")
         + f", {processes} processes")
 
+    # the cost of a job is about proportional to its steps; the reference iterates (×3)
+    weight = {("run", (v, h)): stop / h for v in fixed for h in steps}
+    for key, _, args in extra:
+        weight[("extra", key)] = (horizon / key[1][1] if isinstance(key, tuple) else 3 * stop / args[2])
+    clock = {"started": time.perf_counter(), "done": 0.0}
+    total_weight = sum(weight.values()) or 1.0
+
+    def remaining():
+        elapsed = time.perf_counter() - clock["started"]
+        if clock["done"] <= 0:
+            return f"{_duration(elapsed)} so far"
+        return f"{_duration(elapsed)} so far, about {_duration(elapsed * (total_weight / clock['done'] - 1))} left"
+
     def progress(done, total, kind, key):
+        clock["done"] += weight.get((kind, key), 0.0)
         if kind == "extra" and isinstance(key, tuple):
             what = f"{key[1][0].label} h = {key[1][1]:g} s over the {horizon:g} s horizon"
         else:
             what = "reference" if kind == "extra" else f"{key[0].label} h = {key[1]:g} s"
-        log(f"  [{done}/{total}] {what}")
+        log(f"  [{done}/{total}] {what} ({remaining()})")
+
+    def heartbeat(done, total, elapsed):
+        log(f"  [{done}/{total}] still running{' (the reference solve is the longest job)' if name else ''}: "
+            f"{remaining()}")
 
     runs, extras, wall = run_ladder(path, steps, fixed, stop=stop, settings=settings, processes=processes,
-                                    extra_jobs=extra, progress=progress)
+                                    extra_jobs=extra, progress=progress, heartbeat=heartbeat)
     if adaptive:
         more, _, wall_adaptive = run_ladder(path, [scenario.simulation.step], adaptive, stop=stop,
                                             settings=settings, processes=1, progress=progress)

@@ -51,27 +51,38 @@ class GaussSeidel:
 class Iterative:
     """Strong coupling: each step is repeated from saved FMU states until the coupling outputs
     at t + h agree with the values the inputs were computed from, |Δy| ≤ abs_tol + rel_tol |y|.
-    Relaxation: a constant factor, or Aitken's dynamic factor (Küttler & Wall 2008)."""
+    Each iteration is a Gauss-Seidel sweep (``sweep``; slaves in order, later ones fed the
+    earlier ones' fresh outputs) or a Jacobi one (every slave fed the guess). Update of the guess: a constant relaxation factor, Aitken's dynamic factor (Küttler & Wall
+    2008), or "iqn-ils", the interface quasi-Newton method with an inverse Jacobian from least
+    squares (Degroote, Bathe & Vierendeels 2009), reusing the secant pairs of the last
+    ``reuse`` steps."""
     name = "iterative"
     needs_state = True
 
     def __init__(self, options, warn=None):
         self.options = options
         self.warn = warn or (lambda message: None)
+        self.history = []            # (ΔR, ΔX̃) column blocks of past steps, newest last
 
     def step(self, system, t, h):
         opts = self.options
         states = {n: s.get_state() for n, s in system.slaves.items()}
+        quasi_newton = opts.relaxation == "iqn-ils"
+        serial = opts.sweep == "gauss-seidel"
+        secants = ([], [])           # this step's ΔR and ΔX̃ columns
         try:
             guess = system.vector({n: system.source_value(n, t + h) for n in system.outputs})
-            omega = 1.0 if opts.relaxation == "aitken" else float(opts.relaxation)
-            previous_residual = None
+            omega = 1.0 if opts.relaxation == "aitken" else 0.5 if quasi_newton else float(opts.relaxation)
+            previous_residual = previous_result = None
             for iteration in range(1, opts.max_iterations + 1):
                 pending = {n: (t + h, v) for n, v in system.split(guess).items()}
-                for name in system.order:
+                for name in system.order:       # a Gauss-Seidel sweep: later slaves see fresh outputs
                     system.set_inputs(name, t, h, pending)
                     system.slaves[name].do_step(t, h)
-                result = system.vector({n: system.read(n, t + h) for n in system.outputs})
+                    if serial and name in system.outputs:
+                        pending[name] = (t + h, system.read(name, t + h))
+                result = system.vector({n: pending[n][1] if serial else system.read(n, t + h)
+                                        for n in system.outputs})
                 residual = result - guess
                 limit = opts.abs_tol + opts.rel_tol * np.abs(result)
                 worst = float(np.max(np.abs(residual) / limit)) if residual.size else 0.0
@@ -81,20 +92,42 @@ class Iterative:
                     self.warn(f"t = {t + h:.9g} s: coupling not converged after {iteration} iterations "
                               f"(residual {worst:.3g} × tolerance)")
                     break
-                if opts.relaxation == "aitken" and previous_residual is not None:
-                    change = residual - previous_residual
-                    denominator = float(change @ change)
-                    if denominator > 0:
-                        omega = -omega * float(previous_residual @ change) / denominator
-                previous_residual = residual
-                guess = guess + omega * residual
+                if quasi_newton:
+                    if previous_residual is not None:
+                        secants[0].append(residual - previous_residual)
+                        secants[1].append(result - previous_result)
+                    update = self._quasi_newton(residual, secants, limit)
+                    guess = result + update if update is not None else guess + omega * residual
+                else:
+                    if opts.relaxation == "aitken" and previous_residual is not None:
+                        change = residual - previous_residual
+                        denominator = float(change @ change)
+                        if denominator > 0:
+                            omega = -omega * float(previous_residual @ change) / denominator
+                    guess = guess + omega * residual
+                previous_residual, previous_result = residual, result
                 for name, slave in system.slaves.items():
                     slave.set_state(states[name])
         finally:
             for name, slave in system.slaves.items():
                 slave.free_state(states[name])
+        if quasi_newton and secants[0]:
+            self.history = (self.history + [secants])[-opts.reuse:] if opts.reuse else []
         system.commit(t + h, system.split(result))
         return StepInfo(iterations=iteration, converged=worst <= 1.0, residual=worst)
+
+    def _quasi_newton(self, residual, secants, scale):
+        """W c with c minimising |V c + r| (rows scaled by the convergence limit, so every
+        coupling value counts by its tolerance); V, W this step's secant pairs, newest first,
+        then those of earlier steps. None without any pair."""
+        blocks = [secants] + self.history[::-1]
+        dr = [c for b in blocks for c in b[0][::-1]]
+        dx = [c for b in blocks for c in b[1][::-1]]
+        if not dr:
+            return None
+        V = np.column_stack(dr) / scale[:, None]
+        c = np.linalg.lstsq(V, -residual / scale, rcond=1e-12)[0]
+        return np.column_stack(dx) @ c
 
 
 def make_algorithm(simulation, warn=None):

@@ -260,8 +260,9 @@ def run(scenario, run_name=BASE_RUN, progress=None, log=None, folder=None):
 
     def fmu_log(instance, status, message):
         message = message.removeprefix(f"{instance}: ")
-        if status in ("warning", "discard", "error", "fatal"):
-            warnings.append(f"{instance} [{status}]: {message}")
+        entry = f"{instance} [{status}]: {message}"
+        if status in ("warning", "discard", "error", "fatal") and entry not in warnings[-8:]:
+            warnings.append(entry)                # an iterated step repeats its messages
         if log:
             log(instance, status, message)
 

@@ -7,7 +7,8 @@ as {key: result}, or {key: exception} for a job that raised, so one bad job lose
 """
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 # one BLAS thread per worker: the jobs are the parallelism, extra threads only contend
 _SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -23,8 +24,10 @@ class JobFailed:
         return f"JobFailed({self.error!r})"
 
 
-def run_jobs(jobs, processes=2, dask=None, progress=None):
-    """Run ``jobs`` = [(key, fn, args), ...]; progress(done, total, key) after each."""
+def run_jobs(jobs, processes=2, dask=None, progress=None, heartbeat=None, every=15.0):
+    """Run ``jobs`` = [(key, fn, args), ...]; progress(done, total, key) after each, and
+    heartbeat(done, total, elapsed [s]) when ``every`` seconds pass without one finishing
+    (local processes only)."""
     results = {}
     total = len(jobs)
     if dask:
@@ -51,13 +54,19 @@ def run_jobs(jobs, processes=2, dask=None, progress=None):
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+    started, done, pending = time.perf_counter(), 0, set(futures)
     with pool:
-        for done, future in enumerate(as_completed(futures), start=1):
-            key = futures[future]
-            try:
-                results[key] = future.result()
-            except Exception as error:      # a worker's exception or its crash
-                results[key] = JobFailed(error)
-            if progress:
-                progress(done, total, key)
+        while pending:
+            finished, pending = wait(pending, timeout=every, return_when=FIRST_COMPLETED)
+            if not finished and heartbeat:
+                heartbeat(done, total, time.perf_counter() - started)
+            for future in finished:
+                done += 1
+                key = futures[future]
+                try:
+                    results[key] = future.result()
+                except Exception as error:      # a worker's exception or its crash
+                    results[key] = JobFailed(error)
+                if progress:
+                    progress(done, total, key)
     return results

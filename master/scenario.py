@@ -25,11 +25,14 @@ INPUT_POINTS = {"start": 0.0, "middle": 0.5, "end": 1.0}
 @dataclass
 class Iteration:
     """Strong coupling per step: convergence when |Δy| ≤ abs_tol + rel_tol |y| for every
-    coupling output; relaxation a constant factor or "aitken"."""
+    coupling output; relaxation a constant factor, "aitken" or "iqn-ils" (quasi-Newton, reusing
+    the secant pairs of the last ``reuse`` steps)."""
     abs_tol: float = 1e-10
     rel_tol: float = 1e-8
     max_iterations: int = 30
     relaxation: object = "aitken"
+    reuse: int = 8
+    sweep: str = "gauss-seidel"       # or "jacobi": how one iteration steps the slaves
 
 
 @dataclass
@@ -400,16 +403,21 @@ def _parse_simulation(problems, raw):
         problems.append(f"{where}iteration = {iteration!r}: expected a table")
     else:
         w = where + "iteration."
-        problems.unknown(iteration, {"abs_tol", "rel_tol", "max_iterations", "relaxation"}, w)
+        problems.unknown(iteration, {"abs_tol", "rel_tol", "max_iterations", "relaxation", "reuse", "sweep"}, w)
+        if iteration.get("sweep", "gauss-seidel") not in ("gauss-seidel", "jacobi"):
+            problems.append(f"{w}sweep = {iteration['sweep']!r}: expected \"gauss-seidel\" or \"jacobi\"")
         relaxation = iteration.get("relaxation", "aitken")
-        if relaxation != "aitken" and (isinstance(relaxation, bool) or not isinstance(relaxation, (int, float))
-                                       or not 0 < relaxation <= 1):
-            problems.append(f"{w}relaxation = {relaxation!r}: expected \"aitken\" or a factor in (0, 1]")
+        if relaxation not in ("aitken", "iqn-ils") and (isinstance(relaxation, bool)
+                                                       or not isinstance(relaxation, (int, float))
+                                                       or not 0 < relaxation <= 1):
+            problems.append(f"{w}relaxation = {relaxation!r}: expected \"aitken\", \"iqn-ils\" or a factor in (0, 1]")
         sim.iteration = Iteration(abs_tol=_number(problems, iteration, "abs_tol", w, 1e-10, positive=True),
                                   rel_tol=_number(problems, iteration, "rel_tol", w, 1e-8, minimum=0.0),
                                   max_iterations=_number(problems, iteration, "max_iterations", w, 30, kind=int,
                                                          positive=True),
-                                  relaxation=relaxation)
+                                  relaxation=relaxation,
+                                  reuse=_number(problems, iteration, "reuse", w, 8, kind=int, minimum=0),
+                                  sweep=iteration.get("sweep", "gauss-seidel"))
     adaptive = table.get("adaptive", {})
     if not isinstance(adaptive, dict):
         problems.append(f"{where}adaptive = {adaptive!r}: expected a table")

@@ -95,14 +95,15 @@ def _one_run(path, step, variant, stop, settings):
 
 
 def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, extra_jobs=(), progress=None,
-               dask=None):
+               dask=None, heartbeat=None):
     """Run every (variant, step); ``extra_jobs`` are (key, callable, args) run by the same runner
     (e.g. a reference solver). Returns (ladder runs, {key: extra result}, wall time [s])."""
     jobs = [(("extra", key), fn, args) for key, fn, args in extra_jobs]
     jobs += [(("run", (v, h)), _one_run, (str(path), h, v, stop, settings)) for v in variants for h in steps]
     started = time.perf_counter()
     results = run_jobs(jobs, processes=processes, dask=dask,
-                       progress=(lambda done, total, key: progress(done, total, *key)) if progress else None)
+                       progress=(lambda done, total, key: progress(done, total, *key)) if progress else None,
+                       heartbeat=heartbeat)
     runs, extras = [], {}
     for (kind, key), result in results.items():
         if kind == "extra":

@@ -99,3 +99,17 @@ def test_a_connection_can_hold_its_input_while_the_others_extrapolate():
     held = run(0.002, two_mass_oscillator()[1], 0)
     assert np.log2(mixed[0] / mixed[1]) == pytest.approx(1.0, abs=0.25)
     assert mixed[0] not in (uniform, held)
+
+
+@pytest.mark.parametrize("sweep", ["jacobi", "gauss-seidel"])
+def test_quasi_newton_reaches_the_same_fixed_point_in_two_iterations(sweep):
+    """IQN-ILS with reuse: on this linear problem the secant pairs of earlier steps give the
+    interface Jacobian, so a step needs one update and one check (measured 2.00 per step;
+    Aitken 4.0-5.0, a constant 0.5 about 33)."""
+    def run(relaxation):
+        options = Iteration(abs_tol=1e-13, rel_tol=1e-12, max_iterations=200, relaxation=relaxation, sweep=sweep)
+        error, iterations = simulate(Iterative(options), 0.002, 1)
+        return error, iterations / int(T / 0.002)
+    (newton, per_step), (aitken, aitken_per_step) = run("iqn-ils"), run("aitken")
+    assert newton == pytest.approx(aitken, rel=1e-6)
+    assert per_step <= 2.1 < aitken_per_step
