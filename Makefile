@@ -25,7 +25,7 @@ fmus: $(STAMP)
 	$(BIN)/gantry-cosim build-fmus
 
 demo: fmus
-	$(BIN)/gantry-cosim run scenarios/paper/*.toml --quiet --overwrite --out results/paper
+	$(BIN)/gantry-cosim run scenarios/paper/*.toml --quiet --overwrite --estimate-error --out results/paper
 	$(BIN)/gantry-cosim paper-figures results/paper
 	@echo "results: results/paper/NAME/, the paper's figures: results/paper/figures/"
 

@@ -131,7 +131,8 @@ def cmd_run(args):
                 begin_results(scenario, folder.path)
                 results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=_log,
                                        folder=folder.path)
-                summary = write_results(scenario, results, folder.path, plots=not args.no_plots)
+                extra = _estimate_error(args, path, scenario, results, folder.path) if args.estimate_error else None
+                summary = write_results(scenario, results, folder.path, plots=not args.no_plots, extra=extra)
             except CosimError as error:
                 print(f"error: {error}", file=sys.stderr)
                 return 1
@@ -157,6 +158,34 @@ def _report_folder(args, kind, source=None):
     except CosimError as error:
         print(f"error: {error}", file=sys.stderr)
         return None
+
+
+def _estimate_error(args, path, scenario, results, folder):
+    """--estimate-error: the base run again at h/2 (into FOLDER/half-step) and the estimate of
+    the base run's coupling error per recorded variable; the summary's "error_estimate"."""
+    from cosim_master import BASE_RUN, ResultFolder, load_scenario, run
+    from cosim_master.error_estimate import estimate, plot
+    base = results.get(BASE_RUN)
+    if base is None or not base.completed:
+        return {"error_estimate": {"error": "the base run did not complete; nothing to estimate"}}
+    h = scenario.simulation.step
+    half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=_settings(args.set),
+                         extrapolation=args.extrapolation)
+    print(f"  estimating the coupling error: the base run again at h/2 = {h / 2:g} s")
+    with ResultFolder(Path(folder) / "half-step", overwrite=True) as place:
+        fine = run(half, BASE_RUN, progress=None if args.quiet else (lambda f, t: Progress()("h/2", f, t)),
+                   log=_log, folder=place.path)
+    if not fine.completed:
+        return {"error_estimate": {"step": h, "error": f"the run at h/2 failed: {fine.error}"}}
+    shown = scenario.validation.variables or list(scenario.outputs)     # the compared ones, if declared
+    table, series = estimate(base, fine, shown)
+    if not args.no_plots:
+        plot(series, shown, table, h, Path(folder) / "error_estimate.png")
+    for name, e in table.items():
+        print(f"    {name:<22} estimated error {e['max']:.3g} ({100 * e['relative']:.3g} % of max |y|) "
+              f"at t = {e['at_time']:.4g} s")
+    return {"error_estimate": {"step": h, "method": "2 |y(h) - y(h/2)| (Richardson, order >= 1)",
+                               "variables": table}}
 
 
 def cmd_sweep(args):
@@ -286,6 +315,8 @@ def build_parser():
     p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty --out")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--estimate-error", action="store_true",
+                   help="run the base run again at h/2 and report the estimated coupling error per variable")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("validate-steps", help="step-size study: errors, orders, cost, recommended step")
     p.add_argument("scenario")

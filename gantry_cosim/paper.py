@@ -32,6 +32,23 @@ def _load(folder, name):
     return runs
 
 
+def _estimated(folder, cases, variable):
+    """" (estimated coupling error …)" for a figure's title from the cases' summary.json
+    (written by run --estimate-error), or "" when they have none."""
+    import json
+    found = []
+    for case in cases:
+        summary = Path(folder) / case / "summary.json"
+        entry = json.loads(summary.read_text()).get("error_estimate", {}) if summary.exists() else {}
+        e = entry.get("variables", {}).get(variable)
+        if e is not None:
+            found.append((LABELS[case], 100 * e["relative"], entry["step"]))
+    if not found:
+        return ""
+    return (f"\nestimated coupling error at h = {found[0][2] * 1e3:g} ms (of max |y|): "
+            + ", ".join(f"{label} {pct:.2g} %" for label, pct, _ in found))
+
+
 def _panels(cases, data, draw, title, ylabel, path):
     fig, axes = plt.subplots(len(cases), 1, figsize=(7.5, 2.3 * len(cases)), sharex=True, squeeze=False)
     for ax, case, letter in zip(axes[:, 0], cases, "abc"):
@@ -129,31 +146,65 @@ def paper_figures(folder, out=None, log=print):
             ax2.set_ylabel("x_T [m]", color="C1")
         paths.append(_panels(BANG_BANG, data, drive, "Fig 7: bang-bang force (left) and trolley position (right)",
                              "f [N]", out / "fig07_bang_bang_force_position.png"))
-        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.theta"), "Fig 8: θ, bang-bang",
+        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.theta"), "Fig 8: θ, bang-bang" + _estimated(folder, BANG_BANG, "payload.theta"),
                              "θ [rad]", out / "fig08_theta_bang_bang.png"))
         paths.append(_panels(BANG_BANG, data, _derived("delta_theta", "Δθ"), "Fig 9: Δθ = θ_flexible − θ_rigid",
                              "Δθ [rad]", out / "fig09_delta_theta.png"))
-        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.phi"), "Fig 10: φ, bang-bang",
+        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.phi"), "Fig 10: φ, bang-bang" + _estimated(folder, BANG_BANG, "payload.phi"),
                              "φ [rad]", out / "fig10_phi_bang_bang.png"))
         paths.append(_panels(BANG_BANG, data, _derived("delta_phi", "Δφ"), "Fig 11: Δφ = φ_flexible − φ_rigid",
                              "Δφ [rad]", out / "fig11_delta_phi.png"))
         statics = {c: _static_midpoint(float(data[c]["flexible"]["payload.x_T"][-1])) for c in BANG_BANG}
         paths.append(_overlay(BANG_BANG, data, "frame.cp_v", "Fig 12: vertical displacement of c_p, bang-bang\n"
-                              "(thin lines: static displacement, trolley and payload at their final x_T)",
+                              "(thin lines: static displacement, trolley and payload at their final x_T)" + _estimated(folder, BANG_BANG, "frame.cp_v"),
                               "v(c_p) [m]", out / "fig12_midpoint_bang_bang.png", statics))
     if all((folder / c / "results.csv").exists() for c in HARMONIC):
         data = {c: _load(folder, c) for c in HARMONIC}
         paths.append(_panels(HARMONIC, data, _derived_force(), "Fig 13: harmonic input force", "f [N]",
                              out / "fig13_harmonic_force.png"))
-        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.theta"), "Fig 14: θ, harmonic",
+        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.theta"), "Fig 14: θ, harmonic" + _estimated(folder, HARMONIC, "payload.theta"),
                              "θ [rad]", out / "fig14_theta_harmonic.png"))
-        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.phi"), "Fig 15: φ, harmonic",
+        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.phi"), "Fig 15: φ, harmonic" + _estimated(folder, HARMONIC, "payload.phi"),
                              "φ [rad]", out / "fig15_phi_harmonic.png"))
-        paths.append(_overlay(HARMONIC, data, "frame.cp_v", "Fig 16: vertical displacement of c_p, harmonic",
+        paths.append(_overlay(HARMONIC, data, "frame.cp_v", "Fig 16: vertical displacement of c_p, harmonic" + _estimated(folder, HARMONIC, "frame.cp_v"),
                               "v(c_p) [m]", out / "fig16_midpoint_harmonic.png"))
+    table = _error_table(folder, out)
+    if table:
+        paths.append(table)
     for p in paths:
         log(f"wrote {p}")
     return paths
+
+
+def _error_table(folder, out):
+    """coupling-errors.md: per case, the estimated coupling error (run --estimate-error) of θ,
+    φ and c_p at the step used, and the step that would give 1 % for a first-order scheme
+    (h · 1 % / e, the largest ladder step 5 ms / 2^k below it); None without estimates."""
+    import json
+    import math
+    rows = []
+    for case in ("msd-pendulum", *BANG_BANG, *HARMONIC):
+        summary = Path(folder) / case / "summary.json"
+        entry = json.loads(summary.read_text()).get("error_estimate", {}) if summary.exists() else {}
+        if "variables" not in entry:
+            continue
+        h, cells, worst = entry["step"], [], 0.0
+        for v in ("payload.theta", "payload.phi", "frame.cp_v", "cart.x", "pendulum.theta"):
+            e = entry["variables"].get(v)
+            if e is not None:
+                cells.append(f"{v} {100 * e['relative']:.2g} %")
+                worst = max(worst, e["relative"])
+        needed = h if worst <= 0.01 else h / 2 ** math.ceil(math.log2(worst / 0.01))
+        rows.append(f"| {case} | {h * 1e3:g} | {', '.join(cells)} | {needed * 1e3:g} |")
+    if not rows:
+        return None
+    path = Path(out) / "coupling-errors.md"
+    path.write_text("# Estimated coupling error of the paper's cases\n\n"
+                    "From `run --estimate-error`: 2 |y(h) − y(h/2)| over the whole run, relative to max |y| "
+                    "(after a buffer contact its timing dominates). The step for 1 % assumes first order.\n\n"
+                    "| case | step used [ms] | estimated error | step for 1 % [ms] |\n|---|---|---|---|\n"
+                    + "\n".join(rows) + "\n", encoding="utf-8")
+    return path
 
 
 def _derived_force():

@@ -240,9 +240,9 @@ def write_derived(scenario, results, folder):
     return {name: rows[:, j] for j, name in enumerate(names)}
 
 
-def write_results(scenario, results, folder, plots=True):
-    """Write every run's CSV (unless it streamed there), derived.csv, summary.json and
-    (optionally) the PNG plots."""
+def write_results(scenario, results, folder, plots=True, extra=None):
+    """Write every run's CSV (unless it streamed there), derived.csv, summary.json (with the
+    ``extra`` entries) and (optionally) the PNG plots."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     for run, result in results.items():
@@ -258,7 +258,7 @@ def write_results(scenario, results, folder, plots=True):
                "runs": {run: r.summary() for run, r in results.items()},
                "files": sorted(p.name for p in folder.iterdir()
                                if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],
-               "figures": [Path(f).name for f in figures]}
+               "figures": [Path(f).name for f in figures]} | (extra or {})
     if "summary.json" in summary["files"][:-1]:
         summary["files"].pop()
     atomic_write(folder / "summary.json", strict_json(summary, indent=2))

@@ -215,3 +215,22 @@ def test_a_bad_reference_csv_is_refused_naming_the_file_and_the_problem(fmus, tm
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
         validate_steps(_two_mass_with(tmp_path, "reference.csv"), steps=LADDER[:3], algorithms=("jacobi",),
                        out=tmp_path / "o", log=lambda m: None)
+
+
+def test_a_run_estimates_its_own_coupling_error_within_a_factor_of_the_true_one(fmus, tmp_path):
+    """run --estimate-error: 2 |y(h) − y(h/2)| against the exact two-mass solution. Jacobi p = 0
+    is first order, so the estimate should be close (measured 0.9-1.1 of the true error)."""
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--out", str(tmp_path / "r"),
+                          "--estimate-error", "--quiet"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    estimated = summary["error_estimate"]["variables"]
+    from cosim_master import read_csv
+    data = read_csv(tmp_path / "r" / "results.csv")
+    exact = exact_two_mass(data["time"])
+    for k, name in ((0, "left.x"), (2, "right.x")):
+        true = float(np.max(np.abs(data[name] - exact[:, k])))
+        assert 0.7 < estimated[name]["max"] / true < 1.4, (name, estimated[name]["max"], true)
+    assert (tmp_path / "r" / "error_estimate.png").exists() and (tmp_path / "r" / "half-step" / "results.csv").exists()
