@@ -14,6 +14,7 @@ FMUS = {
     "TrolleyPayload": ("payload/trolley_payload.py", ["payload/crane_payload"]),
     "MassSpringDamper": ("verification/mass_spring_damper.py", ["verification/coupled_oscillators"]),
     "Pendulum": ("verification/pendulum.py", ["verification/coupled_oscillators"]),
+    "AntiSwayController": ("controller/anti_sway_controller.py", ["controller/crane_control"]),
 }
 
 # The FMU's entry module. pythonfmu 0.7.0's wrapper runs this file once more for every

@@ -176,19 +176,29 @@ def metric_value(metric, result) -> float:
     """A [[metrics]] entry's value for one run, over every row (read in chunks from disk when
     the run streamed there); NaN for a run without rows after ``metric.after``."""
     low, high, total, count, last, peak = np.inf, -np.inf, 0.0, 0, np.nan, 0.0
+    settled, outside = np.nan, False          # "settle": the first time after the last excursion
     for chunk in chunks(result):
         values = np.asarray(metric.tree.evaluate(lambda c: chunk[c]), float) * np.ones(len(chunk))
+        times = chunk["time"]
         if metric.after is not None:
-            values = values[chunk["time"] >= metric.after - 1e-12]
+            keep = times >= metric.after - 1e-12
+            values, times = values[keep], times[keep]
         if not len(values):
             continue
+        if metric.reduce == "settle":
+            out = np.flatnonzero(~(np.abs(values) <= metric.band))
+            if len(out):
+                outside = bool(out[-1] == len(values) - 1)
+                settled = np.nan if outside else float(times[out[-1] + 1])
+            elif outside or count == 0:              # back inside at this chunk, or inside from the start
+                settled, outside = float(times[0]), False
         low, high = min(low, values.min()), max(high, values.max())
         total, count, last = total + values.sum(), count + len(values), values[-1]
         peak = max(peak, np.abs(values).max())
     if count == 0:
         return float("nan")
     return float({"max": high, "min": low, "mean": total / count, "final": last, "ptp": high - low,
-                  "maxabs": peak}[metric.reduce])
+                  "maxabs": peak, "settle": settled}[metric.reduce])
 
 
 def _derived_rows(scenario, results):
@@ -258,7 +268,9 @@ def write_results(scenario, results, folder, plots=True, extra=None):
                "runs": {run: r.summary() for run, r in results.items()},
                "files": sorted(p.name for p in folder.iterdir()
                                if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],
-               "figures": [Path(f).name for f in figures]} | (extra or {})
+               "figures": [Path(f).name for f in figures],
+               "metrics": {run: {m.name: metric_value(m, r) for m in scenario.metrics}
+                           for run, r in results.items()} if scenario.metrics else {}} | (extra or {})
     if "summary.json" in summary["files"][:-1]:
         summary["files"].pop()
     atomic_write(folder / "summary.json", strict_json(summary, indent=2))

@@ -65,13 +65,15 @@ class Validation:
 
 @dataclass
 class Metric:
-    """A number summarising a run for sweeps: ``reduce`` ("max", "min", "mean", "final",
-    "ptp", "maxabs") of an expression of recorded columns, over t ≥ ``after``."""
+    """A number summarising a run (summary.json, sweeps): ``reduce`` (REDUCTIONS) of an
+    expression of recorded columns over t ≥ ``after``; "settle" is the time from which
+    |expression| stays within ``band`` to the end (NaN if it never does)."""
     name: str
     expression: str
     reduce: str = "maxabs"
     after: float = None
     tree: object = None
+    band: float = None
 
 
 @dataclass
@@ -262,6 +264,7 @@ def _read(path, chain):
     return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw, set(replace))
 
 
+REDUCTIONS = ("max", "min", "mean", "final", "ptp", "maxabs", "settle")
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
 MAX_STEPS = 10 ** 9
 
@@ -682,12 +685,17 @@ def _parse_metrics(problems, raw, scenario):
     for i, m in enumerate(problems.array(raw, "metrics")):
         where = f"metrics[{i}]"
         if (not isinstance(m, dict) or not isinstance(m.get("name"), str) or "expression" not in m
-                or set(m) - {"name", "expression", "reduce", "after"}):
-            problems.append(f"{where} = {m!r}: expected {{ name, expression, reduce, after }}")
+                or set(m) - {"name", "expression", "reduce", "after", "band"}):
+            problems.append(f"{where} = {m!r}: expected {{ name, expression, reduce, after, band }}")
             continue
         reduce = m.get("reduce", "maxabs")
-        if reduce not in ("max", "min", "mean", "final", "ptp", "maxabs"):
-            problems.append(f"{where}.reduce = {reduce!r}: expected max, min, mean, final, ptp or maxabs")
+        if reduce not in REDUCTIONS:
+            problems.append(f"{where}.reduce = {reduce!r}: expected one of {', '.join(REDUCTIONS)}")
+        band = m.get("band")
+        if (reduce == "settle") != (band is not None) or band is not None and (
+                isinstance(band, bool) or not isinstance(band, (int, float)) or not band > 0):
+            problems.append(f"{where}.band = {band!r}: reduce = \"settle\" needs a band > 0, and only it")
+            continue
         try:
             tree = parse_expression(m["expression"], set(scenario.outputs))
         except ValueError as error:
@@ -698,4 +706,4 @@ def _parse_metrics(problems, raw, scenario):
             problems.append(f"{where}.after = {after!r}: expected a time in s")
             continue
         scenario.metrics.append(Metric(name=m["name"], expression=m["expression"], reduce=reduce,
-                                       after=after, tree=tree))
+                                       after=after, tree=tree, band=band))

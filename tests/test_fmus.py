@@ -15,7 +15,7 @@ from fmu_driver import instance, reals, step
 
 pytestmark = pytest.mark.fmu
 CRANE = ("FlexibleFrame", "TrolleyPayload")
-ALL = CRANE + ("MassSpringDamper", "Pendulum")
+ALL = CRANE + ("MassSpringDamper", "Pendulum", "AntiSwayController")
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -55,7 +55,8 @@ ACTIVE = {"FlexibleFrame": ({}, {"x_T": 5.3, "xd_T": 0.4, "xdd_T": 0.3, "load_x"
           "TrolleyPayload": ({"profile": 0}, {"f_x": 500.0, "s_v": -2e-3, "sd_v": 1e-3, "a0_u": 0.1, "a0_v": 0.2,
                                               "a0_w": 0.1, "slope_u": 1e-4, "slope_v": 1e-3, "slope_w": 1e-4}),
           "MassSpringDamper": ({"k_c": 100.0, "d_c": 10.0}, {"F_ext": 5.0, "x_c": 0.1, "v_c": 0.2}),
-          "Pendulum": ({}, {"a_pivot": 0.5})}
+          "Pendulum": ({}, {"a_pivot": 0.5}),
+          "AntiSwayController": ({"t_start": 0.0}, {"x_T": 1.3, "xd_T": 0.2, "theta": 0.01, "theta_d": 0.05})}
 
 
 def observed_dependencies(slave, inputs, outputs):
@@ -267,7 +268,7 @@ MISUSE = {"doStep before initialisation": "before initialisation has ended",
           "doStep after terminate": "after terminate"}
 
 
-@pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload", "MassSpringDamper", "Pendulum"])
+@pytest.mark.parametrize("name", ALL)
 def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, name):
     """Each wrong call gets an error in the log naming the value; a wrong doStep returns
     fmi2Discard; nothing reaches fmi2Fatal, and the instance answers the next call."""

@@ -32,10 +32,37 @@ def exported(fmus, tmp_path_factory):
             "master": master.data, "steps": scenario.simulation.steps, "step": scenario.simulation.step}
 
 
+CONTROL = REPOSITORY / "scenarios" / "control" / "feedback.toml"
+CONTROL_VARIABLES = VARIABLES + ["controller.f_wanted"]
+
+
+@pytest.fixture(scope="module")
+def exported_control(fmus, tmp_path_factory):
+    """The three-unit closed loop (controller, payload, frame), Jacobi, exported as SSP."""
+    folder = tmp_path_factory.mktemp("export-control")
+    scenario = load_scenario(CONTROL, algorithm="jacobi", stop=10.0)
+    master = run_scenario(scenario, runs=["base"])["base"]
+    assert master.completed, master.error
+    return {"ssp": write_ssp(scenario, folder / "control.ssp"), "osp": write_osp(scenario, folder / "osp"),
+            "master": master.data, "steps": scenario.simulation.steps, "step": scenario.simulation.step,
+            "variables": CONTROL_VARIABLES}
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_closed_loop_runs_in_other_engines_as_under_this_master(exported_control, engine):
+    if engine == "ecos" and not _has_tbb():
+        pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12; make test installs it as root)")
+    pytest.importorskip("libcosimpy" if engine == "libcosim" else "ecospy")
+    from gantry_cosim import engines
+    runner = engines.run_libcosim if engine == "libcosim" else engines.run_ecos
+    check_agreement(runner(exported_control["ssp"], CONTROL_VARIABLES, exported_control["steps"],
+                           exported_control["step"]), exported_control)
+
+
 def check_agreement(data, exported):
     from gantry_cosim.engines import agreement
     assert len(data) == exported["steps"]
-    worst = agreement(data, exported["master"], VARIABLES)
+    worst = agreement(data, exported["master"], exported.get("variables", VARIABLES))
     # max |a − b| / max |b| over the run; measured 7.4e-12 (libcosim), 5.7e-14 (ecos)
     assert max(worst.values()) < 1e-9, worst
 

@@ -1,0 +1,94 @@
+"""AntiSwayController: trolley positioning with anti-sway (crane_control) as an FMI 2.0 CS slave.
+
+The force is computed in doStep(t, h) from the inputs at t and held over [t, t + h]: stepped
+before the payload (Gauss-Seidel, controller first) the payload drives with it over the same
+step, a sampled controller with a zero-order hold and no delay. Equations and the tuning rule:
+crane_control/__init__.py; README.md beside this file.
+"""
+from dataclasses import fields
+
+from fmu_support import ModelSlave, Var, missing
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from crane_control import ControllerParameters
+
+try:
+    from crane_control.law import AntiSwayLaw
+except ImportError as error:            # reported with the fix when initialisation ends
+    AntiSwayLaw = missing("AntiSwayController", error)
+
+_DESCRIPTIONS = {
+    "m_T": ("kg", "trolley mass of the tuning model"), "m_p": ("kg", "payload mass of the tuning model"),
+    "l": ("m", "cable length of the tuning model"), "g": ("m/s2", "gravitational acceleration"),
+    "x_start": ("m", "start of the move"), "x_target": ("m", "target position"),
+    "t_start": ("s", "start time of the move"), "move_time": ("s", "duration of the unshaped reference move"),
+    "max_position_error": ("m", "LQR (Bryson): allowed position error"),
+    "max_speed_error": ("m/s", "LQR (Bryson): allowed speed error"),
+    "max_swing": ("rad", "LQR (Bryson): allowed swing angle"),
+    "max_swing_rate": ("rad/s", "LQR (Bryson): allowed swing rate"),
+    "f_max": ("N", "force limit (saturation)"),
+    "design_step": ("s", "sampling step the gains are designed for; run at it or below"),
+}
+_INPUTS = ("x_T", "xd_T", "theta", "theta_d")
+# step the initial output's mean reference acceleration is taken over, before the host's first
+# doStep names its own
+_INITIAL_STEP = 0.005
+
+
+def _parameter(field):
+    if field.name == "shaping":
+        return Var("shaping", start=field.default, kind=int, description="reference shaping: 0 none, 1 ZV, 2 ZVD")
+    if field.name == "sway_feedback":
+        return Var("sway_feedback", start=field.default, kind=bool,
+                   description="feed back theta and theta_d (LQR); else PD on x_T and xd_T only")
+    unit, description = _DESCRIPTIONS[field.name]
+    return Var(field.name, unit, field.default, description)
+
+
+class AntiSwayController(ModelSlave):
+    """Trolley positioning (feedforward + discrete LQR) with optional ZV/ZVD input shaping."""
+
+    description = "Anti-sway trolley positioning controller (LQR tuned on the rigid pendulum), drives f_x"
+    author = "gantry-cosim"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=25.0, step_size=0.005)
+
+    PARAMETERS = tuple(_parameter(f) for f in fields(ControllerParameters))
+    INPUTS = (Var("x_T", "m", 1.0, "trolley position"), Var("xd_T", "m/s", 0.0, "trolley speed"),
+              Var("theta", "rad", 0.0, "in-plane swing angle"), Var("theta_d", "rad/s", 0.0, "rate of theta"))
+    OUTPUTS = (Var("f_x", "N", description="drive force for the step just taken (saturated)", depends=_INPUTS),
+               Var("f_wanted", "N", description="drive force before saturation", depends=_INPUTS),
+               Var("x_ref", "m", description="reference position (shaped)", depends=()))
+
+    def build(self):
+        params = ControllerParameters(**{f.name: self.values[f.name] for f in fields(ControllerParameters)})
+        problems = params.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+        self.model = AntiSwayLaw(params)
+
+    _warned = False
+
+    def _control(self, t, h):
+        v = self.values
+        self.force = self.model.force(t, h, *(v[n] for n in _INPUTS))
+
+    def initialize(self):
+        self._control(self._time, _INITIAL_STEP)
+
+    def advance(self, t, h):
+        if h > self.model.p.design_step * (1 + 1e-9) and not self._warned:
+            self._warned = True
+            self.log(f"{self.instance_name}: step h = {h:g} s exceeds design_step = {self.model.p.design_step:g} s: "
+                     "the gains were designed for the smaller step and the loop may be unstable", Fmi2Status.warning)
+        self._control(t, h)
+
+    def outputs(self):
+        r, wanted = self.model.last
+        return {"f_x": self.force, "f_wanted": wanted, "x_ref": r}
+
+    def model_state(self):
+        return self.force, self.model.last
+
+    def restore_model_state(self, state):
+        self.force, self.model.last = state
