@@ -269,6 +269,31 @@ def cmd_stability(args):
     return 0
 
 
+def cmd_describe(args):
+    from cosim_master.describe import has_block, tables, update_readme
+    from .fmus import FMUS, SOURCE
+    if args.update_readmes:
+        built = Path(args.fmu or "build/fmus")
+        for name, (adapter, _) in FMUS.items():
+            readme = (SOURCE / adapter).parent / "README.md"
+            fmu = built / f"{name}.fmu"
+            if not fmu.exists():
+                print(f"error: {fmu} not found: gantry-cosim build-fmus first", file=sys.stderr)
+                return 2
+            if has_block(readme, name):
+                print(f"{readme} ({name}): {'updated' if update_readme(readme, name, fmu) else 'up to date'}")
+        return 0
+    if not args.fmu or not Path(args.fmu).is_file():
+        print(f"error: {args.fmu!r}: give an FMU file (e.g. build/fmus/TrolleyPayload.fmu)", file=sys.stderr)
+        return 2
+    try:
+        print(tables(args.fmu), end="")
+    except Exception as error:                 # not an FMU, or a broken model description
+        print(f"error: {args.fmu}: not a readable FMU ({error})", file=sys.stderr)
+        return 2
+    return 0
+
+
 def cmd_host_env(args):
     from .fmus import host_environment
     for name, value in host_environment().items():
@@ -364,6 +389,12 @@ def build_parser():
     p.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     p.add_argument("--quick", action="store_true", help="two meshes, no ladder (for smoke tests)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.bench", fromlist=["x"]).main_bench(args))
+
+    p = sub.add_parser("describe", help="an FMU's parameters, inputs and outputs (name, unit, default, meaning)")
+    p.add_argument("fmu", nargs="?", help="FMU file (with --update-readmes: the folder of built FMUs)")
+    p.add_argument("--update-readmes", action="store_true",
+                   help="rewrite the generated parameter tables in fmus/*/README.md from the built FMUs")
+    p.set_defaults(func=cmd_describe)
 
     p = sub.add_parser("host-env", help="print the LD_PRELOAD and PYTHONPATH lines a non-Python host "
                                         "(OMSimulator, C++ engines) needs for the FMUs")

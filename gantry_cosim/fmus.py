@@ -8,7 +8,8 @@ from pythonfmu.builder import FmuBuilder
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 DEFAULT_OUT = Path("build") / "fmus"
 
-# FMU name (= its slave class) → (adapter module, physics packages bundled into resources/)
+# FMU name (= its slave class) → (adapter module, physics packages bundled into resources/); the
+# README beside the adapter carries the FMU's generated variable tables
 FMUS = {
     "FlexibleFrame": ("frame/flexible_frame.py", ["frame/crane_frame"]),
     "TrolleyPayload": ("payload/trolley_payload.py", ["payload/crane_payload"]),
