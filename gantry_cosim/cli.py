@@ -6,31 +6,12 @@ import sys
 import time
 from pathlib import Path
 
+from cosim_master.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+
+from .options import parse_value, report_folder, settings
+
 REPOSITORY = Path(__file__).resolve().parent.parent
 SCENARIOS = REPOSITORY / "scenarios"
-
-
-def _value(text):
-    """Parse a --set value: number, true/false, else the string itself."""
-    lowered = text.strip().lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
-
-
-def _settings(items):
-    out = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set {item!r}: expected instance.variable=value")
-        out[key.strip()] = _value(value)
-    return out
 
 
 class Progress:
@@ -113,7 +94,7 @@ def cmd_run(args):
     status = 0
     for path in args.scenarios:
         try:
-            scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=_settings(args.set),
+            scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=settings(args.set),
                                      extrapolation=args.extrapolation)
         except ScenarioError as error:
             print(f"error: {error}", file=sys.stderr)
@@ -148,18 +129,6 @@ def cmd_run(args):
     return status
 
 
-def _report_folder(args, kind, source=None):
-    """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
-    None after printing why it cannot be used."""
-    from cosim_master import CosimError, output_folder
-    try:
-        return output_folder(Path(source or args.scenario).stem, args.out, overwrite=args.overwrite,
-                             root=Path("results") / kind)
-    except CosimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return None
-
-
 def _estimate_error(args, path, scenario, results, folder):
     """--estimate-error: the base run again at h/2 (into FOLDER/half-step) and the estimate of
     the base run's coupling error per recorded variable; the summary's "error_estimate"."""
@@ -169,7 +138,7 @@ def _estimate_error(args, path, scenario, results, folder):
     if base is None or not base.completed:
         return {"error_estimate": {"error": "the base run did not complete; nothing to estimate"}}
     h = scenario.simulation.step
-    half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=_settings(args.set),
+    half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=settings(args.set),
                          extrapolation=args.extrapolation)
     print(f"  estimating the coupling error: the base run again at h/2 = {h / 2:g} s")
     with ResultFolder(Path(folder) / "half-step", overwrite=True) as place:
@@ -197,14 +166,14 @@ def cmd_sweep(args):
         if not sep or not values:
             print(f"error: --set {item!r}: expected instance.variable=v1,v2,...", file=sys.stderr)
             return 2
-        grid[key.strip()] = [_value(v) for v in values.split(",")]
+        grid[key.strip()] = [parse_value(v) for v in values.split(",")]
     if not grid:
         print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
         return 2
     if args.processes < 1:
         print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
         return 2
-    folder = _report_folder(args, "sweep")
+    folder = report_folder(args, "sweep")
     if folder is None:
         return 2
     total = 1
@@ -232,7 +201,7 @@ def cmd_export(args):
         print("error: give --ssp FILE and/or --osp DIR", file=sys.stderr)
         return 2
     try:
-        scenario = load_scenario(args.scenario, step=args.step, settings=_settings(args.set))
+        scenario = load_scenario(args.scenario, step=args.step, settings=settings(args.set))
     except ScenarioError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -254,7 +223,7 @@ def cmd_stability(args):
     except ScenarioError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    folder = _report_folder(args, "stability", args.study)
+    folder = report_folder(args, "stability", args.study)
     if folder is None:
         return 2
     with folder:
@@ -332,8 +301,8 @@ def build_parser():
     p = sub.add_parser("run", help="run scenario files; write CSV, JSON summary and plots")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files")
     p.add_argument("--step", type=float, help="communication step [s]")
-    p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel", "iterative", "adaptive"])
-    p.add_argument("--extrapolation", type=int, choices=[0, 1, 2])
+    p.add_argument("--algorithm", choices=ALGORITHMS)
+    p.add_argument("--extrapolation", type=int, choices=EXTRAPOLATION_ORDERS)
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",
                    help="override a parameter (or simulation.KEY, or a shared parameter NAME=VALUE)")
     p.add_argument("--out", help="result folder (default results/NAME, never overwritten)")

@@ -151,15 +151,15 @@ def main_validate(args):
         print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
         return 2
     from cosim_master import ScenarioError
-    from .cli import _report_folder, _settings
-    folder = _report_folder(args, "validation")
+    from .options import report_folder, settings
+    folder = report_folder(args, "validation")
     if folder is None:
         return 2
     with folder:
         out = folder.path
         try:
             validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
-                           args.processes, args.reference_step, out, settings=_settings(args.set))
+                           args.processes, args.reference_step, out, settings=settings(args.set))
         except ScenarioError as error:
             print(f"error: {error}", file=sys.stderr)
             return 2

@@ -128,17 +128,3 @@ class Iterative:
         V = np.column_stack(dr) / scale[:, None]
         c = np.linalg.lstsq(V, -residual / scale, rcond=1e-12)[0]
         return np.column_stack(dx) @ c
-
-
-def make_algorithm(simulation, warn=None):
-    """The algorithm named in a scenario's [simulation] table."""
-    if simulation.algorithm == "jacobi":
-        return Jacobi()
-    if simulation.algorithm == "gauss-seidel":
-        return GaussSeidel()
-    if simulation.algorithm == "iterative":
-        return Iterative(simulation.iteration, warn)
-    if simulation.algorithm == "adaptive":
-        from .adaptive import AdaptiveStepping
-        return AdaptiveStepping(simulation.adaptive, warn)
-    raise CosimError(f"unknown algorithm {simulation.algorithm!r}")

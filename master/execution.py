@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .algorithms import make_algorithm
 from .errors import CosimError, Interrupted, ScenarioError
 from .recording import CsvStream, Recorder, Table, Thinned, structured
 from .results import csv_name
+from .schemes import make_algorithm
 from .scenario import BASE_RUN, INPUT_POINTS
 from .slave import FmuSlave
 from .system import CoupledSystem

@@ -15,8 +15,8 @@ import fmpy
 from .errors import ScenarioError
 from .expressions import parse_expression
 from .limits import exceeded_limits, parse_limits
+from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 BASE_RUN = "base"
 # where in a step [t, t + h] an FMU applies its held inputs, as a fraction of h
 INPUT_POINTS = {"start": 0.0, "middle": 0.5, "end": 1.0}
@@ -389,7 +389,7 @@ def _parse_simulation(problems, raw):
         initialization_tolerance=_number(problems, table, "initialization_tolerance", where, 1e-12, positive=True))
     if sim.algorithm not in ALGORITHMS:
         problems.append(f"{where}algorithm = {sim.algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
-    if sim.extrapolation not in (0, 1, 2):
+    if sim.extrapolation not in EXTRAPOLATION_ORDERS:
         problems.append(f"{where}extrapolation = {sim.extrapolation!r}: expected 0, 1 or 2")
     if not sim.stop > sim.start:
         problems.append(f"{where}stop = {sim.stop!r}: must exceed start = {sim.start!r}")
@@ -561,7 +561,7 @@ def _parse_connections(problems, raw, scenario):
             problems.append(f"{where} = {c!r}: expected the keys 'from', 'to' and optionally 'extrapolation'")
             continue
         order = c.get("extrapolation")
-        if order is not None and (isinstance(order, bool) or order not in (0, 1, 2)):
+        if order is not None and (isinstance(order, bool) or order not in EXTRAPOLATION_ORDERS):
             problems.append(f"{where}.extrapolation = {order!r}: expected 0, 1 or 2")
             continue
         src = _reference(problems, c["from"], f"{where}.from", scenario.fmus, ("output",))

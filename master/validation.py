@@ -18,7 +18,8 @@ from .errors import ScenarioError
 from .execution import run
 from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
-from .scenario import ALGORITHMS, load_scenario
+from .scenario import load_scenario
+from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 # An estimate must be this far within the tolerance: the Richardson estimate assumes the order
 # observed between neighbours, which varies by up to ±0.5 where it counts as settled; on the
@@ -67,7 +68,7 @@ def check_study(steps, variants, tolerance, scenario):
     for v in variants:
         if v.algorithm not in ALGORITHMS:
             problems.append(f"--algorithms: unknown algorithm {v.algorithm!r} ({', '.join(ALGORITHMS)})")
-        if v.extrapolation not in (0, 1, 2):
+        if v.extrapolation not in EXTRAPOLATION_ORDERS:
             problems.append(f"--extrapolation: {v.extrapolation!r} must be 0, 1 or 2")
         if v.algorithm in ("iterative", "adaptive"):
             lacking = [n for n, f in scenario.fmus.items()

@@ -1,0 +1,40 @@
+"""Command-line values shared by the commands: --set overrides and study report folders."""
+import sys
+from pathlib import Path
+
+from cosim_master import CosimError, output_folder
+
+
+def parse_value(text: str):
+    """A --set value: a number, true/false, else the string itself."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def settings(items) -> dict:
+    """{"instance.variable": value} of the --set items; SystemExit naming a malformed one."""
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set {item!r}: expected instance.variable=value")
+        out[key.strip()] = parse_value(value)
+    return out
+
+
+def report_folder(args, kind: str, source=None):
+    """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
+    None after printing why it cannot be used."""
+    try:
+        return output_folder(Path(source or args.scenario).stem, args.out, overwrite=args.overwrite,
+                             root=Path("results") / kind)
+    except CosimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return None

@@ -1,0 +1,21 @@
+"""The one registry of coupling schemes: the names a scenario, the CLI and the studies accept,
+the input extrapolation orders, and the algorithm object of a [simulation] table."""
+from .adaptive import AdaptiveStepping
+from .algorithms import GaussSeidel, Iterative, Jacobi
+from .errors import CosimError
+
+ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
+EXTRAPOLATION_ORDERS = (0, 1, 2)
+
+
+def make_algorithm(simulation, warn=None):
+    """The algorithm named in a scenario's [simulation] table."""
+    if simulation.algorithm == "jacobi":
+        return Jacobi()
+    if simulation.algorithm == "gauss-seidel":
+        return GaussSeidel()
+    if simulation.algorithm == "iterative":
+        return Iterative(simulation.iteration, warn)
+    if simulation.algorithm == "adaptive":
+        return AdaptiveStepping(simulation.adaptive, warn)
+    raise CosimError(f"unknown algorithm {simulation.algorithm!r}")
