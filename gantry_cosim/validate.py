@@ -22,6 +22,37 @@ def _reference_job(name, path, step, stop, settings=None):
     return REFERENCES[name][0](scenario, step, stop)
 
 
+def own_horizon_check(runs, variables, validation, tolerance, stop):
+    """Without [validation] horizon each run is checked over its own length for growth faster
+    than linear (stability.classify): of its energy balance when an energy is declared, else of
+    its largest difference to the next finer run, counted only once that difference exceeds the
+    tolerance (a tiny error may grow harmlessly)."""
+    from cosim_master.stability import classify
+    from cosim_master.validation import _by_variant, _on_grid
+    for items in _by_variant(runs).values():
+        items = [r for r in items if r.data is not None and len(r.data) > 2]
+        for i, r in enumerate(items):
+            t = r.data["time"]
+            if validation.energy_tree is not None:
+                energy = np.asarray(validation.energy_tree.evaluate(lambda c: r.data[c]), float) * np.ones(len(t))
+                series, significant = energy - energy[0], True
+            elif i + 1 < len(items):
+                finer = items[i + 1]
+                rel = [np.abs(r.data[n] - _on_grid(finer.data, t, n)) / (np.max(np.abs(finer.data[n])) or 1.0)
+                       for n in variables]
+                series = np.max(rel, axis=0)
+                significant = float(series[-1]) > tolerance
+            else:
+                continue
+            verdict, half, last, growth = classify(t, series, stop, r.completed)
+            verdict = verdict if significant or not r.completed else "stable"
+            r.long_run = {"verdict": verdict, "energy_half": half, "energy_end": last, "growth_rate": growth,
+                          "completed": r.completed, "end": float(t[-1]), "error": r.error, "horizon": stop,
+                          "measure": "energy balance" if validation.energy_tree is not None
+                          else "difference to the next finer step"}
+            r.unstable = r.unstable or verdict == "unstable"
+
+
 def _duration(seconds):
     return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
@@ -130,6 +161,8 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
         r.long_run = {k: verdict.get(k) for k in ("verdict", "energy_half", "energy_end", "growth_rate",
                                                    "completed", "end", "error")} | {"horizon": horizon}
         r.unstable = r.unstable or verdict["verdict"] == "unstable"
+    if not horizon:
+        own_horizon_check(runs, variables, v, tolerance, stop)
     for r in runs:
         if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
             r.step = float(np.mean(np.diff(r.data["time"])))

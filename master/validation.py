@@ -376,8 +376,10 @@ def _markdown(result):
             rate = long.get("growth_rate")
             status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if rate else "")
                       + (f", stopped at {long['end']:.4g} s" if not long["completed"] else ""))
-        elif long is not None:
+        elif long is not None and long.get("measure", "energy balance") == "energy balance":
             status += f", stable over {long['horizon']:g} s (ΔE {long['energy_end']:.3g} J)"
+        elif long is not None:
+            status += f", no growth over {long['horizon']:g} s"
         cells = []
         for v in result["variables"]:
             m = r["metrics"].get(v)

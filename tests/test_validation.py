@@ -234,3 +234,35 @@ def test_a_run_estimates_its_own_coupling_error_within_a_factor_of_the_true_one(
         true = float(np.max(np.abs(data[name] - exact[:, k])))
         assert 0.7 < estimated[name]["max"] / true < 1.4, (name, estimated[name]["max"], true)
     assert (tmp_path / "r" / "error_estimate.png").exists() and (tmp_path / "r" / "half-step" / "results.csv").exists()
+
+
+def test_without_a_horizon_each_run_is_checked_for_growth_over_its_own_length(fmus, tmp_path):
+    """No [validation] horizon and no energy: each run but the finest gets a verdict from its
+    difference to the next finer run over its own length. On the damped two-mass benchmark
+    nothing grows faster than linearly (measured up to 94 % difference at 40 ms, saturating)."""
+    report = validate_steps(_two_mass_with(tmp_path, ""), steps=(0.04, 0.02, 0.01, 0.005), algorithms=("jacobi",),
+                            out=tmp_path / "o", log=lambda m: None)
+    runs = by(report, "jacobi", 0)
+    assert runs[0.005]["long_run"] is None
+    assert all(runs[h]["long_run"]["verdict"] == "stable" and not runs[h]["unstable"] for h in (0.04, 0.02, 0.01))
+
+
+def test_a_difference_growing_exponentially_marks_the_run_unstable():
+    """own_horizon_check on synthetic runs: y(h) − y(h/2) = 0.02 e^t grows past the 1 %
+    tolerance, faster than linearly; a difference that only grows linearly is not flagged."""
+    from gantry_cosim.validate import own_horizon_check
+    from cosim_master.scenario import Validation
+    from cosim_master.validation import LadderRun, Variant
+    t = np.linspace(0.0, 5.0, 501)
+
+    def ladder(extra):
+        runs = []
+        for h, y in ((0.01, np.sin(t) + extra), (0.005, np.sin(t))):
+            data = np.rec.fromarrays([t, y], names=["time", "a.y"])
+            runs.append(LadderRun(Variant("jacobi"), h, True, None, 1.0, 1.0, 1, 0, data=data))
+        own_horizon_check(runs, ["a.y"], Validation(), 0.01, 5.0)
+        return runs[0]
+    growing = ladder(0.02 * np.exp(t))
+    assert growing.unstable and growing.long_run["verdict"] == "unstable" and growing.long_run["growth_rate"] > 0.5
+    linear = ladder(0.004 * t)
+    assert not linear.unstable and linear.long_run["verdict"] == "stable"
