@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow fmus clean system-deps
+.PHONY: demo test test-fast test-slow fmus clean system-deps
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,10 @@ demo: fmus
 
 test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
+
+# physics and the master on mock slaves: no FMU is built (about 35 s)
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not fmu"
 
 test-slow: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q -m slow

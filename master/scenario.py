@@ -6,6 +6,7 @@ value. Nothing here knows about cranes: FMUs, parameters, connections, outputs, 
 """
 import copy
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -245,9 +246,12 @@ def _read(path, chain):
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ScenarioError([f"not valid TOML: {error}"], path) from None
     fmus = raw.get("fmus", {})
+    elsewhere = os.environ.get(FMU_DIR_VARIABLE)
     for spec in (fmus.values() if isinstance(fmus, dict) else []):
         if isinstance(spec, dict) and isinstance(spec.get("path"), str):
             spec["path"] = str((path.parent / spec["path"]).resolve())
+            if elsewhere and (Path(elsewhere) / Path(spec["path"]).name).is_file():
+                spec["path"] = str((Path(elsewhere) / Path(spec["path"]).name).resolve())
     validation = raw.get("validation")
     if isinstance(validation, dict) and str(validation.get("reference", "")).endswith(".csv"):
         validation["reference"] = str((path.parent / validation["reference"]).resolve())
@@ -264,6 +268,9 @@ def _read(path, chain):
     return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw, set(replace))
 
 
+# a folder to take every FMU from, by file name, instead of the folder a scenario names (when
+# the file is there): for test sessions and installations that build the FMUs elsewhere
+FMU_DIR_VARIABLE = "COSIM_FMU_DIR"
 REDUCTIONS = ("max", "min", "mean", "final", "ptp", "maxabs", "settle")
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
 MAX_STEPS = 10 ** 9
