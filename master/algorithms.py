@@ -1,4 +1,5 @@
-"""Co-simulation algorithms behind one interface: ``step(system, t, h) -> StepInfo``.
+"""Co-simulation algorithms behind one interface (``protocols.Algorithm``):
+``step(system, t, h) -> StepInfo``.
 
 Call order (as libcosim documents it): the execution sets up and initialises the slaves,
 commits the coupling outputs at t0, then calls ``step`` once per communication step; the
@@ -13,15 +14,19 @@ from .errors import CosimError
 
 @dataclass
 class StepInfo:
+    """What one call of ``step`` did: FMU sweeps taken, steps rejected, the step taken [s]
+    (None: the h asked for) and the next step an error-controlled algorithm proposes."""
     iterations: int = 1
-    converged: bool = True
-    residual: float = 0.0
+    rejected: int = 0
+    step: float = None
+    next_step: float = None
 
 
 class Jacobi:
     """Every slave steps with the inputs from the previous communication point."""
     name = "jacobi"
     needs_state = False
+    fixed_step = True
 
     def step(self, system, t, h):
         for name in system.order:
@@ -36,6 +41,7 @@ class GaussSeidel:
     """Slaves step one after the other; later ones see the earlier ones' values at t + h."""
     name = "gauss-seidel"
     needs_state = False
+    fixed_step = True
 
     def step(self, system, t, h):
         pending = {}
@@ -58,6 +64,7 @@ class Iterative:
     ``reuse`` steps."""
     name = "iterative"
     needs_state = True
+    fixed_step = True
 
     def __init__(self, options, warn=None):
         self.options = options
@@ -114,7 +121,7 @@ class Iterative:
         if quasi_newton and secants[0]:
             self.history = (self.history + [secants])[-opts.reuse:] if opts.reuse else []
         system.commit(t + h, system.split(result))
-        return StepInfo(iterations=iteration, converged=worst <= 1.0, residual=worst)
+        return StepInfo(iterations=iteration)
 
     def _quasi_newton(self, residual, secants, scale):
         """W c with c minimising |V c + r| (rows scaled by the convergence limit, so every

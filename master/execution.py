@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CosimError, Interrupted, ScenarioError
+from .protocols import Algorithm
 from .recording import CsvStream, Recorder, Table, Thinned, structured
 from .results import csv_name
 from .schemes import make_algorithm
@@ -211,24 +212,38 @@ def _check_interrupt(interrupt, when):
         raise Interrupted(f"interrupted by the user {when}")
 
 
-def step_loop(system, algorithm, recorder, sim, interrupt=None, progress=None, tally=None):
-    """Advance an initialised ``system`` from sim.start to sim.stop, recording every
-    communication point; returns (iterations, rejected steps). ``tally`` (a list [iterations])
-    counts as it goes, so a run that fails keeps its count."""
-    if hasattr(algorithm, "run"):
-        return algorithm.run(system, recorder, sim, interrupt, progress)
+def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim, interrupt=None, progress=None,
+              tally: list = None) -> tuple:
+    """Advance an initialised ``system`` from sim.start to sim.stop with ``algorithm``, recording
+    every communication point; returns (iterations, rejected steps). The loop alone owns time,
+    interrupts, progress and recording: a fixed-step algorithm's points are start + k·h, an
+    error-controlled one advances by the step it took and ends exactly at stop. ``tally`` (a
+    list [iterations]) counts as it goes, so a run that fails keeps its count."""
     tally = [0] if tally is None else tally
-    n_steps = sim.steps
-    every = max(1, n_steps // 100)
-    for k in range(n_steps):
-        t = sim.start + k * sim.step
+    rejected, k, t, h = 0, 0, sim.start, sim.step
+    end = sim.stop - 1e-12 * max(1.0, abs(sim.stop))
+    span, reported = sim.stop - sim.start, 0
+    if hasattr(algorithm, "prepare"):
+        algorithm.prepare(system)
+    while t < end:
         if interrupt is not None and interrupt.raised:
             raise Interrupted(f"interrupted by the user at t = {t:.9g} s")
-        tally[0] += algorithm.step(system, t, sim.step).iterations
-        recorder.record(sim.start + (k + 1) * sim.step)
-        if progress and (k + 1) % every == 0:
-            progress((k + 1) / n_steps, sim.start + (k + 1) * sim.step)
-    return tally[0], 0
+        if not algorithm.fixed_step:
+            h = min(h, sim.stop - t)
+        info = algorithm.step(system, t, h)
+        tally[0] += info.iterations
+        rejected += info.rejected
+        k += 1
+        if algorithm.fixed_step:
+            t = sim.start + k * sim.step
+        else:
+            t = sim.stop if sim.stop - (t + info.step) <= 1e-12 * max(1.0, abs(sim.stop)) else t + info.step
+            h = info.next_step or h
+        recorder.record(t)
+        if progress and int(100 * (t - sim.start) / span) > reported:
+            reported = int(100 * (t - sim.start) / span)
+            progress((t - sim.start) / span, t)
+    return tally[0], rejected
 
 
 def variable_units(scenario):

@@ -111,45 +111,29 @@ class CsvStream:
 
 class Recorder:
     """Reads the recorded variables at each communication point and passes the row to the
-    sinks. The newest row is held back until the next one (``drop_last`` takes it back, for
-    adaptive steps); ``close`` releases it. ``read(t)`` returns the variables' values."""
+    sinks; ``read(t)`` returns the variables' values."""
 
     def __init__(self, names: list, read, sinks: list):
         self.names = list(names)
         self.read = read
         self.sinks = sinks
-        self.held = None
         self.count = 0
 
     def record(self, t: float) -> None:
         row = np.empty(len(self.names) + 1)
         row[0] = t
         row[1:] = self.read(t)
-        self._release()
-        self.held = row
-
-    def drop_last(self) -> None:
-        self.held = None
-
-    def _release(self) -> None:
-        if self.held is not None:
-            for sink in self.sinks:
-                sink.add(self.held)
-            self.count += 1
-            self.held = None
+        for sink in self.sinks:
+            sink.add(row)
+        self.count += 1
 
     def result(self) -> np.ndarray:
-        """The rows of the first sink as a record array (the held row released first)."""
-        self._release()
+        """The rows of the first sink as a record array."""
         return structured(self.sinks[0].rows(), self.names)
 
     def close(self) -> None:
-        """Release the held row and close the sinks that hold files (each is tried)."""
+        """Close the sinks that hold files (each is tried; the first failure is raised)."""
         errors = []
-        try:
-            self._release()
-        except CosimError as error:
-            errors.append(error)
         for sink in self.sinks:
             if hasattr(sink, "close"):
                 try:
