@@ -63,9 +63,15 @@ def test_iterative_with_constant_relaxation_reaches_the_same_fixed_point():
 
 
 def test_gauss_seidel_order_changes_the_answer_but_not_the_order():
+    """Which slave goes first changes the error by more than round-off, and both orders stay
+    first order with held inputs."""
     a = simulate(GaussSeidel(), 0.002, 0, order=("a", "b"))[0]
     b = simulate(GaussSeidel(), 0.002, 0, order=("b", "a"))[0]
-    assert a != b
+    assert abs(a - b) > 1e-3 * max(a, b)
+    for order in (("a", "b"), ("b", "a")):
+        errors = [simulate(GaussSeidel(), h, 0, order=order)[0] for h in (0.004, 0.002, 0.001)]
+        observed = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+        assert np.all(np.abs(observed - 1.0) < 0.25), (order, observed)
 
 
 def test_lagrange_extrapolation_is_exact_for_polynomials():

@@ -177,13 +177,17 @@ def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, paramet
     ("TrolleyPayload", {"sd_v": -20.0}, "cable slack"),      # the girder point drops away
 ])
 def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, message):
+    """The refused step names the value, is not fatal, and leaves every output as it was
+    before that step (fmi2Discard: the state stays at the step's start)."""
     slave = instance(fmus[name], inputs={"x_T": 6.0} if name == "FlexibleFrame" else None)
     drive(slave, 2)
-    before = reals(slave, [slave.model.outputs[0].variable.name])
+    outputs = [v.variable.name for v in slave.model.outputs]
     with pytest.raises(SlaveError) as caught:
-        drive(slave, 200, t0=0.01, inputs=inputs)
+        for k in range(200):
+            before = reals(slave, outputs)
+            step(slave, 0.01 + k * 0.005, 0.005, inputs)
     assert message in str(caught.value) and not caught.value.fatal
-    assert reals(slave, [slave.model.outputs[0].variable.name]) != [] and before
+    assert reals(slave, outputs) == before
     slave.close()
 
 
