@@ -8,7 +8,7 @@ from pathlib import Path
 
 from cosim_master.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
-from .options import parse_value, report_folder, settings
+from .options import parse_settings, parse_value, report, report_folder
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 SCENARIOS = REPOSITORY / "scenarios"
@@ -94,16 +94,16 @@ def cmd_run(args):
     status = 0
     for path in args.scenarios:
         try:
-            scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=settings(args.set),
+            scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=parse_settings(args.set),
                                      extrapolation=args.extrapolation)
         except ScenarioError as error:
-            print(f"error: {error}", file=sys.stderr)
+            report(error)
             return 2
         try:
             folder = output_folder(scenario.name, Path(args.out) / scenario.name if args.out and len(args.scenarios) > 1
                                    else args.out, overwrite=args.overwrite)
         except CosimError as error:
-            print(f"error: {error}", file=sys.stderr)
+            report(error)
             return 2
         with folder:
             print(f"{scenario.name}: {scenario.simulation.algorithm}, h = {scenario.simulation.step:g} s, "
@@ -115,7 +115,7 @@ def cmd_run(args):
                 extra = _estimate_error(args, path, scenario, results, folder.path) if args.estimate_error else None
                 summary = write_results(scenario, results, folder.path, plots=not args.no_plots, extra=extra)
             except CosimError as error:
-                print(f"error: {error}", file=sys.stderr)
+                report(error)
                 return 1
         for name, result in results.items():
             state = "completed" if result.completed else f"INCOMPLETE: {result.error}"
@@ -138,7 +138,7 @@ def _estimate_error(args, path, scenario, results, folder):
     if base is None or not base.completed:
         return {"error_estimate": {"error": "the base run did not complete; nothing to estimate"}}
     h = scenario.simulation.step
-    half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=settings(args.set),
+    half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=parse_settings(args.set),
                          extrapolation=args.extrapolation)
     print(f"  estimating the coupling error: the base run again at h/2 = {h / 2:g} s")
     with ResultFolder(Path(folder) / "half-step", overwrite=True) as place:
@@ -188,7 +188,7 @@ def cmd_sweep(args):
                          progress=lambda done, n, key: print(f"  [{done}/{n}]", flush=True),
                          overwrite=args.overwrite)
         except ScenarioError as error:
-            print(f"error: {error}", file=sys.stderr)
+            report(error)
             return 2
     print((out / "sweep.md").read_text())
     return 0 if all(r.get("completed") for r in rows) else 1
@@ -201,9 +201,9 @@ def cmd_export(args):
         print("error: give --ssp FILE and/or --osp DIR", file=sys.stderr)
         return 2
     try:
-        scenario = load_scenario(args.scenario, step=args.step, settings=settings(args.set))
+        scenario = load_scenario(args.scenario, step=args.step, settings=parse_settings(args.set))
     except ScenarioError as error:
-        print(f"error: {error}", file=sys.stderr)
+        report(error)
         return 2
     if args.ssp:
         print(f"wrote {write_ssp(scenario, args.ssp)} (parameter set '{'scenario'}')")
@@ -221,7 +221,7 @@ def cmd_stability(args):
     try:
         study = load_study(args.study)
     except ScenarioError as error:
-        print(f"error: {error}", file=sys.stderr)
+        report(error)
         return 2
     folder = report_folder(args, "stability", args.study)
     if folder is None:

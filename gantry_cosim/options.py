@@ -18,7 +18,7 @@ def parse_value(text: str):
     return text
 
 
-def settings(items) -> dict:
+def parse_settings(items) -> dict:
     """{"instance.variable": value} of the --set items; SystemExit naming a malformed one."""
     out = {}
     for item in items or []:
@@ -38,3 +38,12 @@ def report_folder(args, kind: str, source=None):
     except CosimError as error:
         print(f"error: {error}", file=sys.stderr)
         return None
+
+
+def report(error) -> None:
+    """Print a master error for the user, with this project's hint where an FMU is missing
+    from the build folder (the master itself knows no build tool)."""
+    text = str(error)
+    if "no such file" in text and "/build/fmus/" in text:
+        text += "\n  (build the FMUs with: gantry-cosim build-fmus)"
+    print(f"error: {text}", file=sys.stderr)

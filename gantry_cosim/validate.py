@@ -13,6 +13,7 @@ from cosim_master.stability import long_run
 from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                      read_reference, run_ladder, study_report)
 
+from .options import parse_settings, report, report_folder
 from .references import REFERENCES
 
 
@@ -178,13 +179,12 @@ def main_validate(args):
         extrapolations = [int(p) for p in args.extrapolation.split(",")]
         tolerance = float(args.tol)
     except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
+        report(error)
         return 2
     if args.processes < 1:
         print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
         return 2
     from cosim_master import ScenarioError
-    from .options import report_folder, settings
     folder = report_folder(args, "validation")
     if folder is None:
         return 2
@@ -192,9 +192,9 @@ def main_validate(args):
         out = folder.path
         try:
             validate_steps(args.scenario, steps, args.algorithms.split(","), extrapolations, tolerance, args.stop,
-                           args.processes, args.reference_step, out, settings=settings(args.set))
+                           args.processes, args.reference_step, out, settings=parse_settings(args.set))
         except ScenarioError as error:
-            print(f"error: {error}", file=sys.stderr)
+            report(error)
             return 2
     print(f"report: {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
     return 0

@@ -470,8 +470,7 @@ def _parse_fmus(problems, raw, base):
             params = {}
         fmu = FmuSpec(name=name, path=path, parameters=dict(params), inputs_at=inputs_at)
         if not path.is_file():
-            hint = " (build it with: gantry-cosim build-fmus)" if "build" in path.parts else ""
-            problems.append(f"{where}path = {spec['path']!r}: no such file {path}{hint}")
+            problems.append(f"{where}path = {spec['path']!r}: no such file {path}")
         else:
             try:
                 fmu.model = fmpy.read_model_description(str(path))
