@@ -25,9 +25,18 @@ point (s, ṡ): the *anchor*. ``reanchor`` moves them to another anchor without 
 payload, which is how the unit takes the girder motion the frame reports.
 """
 from dataclasses import dataclass, fields
+from enum import IntEnum
 from math import asin, atan2, cos, isfinite, sin, sqrt
 
 GRAVITY = 9.81
+
+
+class Drive(IntEnum):
+    """The drive force on the trolley (the parameter ``profile``): the input f_x, the paper's
+    bang-bang pulses, or its harmonic force."""
+    INPUT = 0
+    BANG_BANG = 1
+    HARMONIC = 2
 
 
 @dataclass
@@ -71,14 +80,14 @@ class PayloadParameters:
         for name in ("theta0", "phi0"):
             if not abs(getattr(self, name)) < 1.5:
                 out.append(f"{name} = {getattr(self, name)!r} rad must satisfy |{name}| < 1.5 (angles are in rad)")
-        if self.profile not in (0, 1, 2):
+        if self.profile not in tuple(Drive):
             out.append(f"profile = {self.profile!r} must be 0 (input f_x), 1 (bang-bang) or 2 (harmonic)")
-        if self.profile == 1:
+        if self.profile == Drive.BANG_BANG:
             if not self.bb_pulse > 0:
                 out.append(f"bb_pulse = {self.bb_pulse!r} must be > 0")
             if not self.bb_start >= 0:
                 out.append(f"bb_start = {self.bb_start!r} must be ≥ 0")
-        if self.profile == 2 and not self.hm_ratio > 0:
+        if self.profile == Drive.HARMONIC and not self.hm_ratio > 0:
             out.append(f"hm_ratio = {self.hm_ratio!r} must be > 0")
         if not self.x_max > self.x_min:
             out.append(f"x_max = {self.x_max!r} must exceed x_min = {self.x_min!r}")

@@ -12,7 +12,7 @@ twentieth of the buffer's period.
 from dataclasses import dataclass, field
 from math import ceil, pi, sin, sqrt
 
-from .dynamics import buffer_mode, derivatives
+from .dynamics import Drive, buffer_mode, derivatives
 
 SWITCH_TOLERANCE = 1e-9   # s
 
@@ -31,15 +31,15 @@ def bang_bang(p, t):
 
 
 def breakpoints(p):
-    return (p.bb_start, p.bb_start + p.bb_pulse, p.bb_start + 2 * p.bb_pulse) if p.profile == 1 else ()
+    return (p.bb_start, p.bb_start + p.bb_pulse, p.bb_start + 2 * p.bb_pulse) if p.profile == Drive.BANG_BANG else ()
 
 
 def drive(p, f_input, t_mid):
     """The drive force f(t) [N] on a piece of the step whose midpoint is t_mid."""
-    if p.profile == 1:
+    if p.profile == Drive.BANG_BANG:
         value = bang_bang(p, t_mid)
         return lambda t: value
-    if p.profile == 2:
+    if p.profile == Drive.HARMONIC:
         omega = p.hm_ratio * p.omega_n
         return lambda t: p.hm_amplitude * sin(omega * t)
     return lambda t: f_input

@@ -1,8 +1,8 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
 from math import isfinite, sin
 
-from .dynamics import (GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness, derivatives,
-                       energy, positions, reanchor)
+from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
+                       derivatives, energy, positions, reanchor)
 from .integrator import Contacts, advance, bang_bang
 
 
@@ -39,9 +39,9 @@ class TrolleyPayload:
 
     def initial_force(self, t):
         p = self.p
-        if p.profile == 1:
+        if p.profile == Drive.BANG_BANG:
             return bang_bang(p, t)
-        if p.profile == 2:
+        if p.profile == Drive.HARMONIC:
             return p.hm_amplitude * sin(p.hm_ratio * p.omega_n * t)
         return self.f_input
 
