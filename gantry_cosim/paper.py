@@ -146,27 +146,33 @@ def paper_figures(folder, out=None, log=print):
             ax2.set_ylabel("x_T [m]", color="C1")
         paths.append(_panels(BANG_BANG, data, drive, "Fig 7: bang-bang force (left) and trolley position (right)",
                              "f [N]", out / "fig07_bang_bang_force_position.png"))
-        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.theta"), "Fig 8: θ, bang-bang" + _estimated(folder, BANG_BANG, "payload.theta"),
+        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.theta"), 
+                             "Fig 8: θ, bang-bang" + _estimated(folder, BANG_BANG, "payload.theta"),
                              "θ [rad]", out / "fig08_theta_bang_bang.png"))
         paths.append(_panels(BANG_BANG, data, _derived("delta_theta", "Δθ"), "Fig 9: Δθ = θ_flexible − θ_rigid",
                              "Δθ [rad]", out / "fig09_delta_theta.png"))
-        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.phi"), "Fig 10: φ, bang-bang" + _estimated(folder, BANG_BANG, "payload.phi"),
+        paths.append(_panels(BANG_BANG, data, _flex_rigid("payload.phi"), 
+                             "Fig 10: φ, bang-bang" + _estimated(folder, BANG_BANG, "payload.phi"),
                              "φ [rad]", out / "fig10_phi_bang_bang.png"))
         paths.append(_panels(BANG_BANG, data, _derived("delta_phi", "Δφ"), "Fig 11: Δφ = φ_flexible − φ_rigid",
                              "Δφ [rad]", out / "fig11_delta_phi.png"))
         statics = {c: _static_midpoint(float(data[c]["flexible"]["payload.x_T"][-1])) for c in BANG_BANG}
         paths.append(_overlay(BANG_BANG, data, "frame.cp_v", "Fig 12: vertical displacement of c_p, bang-bang\n"
-                              "(thin lines: static displacement, trolley and payload at their final x_T)" + _estimated(folder, BANG_BANG, "frame.cp_v"),
+                              "(thin lines: static displacement, trolley and payload at their final x_T)"
+                              + _estimated(folder, BANG_BANG, "frame.cp_v"),
                               "v(c_p) [m]", out / "fig12_midpoint_bang_bang.png", statics))
     if all((folder / c / "results.csv").exists() for c in HARMONIC):
         data = {c: _load(folder, c) for c in HARMONIC}
         paths.append(_panels(HARMONIC, data, _derived_force(), "Fig 13: harmonic input force", "f [N]",
                              out / "fig13_harmonic_force.png"))
-        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.theta"), "Fig 14: θ, harmonic" + _estimated(folder, HARMONIC, "payload.theta"),
+        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.theta"), 
+                             "Fig 14: θ, harmonic" + _estimated(folder, HARMONIC, "payload.theta"),
                              "θ [rad]", out / "fig14_theta_harmonic.png"))
-        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.phi"), "Fig 15: φ, harmonic" + _estimated(folder, HARMONIC, "payload.phi"),
+        paths.append(_panels(HARMONIC, data, _flex_rigid("payload.phi"), 
+                             "Fig 15: φ, harmonic" + _estimated(folder, HARMONIC, "payload.phi"),
                              "φ [rad]", out / "fig15_phi_harmonic.png"))
-        paths.append(_overlay(HARMONIC, data, "frame.cp_v", "Fig 16: vertical displacement of c_p, harmonic" + _estimated(folder, HARMONIC, "frame.cp_v"),
+        paths.append(_overlay(HARMONIC, data, "frame.cp_v", "Fig 16: vertical displacement of c_p, harmonic"
+                              + _estimated(folder, HARMONIC, "frame.cp_v"),
                               "v(c_p) [m]", out / "fig16_midpoint_harmonic.png"))
     table = _error_table(folder, out)
     if table:
