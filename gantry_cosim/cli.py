@@ -78,10 +78,17 @@ def cmd_frame_info(args):
 
 def cmd_list(args):
     from cosim_master import ScenarioError, load_scenario
+    from cosim_master.stability import load_study
     for path in sorted(SCENARIOS.rglob("*.toml")):
         try:
-            s = load_scenario(path)
-            detail = f"{s.description}  [{s.simulation.algorithm}, h = {s.simulation.step:g} s, runs: {', '.join(s.runs())}]"
+            if path.parent.name == "studies":
+                study = load_study(path)
+                detail = (f"stability study: {len(study.cases)} cases × {len(study.schemes)} schemes × "
+                          f"{len(study.steps)} steps over {study.horizon:g} s (gantry-cosim stability {path.name})")
+            else:
+                s = load_scenario(path)
+                detail = (f"{s.description}  [{s.simulation.algorithm}, h = {s.simulation.step:g} s, "
+                          f"runs: {', '.join(s.runs())}]")
         except ScenarioError as error:
             detail = f"(not runnable: {error.problems[0]})"
         print(f"{path.relative_to(REPOSITORY)}\n    {detail}")
