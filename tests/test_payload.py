@@ -151,8 +151,8 @@ def test_end_buffer_stops_the_trolley_and_reports_contact():
     params = PayloadParameters(profile=1, bb_distance=12.0)
     unit, history, energy, _ = run(params, 4000, 0.005)
     first = unit.contacts.events[0]
-    assert first[0] == pytest.approx(12.33, abs=0.01) and first[1] == 1
-    assert 0 < first[2] < 0.02                         # peak compression [m]
+    assert first.start == pytest.approx(12.33, abs=0.01) and first.side == 1 and first.released
+    assert 0 < first.peak < 0.02                       # peak compression [m]
     assert history[:, 0].max() < 12.02
     assert unit.y[9] < 0                                # the damper dissipated energy
     balance = energy - energy[0] - history[:, 8] - history[:, 9]

@@ -118,12 +118,12 @@ class TrolleyPayload(ModelSlave):
         self._report_contacts()
 
     def _report_contacts(self):
-        for event in self.model.contacts.events[self.reported:]:
-            if not event[3]:
+        for contact in self.model.contacts.events[self.reported:]:
+            if not contact.released:
                 return
-            side = "right (x_max)" if event[1] > 0 else "left (x_min)"
-            self.log(f"{self.instance_name}: trolley met the {side} end buffer at t = {event[0]:.6g} s, "
-                     f"peak compression {event[2] * 1e3:.3g} mm", Fmi2Status.warning)
+            side = "right (x_max)" if contact.side > 0 else "left (x_min)"
+            self.log(f"{self.instance_name}: trolley met the {side} end buffer at t = {contact.start:.6g} s, "
+                     f"peak compression {contact.peak * 1e3:.3g} mm", Fmi2Status.warning)
             self.reported += 1
 
     def outputs(self):

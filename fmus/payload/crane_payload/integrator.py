@@ -9,7 +9,7 @@ mode is cut where the mode switches (entry at x_max / x_min, release where the s
 would start to pull), found by bisection on RK4 steps. Steps in contact are refined to a
 twentieth of the buffer's period.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from math import ceil, pi, sin, sqrt
 
 from .dynamics import Drive, buffer_mode, derivatives
@@ -57,18 +57,31 @@ def rk4(p, y, t, h, force, girder, mode=None):
 
 
 @dataclass
+class Contact:
+    """One end-buffer contact: when it began [s], the side (+1 right, −1 left), the peak
+    compression so far [m], and whether the trolley has left the buffer again."""
+    start: float
+    side: int
+    peak: float
+    released: bool = False
+
+
+@dataclass
 class Contacts:
-    """End-buffer contacts met so far: (start time [s], side ±1, peak compression [m])."""
+    """End-buffer contacts met so far, oldest first."""
     events: list = field(default_factory=list)
 
     def track(self, p, t, x, side):
         compression = x - p.x_max if side > 0 else p.x_min - x
-        if side and (not self.events or self.events[-1][3]):
-            self.events.append([t, side, max(compression, 0.0), False])
+        if side and (not self.events or self.events[-1].released):
+            self.events.append(Contact(t, side, max(compression, 0.0)))
         elif side:
-            self.events[-1][2] = max(self.events[-1][2], compression)
-        elif self.events and not self.events[-1][3]:
-            self.events[-1][3] = True          # released
+            self.events[-1].peak = max(self.events[-1].peak, compression)
+        elif self.events and not self.events[-1].released:
+            self.events[-1].released = True
+
+    def copy(self) -> "Contacts":
+        return Contacts([replace(e) for e in self.events])
 
 
 def _switch_fraction(p, y, t, h, force, girder, mode):

@@ -1,9 +1,26 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
+from dataclasses import dataclass
 from math import isfinite, sin
 
 from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
                        derivatives, energy, positions, reanchor)
 from .integrator import Contacts, advance, bang_bang
+
+
+@dataclass
+class PayloadState:
+    """The unit's complete state: y = (x_T, θ, φ, δ, their rates, drive work, buffer work), the
+    girder point held over the step, the anchor (s, ṡ) the state refers to, the input and
+    applied drive forces [N], the buffer contacts, the height datum of the energy and whether
+    the first step was taken."""
+    y: list
+    girder: GirderPoint
+    anchor: tuple
+    f_input: float
+    f_drive: float
+    contacts: Contacts
+    datum: tuple
+    started: bool
 
 
 class StepFailure(Exception):
@@ -78,16 +95,16 @@ class TrolleyPayload:
                        tuple(g.sd[i] + h * g.a0[i] + gain * g.slope[i] for i in range(3)))
         self.y, self.f_drive = y, force
 
-    def state(self):
+    def state(self) -> "PayloadState":
         """Everything a step changes, as an independent copy (for rollback)."""
-        return (list(self.y), self.girder, self.anchor, self.f_input, self.f_drive,
-                [list(e) for e in self.contacts.events], self.datum, self.started)
+        return PayloadState(list(self.y), self.girder, self.anchor, self.f_input, self.f_drive,
+                            self.contacts.copy(), self.datum, self.started)
 
-    def set_state(self, state):
-        """Restore what ``state`` returned."""
-        y, self.girder, self.anchor, self.f_input, self.f_drive, events, self.datum, self.started = state
-        self.y = list(y)
-        self.contacts.events = [list(e) for e in events]
+    def set_state(self, state: "PayloadState") -> None:
+        """Continue from ``state`` (which stays unchanged)."""
+        self.y, self.contacts = list(state.y), state.contacts.copy()
+        self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
+        self.f_input, self.f_drive = state.f_input, state.f_drive
 
     def check(self, y, t):
         names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
