@@ -8,13 +8,16 @@
 System description (scenario), algorithm (algorithms, adaptive), execution and recording
 (execution, results, plotting) are separate modules.
 """
+from pathlib import Path
+
 from .errors import CosimError, Interrupted, ScenarioError, SlaveError
 from .execution import RunResult, run
 from .results import ResultFolder, begin_results, output_folder, read_csv, write_results
 from .scenario import BASE_RUN, Scenario, load_scenario, parse_scenario
 
 
-def run_scenario(scenario, runs=None, progress=None, log=None, folder=None):
+def run_scenario(scenario: Scenario, runs: list = None, progress=None, log=None,
+                 folder: Path = None) -> dict:
     """Run the base run and every variant (or the named ``runs``); returns {run: RunResult}.
     A failed run stops the rest; its partial result is included. With a ``folder``, rows
     stream to disk as the runs go (see ``run``)."""
@@ -27,5 +30,6 @@ def run_scenario(scenario, runs=None, progress=None, log=None, folder=None):
     return results
 
 
-__all__ = ["BASE_RUN", "CosimError", "Interrupted", "ResultFolder", "RunResult", "Scenario", "ScenarioError", "SlaveError",
-           "begin_results", "load_scenario", "output_folder", "parse_scenario", "read_csv", "run", "run_scenario", "write_results"]
+__all__ = ["BASE_RUN", "CosimError", "Interrupted", "ResultFolder", "RunResult", "Scenario", "ScenarioError",
+           "SlaveError", "begin_results", "load_scenario", "output_folder", "parse_scenario", "read_csv", "run",
+           "run_scenario", "write_results"]

@@ -58,8 +58,9 @@ class Iterative:
     """Strong coupling: each step is repeated from saved FMU states until the coupling outputs
     at t + h agree with the values the inputs were computed from, |Δy| ≤ abs_tol + rel_tol |y|.
     Each iteration is a Gauss-Seidel sweep (``sweep``; slaves in order, later ones fed the
-    earlier ones' fresh outputs) or a Jacobi one (every slave fed the guess). Update of the guess: a constant relaxation factor, Aitken's dynamic factor (Küttler & Wall
-    2008), or "iqn-ils", the interface quasi-Newton method with an inverse Jacobian from least
+    earlier ones' fresh outputs) or a Jacobi one (every slave fed the guess). Update of the
+    guess: a constant relaxation factor, Aitken's dynamic factor (Küttler & Wall 2008), or
+    "iqn-ils", the interface quasi-Newton method with an inverse Jacobian from least
     squares (Degroote, Bathe & Vierendeels 2009), reusing the secant pairs of the last
     ``reuse`` steps."""
     name = "iterative"

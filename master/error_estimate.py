@@ -12,7 +12,7 @@ from .results import chunks
 FACTOR = 2.0            # 2^p / (2^p − 1) for p = 1; an upper value for p ≥ 1
 
 
-def estimate(result, half, variables, rows=8192):
+def estimate(result, half, variables: list, rows: int = 8192) -> tuple:
     """{variable: {max, relative, at_time, scale}} of the estimated error of ``result`` (step
     h) from ``half`` (the same run at h/2), compared at the points of ``result``; and the
     thinned time series of the estimate (time, one column per variable) for a figure."""

@@ -16,8 +16,8 @@ from .errors import CosimError, Interrupted, ScenarioError
 from .protocols import Algorithm
 from .recording import CsvStream, Recorder, Table, Thinned, structured
 from .results import csv_name
+from .scenario import BASE_RUN, INPUT_POINTS, Scenario, Simulation
 from .schemes import make_algorithm
-from .scenario import BASE_RUN, INPUT_POINTS
 from .slave import FmuSlave
 from .system import CoupledSystem
 
@@ -62,7 +62,7 @@ class RunResult:
                 "warnings": self.warnings, "columns": self.units}
 
 
-def recorded_reader(slaves, names, system=None):
+def recorded_reader(slaves: dict, names: list, system: CoupledSystem = None):
     """A function t -> values of ``names`` ("instance.variable"). With a ``system``, slaves
     whose coupling outputs the algorithm reads give their values from that same read."""
     groups = {}
@@ -88,7 +88,7 @@ def recorded_reader(slaves, names, system=None):
     return read
 
 
-def gauss_seidel_order(scenario):
+def gauss_seidel_order(scenario: Scenario) -> list:
     """The scenario's order, else one derived from the connections: a topological order of
     "source before target", where a cycle is broken by taking first the instance whose
     connected outputs have the fewest direct dependencies on inputs (declared in
@@ -174,7 +174,7 @@ def _system(scenario, slaves):
                          {n: INPUT_POINTS[f.inputs_at] for n, f in scenario.fmus.items()})
 
 
-def coupled_initial_inputs(scenario, run_name=BASE_RUN):
+def coupled_initial_inputs(scenario: Scenario, run_name: str = BASE_RUN) -> dict:
     """{instance: {input: value}} of every connected input after the coupled initialisation
     (the fixed point an exported system starts from)."""
     slaves = {}
@@ -212,7 +212,8 @@ def _check_interrupt(interrupt, when):
         raise Interrupted(f"interrupted by the user {when}")
 
 
-def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim, interrupt=None, progress=None,
+def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim: Simulation, interrupt=None,
+              progress=None,
               tally: list = None) -> tuple:
     """Advance an initialised ``system`` from sim.start to sim.stop with ``algorithm``, recording
     every communication point; returns (iterations, rejected steps). The loop alone owns time,
@@ -246,7 +247,7 @@ def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, s
     return tally[0], rejected
 
 
-def variable_units(scenario):
+def variable_units(scenario: Scenario) -> dict:
     """{"instance.variable": unit} of the recorded outputs, and "time": "s"."""
     units = {"time": "s"}
     for full in scenario.outputs:
@@ -256,7 +257,7 @@ def variable_units(scenario):
     return units
 
 
-def run(scenario, run_name=BASE_RUN, progress=None, log=None, folder=None):
+def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, folder: Path = None) -> RunResult:
     """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
 
     progress(fraction, t) is called about a hundred times; log(instance, status, message)

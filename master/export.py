@@ -55,7 +55,7 @@ def _fmu_file(spec):
     return f"{spec.model.modelName}.fmu"
 
 
-def write_ssp(scenario, path, run=BASE_RUN):
+def write_ssp(scenario, path, run: str = BASE_RUN) -> Path:
     """Write an SSP archive (SystemStructure.ssd + resources/*.fmu) to ``path``."""
     values = start_values(scenario, run)
     sim = scenario.simulation
@@ -120,7 +120,7 @@ def _units(root, scenario):
         SubElement(SubElement(units, "ssc:Unit", name=unit), "ssc:BaseUnit", exponents)
 
 
-def write_osp(scenario, folder, run=BASE_RUN):
+def write_osp(scenario, folder, run: str = BASE_RUN) -> Path:
     """Write OspSystemStructure.xml and copies of the FMUs into ``folder``."""
     values = start_values(scenario, run)
     sim = scenario.simulation

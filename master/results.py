@@ -114,7 +114,7 @@ def begin_results(scenario, folder) -> None:
     atomic_write(Path(folder) / "summary.json", strict_json(summary, indent=2))
 
 
-def strict_json(value, indent=1):
+def strict_json(value, indent: int = 1) -> str:
     """JSON text of ``value`` with every non-finite number as null (strict JSON has no NaN);
     numpy scalars and arrays become numbers and lists."""
     def clean(v):
@@ -132,25 +132,25 @@ def strict_json(value, indent=1):
     return json.dumps(clean(value), indent=indent, allow_nan=False, default=str)
 
 
-def atomic_write(path, text):
+def atomic_write(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
 
 
-def csv_name(run, completed):
+def csv_name(run: str, completed: bool) -> str:
     stem = "results" if run == BASE_RUN else f"results-{run}"
     return f"{stem}.csv" if completed else f"{stem}.incomplete.csv"
 
 
-def to_csv(data, units):
+def to_csv(data: np.ndarray, units: dict) -> str:
     """CSV text with a header 'name [unit]' per column."""
     body = np.column_stack([data[n] for n in data.dtype.names]) if len(data) else np.zeros((0, len(data.dtype.names)))
     lines = [header(data.dtype.names, units)] + [",".join(f"{v:.17g}" for v in row) for row in body]
     return "\n".join(lines) + "\n"
 
 
-def read_csv(path):
+def read_csv(path) -> np.ndarray:
     """Read a CSV written by ``to_csv`` into a structured array (units dropped)."""
     with open(path, encoding="utf-8") as f:
         names = [h.split(" [")[0] for h in f.readline().strip().split(",")]
@@ -225,7 +225,7 @@ def _derived_rows(scenario, results):
     return usable, generate()
 
 
-def write_derived(scenario, results, folder):
+def write_derived(scenario, results: dict, folder) -> dict:
     """derived.csv (every row) and a thinned copy {name: array} for plots; {} without any."""
     usable, blocks = _derived_rows(scenario, results)
     if not usable or BASE_RUN not in results:
@@ -250,7 +250,7 @@ def write_derived(scenario, results, folder):
     return {name: rows[:, j] for j, name in enumerate(names)}
 
 
-def write_results(scenario, results, folder, plots=True, extra=None):
+def write_results(scenario, results: dict, folder, plots: bool = True, extra: dict = None) -> dict:
     """Write every run's CSV (unless it streamed there), derived.csv, summary.json (with the
     ``extra`` entries) and (optionally) the PNG plots."""
     folder = Path(folder)

@@ -24,7 +24,8 @@ class JobFailed:
         return f"JobFailed({self.error!r})"
 
 
-def run_jobs(jobs, processes=2, dask=None, progress=None, heartbeat=None, every=15.0):
+def run_jobs(jobs: list, processes: int = 2, dask: str = None, progress=None, heartbeat=None,
+             every: float = 15.0) -> dict:
     """Run ``jobs`` = [(key, fn, args), ...]; progress(done, total, key) after each, and
     heartbeat(done, total, elapsed [s]) when ``every`` seconds pass without one finishing
     (local processes only)."""

@@ -221,7 +221,7 @@ class Scenario:
         return parse_scenario(raw, self.source, check_limits)
 
 
-def load_scenario(path, check_limits=True, **overrides):
+def load_scenario(path, check_limits: bool = True, **overrides) -> "Scenario":
     """Read and validate a scenario file; raises ScenarioError listing every problem.
 
     A file may start from another with ``extends = "base.toml"``: tables are merged key by key,
@@ -288,7 +288,7 @@ def _unit(model, name):
     return unit, (None if base is None else (tuple(getattr(base, k) for k in BASE_UNITS), base.factor, base.offset))
 
 
-def unit_mismatch(source_model, source, target_model, target):
+def unit_mismatch(source_model, source: str, target_model, target: str) -> str:
     """Why a value of ``source`` cannot feed ``target`` unconverted, or None. Accepted: a side
     without a unit, equal unit names, or units whose FMI definitions are the same (SI
     exponents, factor and offset). The master converts no values."""
@@ -501,7 +501,7 @@ def _check_start_value(problems, where, variables, key, value):
             problems.append(f"{where} = {value!r}: must be finite")
 
 
-def parse_scenario(raw, source, check_limits=True):
+def parse_scenario(raw: dict, source, check_limits: bool = True) -> "Scenario":
     """Validate a parsed TOML document; returns a Scenario or raises ScenarioError."""
     source = Path(source)
     problems = _Problems()

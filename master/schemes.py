@@ -3,12 +3,13 @@ the input extrapolation orders, and the algorithm object of a [simulation] table
 from .adaptive import AdaptiveStepping
 from .algorithms import GaussSeidel, Iterative, Jacobi
 from .errors import CosimError
+from .protocols import Algorithm
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 EXTRAPOLATION_ORDERS = (0, 1, 2)
 
 
-def make_algorithm(simulation, warn=None):
+def make_algorithm(simulation, warn=None) -> Algorithm:
     """The algorithm named in a scenario's [simulation] table."""
     if simulation.algorithm == "jacobi":
         return Jacobi()

@@ -94,7 +94,7 @@ def load_study(path):
     return study
 
 
-def classify(times, error, horizon, completed):
+def classify(times, error, horizon: float, completed: bool) -> tuple:
     """(verdict, e at T/2, e at the end, growth rate [1/s] of an unstable run or None) of an
     energy error series."""
     times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
