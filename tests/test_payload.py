@@ -198,3 +198,20 @@ def test_bang_bang_12m_rigid_girder_matches_adaptive_reference_over_20s():
     ref = reference_rigid_run(params, steps * h, np.arange(steps + 1) * h)
     err = np.abs(history[:, :8] - ref)
     assert err[:, 1].max() < 1e-4 and err[:, 2].max() < 1e-4 and err[:, 0].max() < 1e-3
+
+
+def test_a_step_is_a_function_of_the_state_it_is_given():
+    """step_state(p, state, t, h) returns the next state and changes nothing it was given, like
+    the frame's step; the unit's own step is that function (bit for bit)."""
+    import copy
+    from crane_payload import step_state
+    unit = TrolleyPayload(PayloadParameters(profile=1, bb_distance=12.0))
+    for k in range(2466):                               # into the buffer contact at 12.33 s
+        unit.step(k * 0.005, 0.005)
+    assert unit.contacts.events and not unit.contacts.events[-1].released
+    before = unit.state()
+    frozen = copy.deepcopy(before)
+    after = step_state(unit.p, before, 12.33, 0.005)
+    assert before == frozen                               # the given state is untouched
+    unit.step(12.33, 0.005)
+    assert after.y == unit.y and after.anchor == unit.anchor and after.contacts == unit.contacts

@@ -1,5 +1,5 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import isfinite, sin
 
 from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
@@ -85,38 +85,21 @@ class TrolleyPayload:
         self.girder = girder
 
     def step(self, t, h):
-        """Advance from t by h [s]; raise StepFailure (state unchanged) on a bad result."""
-        g, y0 = self.girder, self.y
-        y, force = advance(self.p, y0, t, h, self.f_input, g, self.contacts)
-        self.check(y, t + h)
-        # the trolley point the held motion predicts: s̈ = a⁰ + ẍ_T s' (a⁰, s' held)
-        travel, gain = y[0] - y0[0] - y0[4] * h, y[4] - y0[4]
-        self.anchor = (tuple(g.s[i] + h * g.sd[i] + 0.5 * h * h * g.a0[i] + travel * g.slope[i] for i in range(3)),
-                       tuple(g.sd[i] + h * g.a0[i] + gain * g.slope[i] for i in range(3)))
-        self.y, self.f_drive = y, force
+        """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged)."""
+        new = step_state(self.p, self.state(copy=False), t, h)
+        self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
 
-    def state(self) -> "PayloadState":
-        """Everything a step changes, as an independent copy (for rollback)."""
-        return PayloadState(list(self.y), self.girder, self.anchor, self.f_input, self.f_drive,
-                            self.contacts.copy(), self.datum, self.started)
+    def state(self, copy: bool = True) -> "PayloadState":
+        """Everything a step changes: an independent copy (for rollback), or with
+        ``copy=False`` a view for ``step_state``, which changes nothing it is given."""
+        y, contacts = (list(self.y), self.contacts.copy()) if copy else (self.y, self.contacts)
+        return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started)
 
     def set_state(self, state: "PayloadState") -> None:
         """Continue from ``state`` (which stays unchanged)."""
         self.y, self.contacts = list(state.y), state.contacts.copy()
         self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
         self.f_input, self.f_drive = state.f_input, state.f_drive
-
-    def check(self, y, t):
-        names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
-        for name, value in zip(names, y):
-            if not isfinite(value):
-                raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
-        if y[3] <= 0.0:
-            raise StepFailure(f"cable slack at t = {t:.6g} s: tension = {self.p.k * y[3]:.6g} N "
-                              f"(delta = {y[3]:.6g} m); an elastic cable cannot push")
-        if not self.p.x_min - 0.1 <= y[0] <= self.p.x_max + 0.1:
-            raise StepFailure(f"x_T = {y[0]:.6g} m at t = {t:.6g} s: the trolley left the girder "
-                              f"[{self.p.x_min}, {self.p.x_max}] by more than 0.1 m")
 
     # --- outputs -------------------------------------------------------------------------
     @property
@@ -155,6 +138,36 @@ class TrolleyPayload:
         """Trolley-plus-payload momentum along x [kg m/s]."""
         _, v_t, _, v_p = positions(self.p, self.y, self.point, self.height)
         return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
+
+
+def step_state(p: PayloadParameters, state: PayloadState, t: float, h: float) -> PayloadState:
+    """The state one communication step after ``state`` at t [s], h [s], with the girder point
+    and the input force it holds (``state`` is not changed); raises StepFailure on a state the
+    model must not continue from."""
+    g, y0 = state.girder, state.y
+    contacts = state.contacts.copy()
+    y, force = advance(p, y0, t, h, state.f_input, g, contacts)
+    check(p, y, t + h)
+    # the trolley point the held motion predicts: s̈ = a⁰ + ẍ_T s' (a⁰, s' held)
+    travel, gain = y[0] - y0[0] - y0[4] * h, y[4] - y0[4]
+    anchor = (tuple(g.s[i] + h * g.sd[i] + 0.5 * h * h * g.a0[i] + travel * g.slope[i] for i in range(3)),
+              tuple(g.sd[i] + h * g.a0[i] + gain * g.slope[i] for i in range(3)))
+    return replace(state, y=y, anchor=anchor, f_drive=force, contacts=contacts)
+
+
+def check(p: PayloadParameters, y: list, t: float) -> None:
+    """Raise StepFailure if the state ``y`` at t is not finite, the cable slack or the trolley
+    more than 0.1 m off the girder (the message names the value)."""
+    names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
+    for name, value in zip(names, y):
+        if not isfinite(value):
+            raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
+    if y[3] <= 0.0:
+        raise StepFailure(f"cable slack at t = {t:.6g} s: tension = {p.k * y[3]:.6g} N "
+                          f"(delta = {y[3]:.6g} m); an elastic cable cannot push")
+    if not p.x_min - 0.1 <= y[0] <= p.x_max + 0.1:
+        raise StepFailure(f"x_T = {y[0]:.6g} m at t = {t:.6g} s: the trolley left the girder "
+                          f"[{p.x_min}, {p.x_max}] by more than 0.1 m")
 
 
 def unit_from_parameters(values):
