@@ -263,9 +263,11 @@ class ModelSlave(Fmi2Slave):
         return result
 
     def set_real(self, vrs, values):
+        reals = self._reals
         for vr, value in zip(vrs, values):
-            entry = self._entry(vr, "Real", writing=True)
-            if entry is None:
+            entry = reals.get(vr)
+            if entry is None or entry[1] == "output":      # misuse: logged by _entry
+                self._entry(vr, "Real", writing=True)
                 continue
             if entry[1] == "parameter" and self._initialized:
                 self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
