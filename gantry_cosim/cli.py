@@ -105,6 +105,7 @@ def cmd_run(args):
                                      extrapolation=args.extrapolation)
         except ScenarioError as error:
             report(error)
+            _refused_summary(args, path, error)
             return 2
         try:
             folder = output_folder(scenario.name, Path(args.out) / scenario.name if args.out and len(args.scenarios) > 1
@@ -134,6 +135,22 @@ def cmd_run(args):
         if not summary["completed"]:
             status = 1
     return status
+
+
+def _refused_summary(args, path, error):
+    """With an --out for a single scenario, a scenario refused before it ran still leaves a
+    summary.json there ("completed": false, the problems), unless the folder holds results."""
+    from cosim_master import CosimError, ResultFolder
+    from cosim_master.results import atomic_write, strict_json
+    if not args.out or len(args.scenarios) > 1:
+        return
+    try:
+        with ResultFolder(args.out, overwrite=args.overwrite) as place:
+            atomic_write(place.path / "summary.json", strict_json(
+                {"scenario": Path(path).stem, "source": str(path), "completed": False, "error": str(error),
+                 "problems": getattr(error, "problems", [])}, indent=2))
+    except CosimError:
+        pass                                  # the folder is taken or unwritable: the message said enough
 
 
 def _estimate_error(args, path, scenario, results, folder):

@@ -598,10 +598,21 @@ def _parse_output(problems, raw, scenario):
         problems.append(f"output = {out!r}: expected a table")
         return
     problems.unknown(out, {"variables"}, "output.")
-    names = problems.names(out.get("variables", []), "output.variables")
+    if "variables" in out:
+        names = problems.names(out["variables"], "output.variables")
+    else:                              # by default every Real output of every FMU is recorded
+        names = [f"{n}.{v.name}" for n, spec in scenario.fmus.items() if spec.model is not None
+                 for v in spec.model.modelVariables if v.causality == "output" and v.type == "Real"]
     for name in names:
-        if _reference(problems, name, "output.variables", scenario.fmus) is not None:
-            scenario.outputs.append(name)
+        ref = _reference(problems, name, "output.variables", scenario.fmus)
+        if ref is None:
+            continue
+        model = scenario.fmus[ref[0]].model
+        kind = next((v.type for v in model.modelVariables if v.name == ref[1]), "Real") if model else "Real"
+        if kind != "Real":
+            problems.append(f"output.variables: {name!r} is {kind}; only Real variables are recorded")
+            continue
+        scenario.outputs.append(name)
     variants = raw.get("variants", {})
     for vname, spec in (variants.items() if isinstance(variants, dict) else []):
         where = f"variants.{vname}"

@@ -286,7 +286,10 @@ def test_absurd_step_counts_are_refused_before_anything_loads(fmus, tmp_path):
         out = _cli("run", TWO_MASS, *setting, "--out", tmp_path / "x", "--quiet")
         assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
         assert "more than the 1e+09 a run may take" in out.stderr
-        assert not (tmp_path / "x").exists()
+        summary = json.loads((tmp_path / "x" / "summary.json").read_text())     # --out: the refusal is kept
+        assert summary["completed"] is False and "1e+09" in summary["error"]
+        assert [p.name for p in (tmp_path / "x").iterdir()] == ["summary.json"]
+        (tmp_path / "x" / "summary.json").unlink()
 
 
 def test_an_extending_scenario_appends_connections_unless_it_replaces_them(fmus, tmp_path):
