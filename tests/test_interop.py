@@ -141,3 +141,16 @@ def test_frame_fmu_runs_standalone_and_holds_its_static_deflection(fmus):
     damped = simulate_fmu(str(fmus["FlexibleFrame"]),
                           start_values={"load_y": -1.2e4, "undeformed_start": True, "zeta": 0.05})
     assert damped["cp_v"][-1] == pytest.approx(r["cp_v"][0], rel=1e-6)
+
+
+def test_omsimulator_runs_the_closed_loop_as_exported(exported_control):
+    """The three-unit SSP in OMSimulator's command line (measured 9.2e-12 relative at most)."""
+    executable = os.environ.get("OMSIMULATOR")
+    if not executable or not Path(executable).exists():
+        pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
+    from cosim_master.engines import run_omsimulator
+    from gantry_cosim.fmus import host_environment
+    stop = exported_control["steps"] * exported_control["step"]
+    data, log = run_omsimulator(exported_control["ssp"], CONTROL_VARIABLES, stop, executable, host_environment())
+    check_agreement(data, exported_control)
+    assert "error" not in log.lower().replace("0 errors", "")
