@@ -368,3 +368,20 @@ def test_studies_follow_the_folder_rule_of_run(fmus, tmp_path):
     with __import__("cosim_master").output_folder("x", busy):
         taken = _cli("validate-steps", TWO_MASS, "--out", busy, "--overwrite", "--steps", "0.004,0.002,0.001")
     assert taken.returncode == 2 and "in use by another run" in taken.stderr
+
+
+def test_a_bug_reaches_the_user_as_one_line_and_rc_3(fmus, tmp_path, monkeypatch, capsys):
+    """An unexpected exception anywhere in a command (here: writing the results) is reported in
+    one line naming the command and the exception, no traceback; GANTRY_COSIM_DEBUG=1 shows it."""
+    import cosim_master
+    from gantry_cosim import cli
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug on purpose")
+    monkeypatch.setattr(cosim_master, "write_results", broken)
+    monkeypatch.delenv("GANTRY_COSIM_DEBUG", raising=False)
+    status = cli.main(["run", str(TWO_MASS), "--out", str(tmp_path / "r"), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err
+    assert status == 3 and "gantry-cosim run failed unexpectedly: RuntimeError: a bug on purpose" in err
+    assert "Traceback" not in err
+    assert (tmp_path / "r" / "results.csv").exists()        # the rows were on disk before the bug
