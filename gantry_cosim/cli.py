@@ -8,7 +8,7 @@ from pathlib import Path
 
 from cosim_master.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
-from .options import parse_settings, parse_value, report, report_folder
+from .options import parse_settings, parse_value, processes_ok, report, report_folder
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 SCENARIOS = REPOSITORY / "scenarios"
@@ -194,8 +194,7 @@ def cmd_sweep(args):
     if not grid:
         print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
         return 2
-    if args.processes < 1:
-        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+    if not processes_ok(args):
         return 2
     folder = report_folder(args, "sweep")
     if folder is None:
@@ -239,8 +238,7 @@ def cmd_export(args):
 def cmd_stability(args):
     from cosim_master import ScenarioError
     from cosim_master.stability import load_study, run_study, write_report
-    if args.processes < 1:
-        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+    if not processes_ok(args):
         return 2
     try:
         study = load_study(args.study)

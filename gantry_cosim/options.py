@@ -29,6 +29,14 @@ def parse_settings(items) -> dict:
     return out
 
 
+def processes_ok(args) -> bool:
+    """False, after saying so, when --processes asks for fewer than one."""
+    if args.processes < 1:
+        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+        return False
+    return True
+
+
 def report_folder(args, kind: str, source=None):
     """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
     None after printing why it cannot be used."""

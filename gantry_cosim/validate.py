@@ -1,7 +1,6 @@
 """gantry-cosim validate-steps: which communication step is safe, with evidence."""
 import itertools
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -13,7 +12,7 @@ from cosim_master.stability import long_run
 from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                      read_reference, run_ladder, study_report)
 
-from .options import parse_settings, report, report_folder
+from .options import parse_settings, processes_ok, report, report_folder
 from .references import REFERENCES
 
 
@@ -181,10 +180,8 @@ def main_validate(args):
     except ValueError as error:
         report(error)
         return 2
-    if args.processes < 1:
-        print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
+    if not processes_ok(args):
         return 2
-    from cosim_master import ScenarioError
     folder = report_folder(args, "validation")
     if folder is None:
         return 2

@@ -82,9 +82,6 @@ class ResultFolder:
     def __exit__(self, *exc):
         self.close()
 
-    def __fspath__(self):
-        return str(self.path)
-
 
 def output_folder(name: str, out=None, overwrite: bool = False, root="results") -> ResultFolder:
     """A locked folder for results: ``out`` (refused if it holds files or is in use, unless

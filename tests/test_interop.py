@@ -82,19 +82,26 @@ def test_ecos_reproduces_the_master_jacobi_run(exported):
     check_agreement(run_ecos(exported["ssp"], VARIABLES, exported["steps"], exported["step"]), exported)
 
 
-def test_omsimulator_command_line_runs_the_ssp_as_exported(exported):
-    """OMSimulator's command line, with the environment `gantry-cosim host-env` prints, runs the
-    file at its own step (the org.openmodelica annotation) and reports no algebraic loop while
-    stepping (ModelStructure declares none); skipped without $OMSIMULATOR (its executable)."""
+def _in_omsimulator(exported, variables):
+    """Run the exported SSP in OMSimulator's command line (skipped without $OMSIMULATOR, its
+    executable), check it against this master's run and that it logs no error; its log."""
     executable = os.environ.get("OMSIMULATOR")
     if not executable or not Path(executable).exists():
         pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
     from cosim_master.engines import run_omsimulator
     from gantry_cosim.fmus import host_environment
     stop = exported["steps"] * exported["step"]
-    data, log = run_omsimulator(exported["ssp"], VARIABLES, stop, executable, host_environment())
+    data, log = run_omsimulator(exported["ssp"], variables, stop, executable, host_environment())
     check_agreement(data, exported)
     assert "error" not in log.lower().replace("0 errors", "")
+    return log
+
+
+def test_omsimulator_command_line_runs_the_ssp_as_exported(exported):
+    """OMSimulator's command line, with the environment `gantry-cosim host-env` prints, runs the
+    file at its own step (the org.openmodelica annotation) and reports no algebraic loop while
+    stepping (ModelStructure declares none); skipped without $OMSIMULATOR (its executable)."""
+    log = _in_omsimulator(exported, VARIABLES)
     loops = [line for line in log.splitlines() if "Alg. loop" in line]
     assert len(loops) <= 1, loops                # at most the coupled initialisation, never per step
 
@@ -145,12 +152,4 @@ def test_frame_fmu_runs_standalone_and_holds_its_static_deflection(fmus):
 
 def test_omsimulator_runs_the_closed_loop_as_exported(exported_control):
     """The three-unit SSP in OMSimulator's command line (measured 9.2e-12 relative at most)."""
-    executable = os.environ.get("OMSIMULATOR")
-    if not executable or not Path(executable).exists():
-        pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
-    from cosim_master.engines import run_omsimulator
-    from gantry_cosim.fmus import host_environment
-    stop = exported_control["steps"] * exported_control["step"]
-    data, log = run_omsimulator(exported_control["ssp"], CONTROL_VARIABLES, stop, executable, host_environment())
-    check_agreement(data, exported_control)
-    assert "error" not in log.lower().replace("0 errors", "")
+    _in_omsimulator(exported_control, CONTROL_VARIABLES)

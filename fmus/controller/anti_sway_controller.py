@@ -61,10 +61,7 @@ class AntiSwayController(ModelSlave):
                Var("x_ref", "m", description="reference position (shaped)", depends=()))
 
     def build(self):
-        params = ControllerParameters(**{f.name: self.values[f.name] for f in fields(ControllerParameters)})
-        problems = params.problems()
-        if problems:
-            raise ValueError("; ".join(problems))
+        params = self.checked(ControllerParameters)
         self.model = AntiSwayLaw(params)
 
     _warned = False

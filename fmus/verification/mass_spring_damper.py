@@ -35,10 +35,7 @@ class MassSpringDamper(ModelSlave):
                Var("dissipated", "J", description="energy dissipated by the damper", depends=()))
 
     def build(self):
-        params = OscillatorParameters(**{f.name: self.values[f.name] for f in fields(OscillatorParameters)})
-        problems = params.problems()
-        if problems:
-            raise ValueError("; ".join(problems))
+        params = self.checked(OscillatorParameters)
         self.model = CartNewmark(params)
 
     def initialize(self):

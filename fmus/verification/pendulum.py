@@ -28,10 +28,7 @@ class Pendulum(ModelSlave):
                Var("F_x", "N", description="horizontal force of the rod on the pivot", depends=("a_pivot",)))
 
     def build(self):
-        params = PendulumParameters(**{f.name: self.values[f.name] for f in fields(PendulumParameters)})
-        problems = params.problems()
-        if problems:
-            raise ValueError("; ".join(problems))
+        params = self.checked(PendulumParameters)
         self.model = PendulumRK4(params, self.values["max_step"])
 
     def initialize(self):

@@ -13,7 +13,7 @@ import math
 import pickle
 import sys
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -188,6 +188,13 @@ class ModelSlave(Fmi2Slave):
                 self._reported = message
             raise
 
+    def checked(self, kind):
+        """``kind`` (a parameter dataclass with ``problems()``) from the parameter values of the
+        same names; ValueError naming every problem."""
+        params = kind(**{f.name: self.values[f.name] for f in fields(kind)})
+        _raise_all(params.problems())
+        return params
+
     def _build_checked(self):
         """build(), with the non-finite parameters reported beside the model's own complaints."""
         problems = self._not_finite(self.PARAMETERS, "parameter")
@@ -196,7 +203,7 @@ class ModelSlave(Fmi2Slave):
         except ValueError as error:
             named = [p.split(" = ")[0].split()[-1] for p in problems]
             problems += [p for p in str(error).split("; ") if p.split(" = ")[0] not in named]
-        except Exception as error:           # a model that cannot even start from NaN
+        except Exception:                    # a model that cannot even start from NaN
             if not problems:
                 raise
         _raise_all(problems)
