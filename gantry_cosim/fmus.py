@@ -1,4 +1,6 @@
 """Build the project's FMUs with pythonfmu (sources under fmus/, outputs under build/fmus/)."""
+import shutil
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -33,16 +35,45 @@ globals().setdefault("_held_by_the_wrapper", []).append(globals())
 '''
 
 
-def build_fmu(name, out=DEFAULT_OUT):
+# a physics package's compiled step: kernel.c → _kernel.so beside its kernel.py (docs/performance.md)
+KERNEL_SOURCE, KERNEL_LIBRARY = "kernel.c", "_kernel.so"
+COMPILER = ("cc", "-O3", "-shared", "-fPIC", "-std=c99")
+
+
+def compile_kernel(source: Path, target: Path) -> str | None:
+    """Compile ``source`` into the shared library ``target``; None, or why it could not be
+    (no C compiler, or its message): the FMU then runs its numpy/Python path."""
+    compiler = shutil.which(COMPILER[0])
+    if compiler is None:
+        return f"no C compiler ({COMPILER[0]}) on PATH"
+    done = subprocess.run([compiler, *COMPILER[1:], "-o", str(target), str(source), "-lm"],
+                          capture_output=True, text=True)
+    return None if done.returncode == 0 else done.stderr.strip() or f"{COMPILER[0]} returned {done.returncode}"
+
+
+def _with_kernel(package: Path, tmp: Path, log) -> Path:
+    """``package``, or a copy of it in ``tmp`` with its kernel compiled in."""
+    if not (package / KERNEL_SOURCE).exists():
+        return package
+    copy = tmp / package.name
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__", KERNEL_LIBRARY))
+    failed = compile_kernel(copy / KERNEL_SOURCE, copy / KERNEL_LIBRARY)
+    if failed:
+        log(f"note: {package.name}'s compiled step not built ({failed}); the FMU uses its numpy path")
+    return copy
+
+
+def build_fmu(name, out=DEFAULT_OUT, log=print):
     """Build one FMU into ``out`` and return its path."""
     adapter, packages = FMUS[name]
     if not (SOURCE / adapter).exists():
         raise FileNotFoundError(f"FMU source {SOURCE / adapter} not found: gantry-cosim must be "
                                 "installed from its repository (pip install -e .)")
-    files = [SOURCE / adapter] + [SOURCE / p for p in packages] + [SOURCE / "common" / "fmu_support"]
     Path(out).mkdir(parents=True, exist_ok=True)
     folders = [str((SOURCE / adapter).parent), str(SOURCE / "common")]
     with tempfile.TemporaryDirectory() as tmp:
+        files = ([SOURCE / adapter] + [_with_kernel(SOURCE / p, Path(tmp), log) for p in packages]
+                 + [SOURCE / "common" / "fmu_support"])
         entry = Path(tmp) / f"{name}.py"
         entry.write_text(ENTRY.format(name=name, module=(SOURCE / adapter).stem), encoding="utf-8")
         sys.path[:0] = folders                    # the builder imports the entry module
@@ -57,7 +88,7 @@ def build_fmu(name, out=DEFAULT_OUT):
 def build_all(out=DEFAULT_OUT, names=None, log=print):
     paths = []
     for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
-        paths.append(build_fmu(name, out))
+        paths.append(build_fmu(name, out, log))
         log(f"built {paths[-1]}")
     return paths
 

@@ -7,6 +7,7 @@ fmi2Fatal, when FMI forbids any further call on it).
 import os
 import signal
 import time as clock
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -172,6 +173,23 @@ def _initialize(system, scenario, slaves, parameters, log_warning):
 def _system(scenario, slaves):
     return CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), scenario.simulation.extrapolation,
                          {n: INPUT_POINTS[f.inputs_at] for n, f in scenario.fmus.items()})
+
+
+@contextmanager
+def initialized(scenario: Scenario, run_name: str = BASE_RUN):
+    """The scenario's FMUs loaded and initialised in their CoupledSystem, its coupling outputs
+    committed at the start; freed on exit (for hosts of their own, e.g. the benchmark's bare loop)."""
+    slaves = {}
+    try:
+        for name, spec in scenario.fmus.items():
+            slaves[name] = FmuSlave(spec.path, name, spec.model)
+        system = _system(scenario, slaves)
+        _initialize(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
+        system.commit(scenario.simulation.start, {n: system.read(n) for n in system.outputs})
+        yield system
+    finally:
+        for slave in slaves.values():
+            slave.close()
 
 
 def coupled_initial_inputs(scenario: Scenario, run_name: str = BASE_RUN) -> dict:

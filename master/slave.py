@@ -13,6 +13,7 @@ from pathlib import Path
 from ctypes import byref, c_double, c_uint
 
 import fmpy
+import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
@@ -104,13 +105,15 @@ def _unloadable(folder, identifier):
 
 
 class Refs:
-    """Value references of some Real variables with preallocated ctypes buffers (hot path)."""
-    __slots__ = ("vr", "n", "buffer")
+    """Value references of some Real variables with a preallocated ctypes buffer and a numpy
+    view of it (hot path: values go in and out without conversion)."""
+    __slots__ = ("vr", "n", "buffer", "view")
 
     def __init__(self, refs):
         self.n = len(refs)
         self.vr = (c_uint * self.n)(*refs)
         self.buffer = (c_double * self.n)()
+        self.view = np.frombuffer(self.buffer) if self.n else np.zeros(0)
 
 
 class FmuSlave:
@@ -214,9 +217,11 @@ class FmuSlave:
         return out
 
     def set_real(self, refs, values, time=None):
-        """Set the Real variables of a ``refs`` handle."""
-        self._alive("fmi2SetReal", time)
-        refs.buffer[:] = values
+        """Set the Real variables of a ``refs`` handle (``values`` may be its ``view``, filled)."""
+        if self.dead:
+            self._alive("fmi2SetReal", time)
+        if values is not refs.view:
+            refs.view[:] = values
         setter = self._raw[1]
         if setter is None:
             return self._call("fmi2SetReal", time, self._fmu.fmi2SetReal, self._component, refs.vr, refs.n,
@@ -226,8 +231,9 @@ class FmuSlave:
             self._fail("fmi2SetReal", time, status)
 
     def get_real(self, refs, time=None):
-        """Values (a list) of the Real variables of a ``refs`` handle."""
-        self._alive("fmi2GetReal", time)
+        """Values (a new array) of the Real variables of a ``refs`` handle."""
+        if self.dead:
+            self._alive("fmi2GetReal", time)
         getter = self._raw[0]
         if getter is None:
             self._call("fmi2GetReal", time, self._fmu.fmi2GetReal, self._component, refs.vr, refs.n, refs.buffer)
@@ -235,7 +241,7 @@ class FmuSlave:
             status = getter(self._component, refs.vr, refs.n, refs.buffer)
             if status > 1:
                 self._fail("fmi2GetReal", time, status)
-        return refs.buffer[:]
+        return refs.view.copy()
 
     # --- life cycle ---------------------------------------------------------------------------
     def setup(self, start, stop=None):
@@ -256,7 +262,8 @@ class FmuSlave:
 
     def do_step(self, t, h):
         """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
-        self._alive("fmi2DoStep", t)
+        if self.dead:
+            self._alive("fmi2DoStep", t)
         step = self._raw[2]
         if step is None:
             return self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)

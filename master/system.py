@@ -72,12 +72,13 @@ class CoupledSystem:
 
     def read(self, name, t=None):
         """Current values of ``name``'s connected outputs."""
-        values = self.slaves[name].get_real(self.output_refs[name], t)
-        if name in self.recorded:
+        values = np.asarray(self.slaves[name].get_real(self.output_refs[name], t), float)
+        recorded = self.recorded.get(name)
+        if recorded is not None:
             n = len(self.outputs[name])
-            self.recorded[name] = (self.recorded[name][0], values[n:])
+            self.recorded[name] = (recorded[0], values[n:])
             values = values[:n]
-        return np.array(values)
+        return values
 
     def commit(self, t, values):
         """Accept the coupling outputs ``values`` (name → array) at communication point t."""
@@ -108,13 +109,15 @@ class CoupledSystem:
         t_eval = t + point * h
         if point == 0.0:
             pending = None
-        if len(feeds) == 1:
-            src, index, _, order = feeds[0]
-            values = self.source_value(src, t_eval, pending, order)[index]
-        else:
-            values = np.concatenate([self.source_value(src, t_eval, pending, order)[index]
-                                     for src, index, _, order in feeds])
-        self.slaves[name].set_real(self.input_refs[name], values, t)
+        refs = self.input_refs[name]
+        buffer = getattr(refs, "view", None)          # an FMU's: filled in place, no new array
+        if buffer is None:
+            buffer = np.empty(sum(len(index) for _, index, _, _ in feeds))
+        start = 0
+        for src, index, _, order in feeds:
+            np.take(self.source_value(src, t_eval, pending, order), index, out=buffer[start:start + len(index)])
+            start += len(index)
+        self.slaves[name].set_real(refs, buffer, t)
 
     def vector(self, values):
         """Concatenate per-source values (name → array) in ``coupling_names`` order."""

@@ -17,7 +17,7 @@ def instance(path, name="unit", parameters=None, inputs=None, initialize=True):
 
 
 def reals(slave, names):
-    return slave.get_real(slave.refs(names))
+    return list(slave.get_real(slave.refs(names)))
 
 
 def step(slave, t, h, inputs=None):

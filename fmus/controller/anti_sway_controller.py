@@ -82,7 +82,7 @@ class AntiSwayController(ModelSlave):
 
     def outputs(self):
         r, wanted = self.model.last
-        return {"f_x": self.force, "f_wanted": wanted, "x_ref": r}
+        return self.force, wanted, r
 
     def model_state(self):
         return self.force, self.model.last

@@ -6,12 +6,13 @@ import math
 
 from fmu_support import ModelSlave, StepRejected, Var, missing
 from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 try:
     import numpy as np
-    from crane_frame import frame_from_parameters, riding_load
+    from crane_frame import frame_from_parameters, kernel, riding_load
 except ImportError as error:            # reported with the fix when initialisation ends
-    np, frame_from_parameters = None, missing("FlexibleFrame", error)
+    np, kernel, frame_from_parameters = None, None, missing("FlexibleFrame", error)
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _REFERENCE = ("s_ref_v", "s_ref_w")
@@ -20,7 +21,6 @@ _REFERENCE = ("s_ref_v", "s_ref_w")
 _AT_REST = ("x_T", "load_x", "load_y", "load_z")
 _MOVING = _AT_REST + ("xd_T",)
 _ACCELERATING = _MOVING + ("xdd_T",)
-_VECTOR_OUTPUTS = [f"{prefix}_{c}" for prefix in ("s", "sd", "a0", "slope", "cp") for c in "uvw"]
 _FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
 
 
@@ -66,6 +66,10 @@ class FlexibleFrame(ModelSlave):
         Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
         Var("undeformed_start", start=False,
             description="start undeformed (else in static equilibrium under the initial inputs)", kind=bool),
+        Var("n_modes", start=0, kind=int, description="reduced frame: keep the lowest n_modes modes and correct "
+            "the trolley point and c_p statically for the others; 0 keeps every mode"),
+        Var("compiled", start=True, kind=bool, description="step with the compiled kernel shipped in the FMU when "
+            "it loads (else, and when false, with numpy; the two agree to 1e-12)"),
     )
     INPUTS = (
         Var("x_T", "m", 6.0, "trolley position along the girder"),
@@ -96,57 +100,59 @@ class FlexibleFrame(ModelSlave):
 
     def build(self):
         key = self._snapshot(self.PARAMETERS)
-        model = _BUILT.pop(key, None) or frame_from_parameters(self.values)
+        library = kernel.load() if kernel is not None and self.values["compiled"] else None
+        if kernel is not None and self.values["compiled"] and library is None:
+            self.log(f"{self.instance_name}: the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
+                     "not load here; stepping with numpy (same results, slower)", Fmi2Status.warning)
+        model = _BUILT.pop(key, None) or frame_from_parameters(self.values, library)
         _BUILT[key] = model                           # newest last
         while len(_BUILT) > 4:
             del _BUILT[next(iter(_BUILT))]
         self.model = model
         self.state = None
+        self._riding = riding_load(0.0, 0.0, 0.0, 0.0, 0.0)       # filled from the inputs each step
 
-    def _inputs(self, t):
-        v = self.values
-        x = v["x_T"]
+    def _read_inputs(self, t):
+        """(x_T, ẋ_T, ẍ_T, load, stiffness, reference) of the step at t, from the inputs."""
+        x, xd, xdd, lx, ly, lz, kyy, kyz, kzz, sv, sw = self.flat[self._input_slice]
         if not -0.1 <= x <= self.model.span + 0.1:
             raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
                                f"[0, {self.model.span:g}] by more than 0.1 m")
-        return x, v["xd_T"], v["xdd_T"], (v["load_x"], v["load_y"], v["load_z"])
-
-    def _stiffness(self):
-        return riding_load(*(self.values[n] for n in _STIFFNESS + _REFERENCE))
+        stiffness, reference = self._riding
+        stiffness[1, 1], stiffness[1, 2], stiffness[2, 1], stiffness[2, 2] = kyy, kyz, kyz, kzz
+        reference[1], reference[2] = sv, sw
+        return x, xd, xdd, (lx, ly, lz), stiffness, reference
 
     def initialize(self):
         try:
-            x, xd, xdd, load = self._inputs(0.0)
+            x, xd, xdd, load, _, _ = self._read_inputs(0.0)
         except StepRejected as error:
             raise ValueError(str(error)) from None
         self.state = self.model.initial_state(x, xd, xdd, load, static=not self.values["undeformed_start"])
+        self.x = x
         self.point = self.model.trolley_point(self.state, x, xd)
         self.energy = self.model.energy(self.state)
 
     def advance(self, t, h):
-        x, xd, xdd, load = self._inputs(t)
-        state, point = self.model.step(self.state, h, x, xd, xdd, load, *self._stiffness())
+        x, xd, xdd, load, stiffness, reference = self._read_inputs(t)
+        state, point = self.model.step(self.state, h, x, xd, xdd, load, stiffness, reference)
         energy = self.model.energy(state)
         if not math.isfinite(energy):                 # any non-finite η or η̇ makes it so
             raise StepRejected(f"frame state not finite at t = {t + h:.9g} s (energy = {energy!r})")
-        self.state, self.point, self.energy = state, point, energy
+        self.state, self.point, self.energy, self.x = state, point, energy, x
 
     def outputs(self):
         p = self.point
-        values = np.concatenate([p.s, p.sd, p.a0, p.slope, self.model.midpoint(self.state)]).tolist()
-        out = dict(zip(_VECTOR_OUTPUTS, values))
-        out["energy"] = self.energy
-        out["dissipated"] = self.state.dissipated
-        return out
+        return np.concatenate([p.s, p.sd, p.a0, p.slope, self.model.midpoint(self.state),
+                               (self.energy, self.state.dissipated)]).tolist()
 
     def outputs_on_demand(self):
-        out = dict(zip(("M_cp", "M_trolley"), self.model.bending_moments(self.state, self.point, self.values["x_T"])))
-        out.update(zip(_FOOT_OUTPUTS, self.model.foot_forces(self.state).ravel().tolist()))
-        return out
+        return [*self.model.bending_moments(self.state, self.point, self.x),
+                *self.model.foot_forces(self.state).ravel().tolist()]
 
     def model_state(self):
-        return self.state.copy(), self.point, self.energy
+        return self.state.copy(), self.point, self.energy, self.x
 
     def restore_model_state(self, state):
-        self.state, self.point, self.energy = state
+        self.state, self.point, self.energy, self.x = state
         self.state = self.state.copy()

@@ -4,8 +4,7 @@ Equations, conventions and the interface: fmus/payload/README.md and docs/model.
 """
 from dataclasses import fields
 
-from crane_payload import (GirderPoint, PayloadParameters, StepFailure, cable_stiffness, energy, girder_load, positions,
-                           unit_from_parameters)
+from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, unit_from_parameters
 from fmu_support import ModelSlave, StepRejected, Var
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -53,7 +52,9 @@ class TrolleyPayload(ModelSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.005)
 
     PARAMETERS = tuple(_parameter(f) for f in fields(PayloadParameters)) + (
-        Var("H_F", "m", 10.6, "girder height (absolute payload position only)"),)
+        Var("H_F", "m", 10.6, "girder height (absolute payload position only)"),
+        Var("compiled", start=True, kind=bool, description="step with the compiled kernel shipped in the FMU when "
+            "it loads (else, and when false, in Python; the two agree to 1e-12)"),)
     INPUTS = (Var("f_x", "N", 0.0, "drive force on the trolley (profile 0)"),) + tuple(
         Var(f"{prefix}_{c}", unit, 0.0, f"{what} ({c})")
         for prefix, (unit, what) in _GIRDER_INPUTS.items() for c in "uvw")
@@ -93,13 +94,18 @@ class TrolleyPayload(ModelSlave):
     )
 
     def build(self):
-        self.model = unit_from_parameters(self.values)      # raises ValueError naming bad values
+        library = kernel.load() if kernel is not None and self.values["compiled"] else None
+        if kernel is not None and self.values["compiled"] and library is None:
+            self.log(f"{self.instance_name}: the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
+                     "not load here; stepping with Python (same results, slower)", Fmi2Status.warning)
+        self.model = unit_from_parameters(self.values, library)      # raises ValueError naming bad values
         self.reported = 0
+        first = self._references[_GIRDER[0]]
+        self._girder_slice = slice(first, first + len(_GIRDER))
 
     def _girder(self):
-        v = self.values
-        return GirderPoint((v["s_u"], v["s_v"], v["s_w"]), (v["sd_u"], v["sd_v"], v["sd_w"]),
-                           (v["a0_u"], v["a0_v"], v["a0_w"]), (v["slope_u"], v["slope_v"], v["slope_w"]))
+        s_u, s_v, s_w, sd_u, sd_v, sd_w, a_u, a_v, a_w, sl_u, sl_v, sl_w = self.flat[self._girder_slice]
+        return GirderPoint((s_u, s_v, s_w), (sd_u, sd_v, sd_w), (a_u, a_v, a_w), (sl_u, sl_v, sl_w))
 
     def initialize(self):
         m = self.model
@@ -128,22 +134,10 @@ class TrolleyPayload(ModelSlave):
 
     def outputs(self):
         m = self.model
-        y = m.y
-        f_c = m.cable_force
-        point = m.point
-        kinematics = positions(m.p, y, point, m.height)
-        r_p = kinematics[2]
-        xdd = m.acceleration
-        load = girder_load(m.p, y, xdd, point)
-        out = {"x_T": y[0], "xd_T": y[4], "xdd_T": xdd, "load_x": load[0], "load_y": load[1], "load_z": load[2],
-               "s_ref_v": point.s[1], "s_ref_w": point.s[2], "F_c_x": f_c[0], "F_c_y": f_c[1],
-                "F_c_z": f_c[2], "theta": y[1], "phi": y[2], "delta": y[3], "theta_d": y[5], "phi_d": y[6],
-                "delta_d": y[7], "tension": m.tension, "f_drive": m.f_drive, "buffer_force": m.buffer_force,
-                "p_x": r_p[0], "p_y": r_p[1], "p_z": r_p[2],
-                "energy": energy(m.p, y, point, m.height, m.datum, kinematics), "drive_work": y[8],
-                "buffer_work": y[9]}
-        out.update(zip(_STIFFNESS, cable_stiffness(m.p, y)))
-        return out
+        y, point = m.y, m.anchor[0]
+        xdd, lx, ly, lz, kyy, kyz, kzz, fx, fy, fz, tension, buffer, px, py, pz, energy = m.observables()
+        return (y[0], y[4], xdd, lx, ly, lz, kyy, kyz, kzz, point[1], point[2], fx, fy, fz, y[1], y[2], y[3], y[5],
+                y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9])
 
     def model_state(self):
         return self.model.state(), self.reported

@@ -51,7 +51,7 @@ class MassSpringDamper(ModelSlave):
 
     def outputs(self):
         m = self.model
-        return {"x": m.x, "v": m.v, "a": m.a, "energy": m.energy, "dissipated": m.dissipated}
+        return m.x, m.v, m.a, m.energy, m.dissipated
 
     def model_state(self):
         m = self.model

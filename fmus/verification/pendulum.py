@@ -33,18 +33,20 @@ class Pendulum(ModelSlave):
 
     def initialize(self):
         self.model.theta, self.model.omega = self.model.p.theta0, self.model.p.omega0
+        self.a_pivot = self.values["a_pivot"]
 
     def advance(self, t, h):
-        self.model.step(h, self.values["a_pivot"])
+        self.a_pivot = self.values["a_pivot"]          # the pull is reported for this step's pivot motion
+        self.model.step(h, self.a_pivot)
         if abs(self.model.omega) > 1e6:
             raise StepRejected(f"omega = {self.model.omega:.6g} rad/s at t = {t + h:.9g} s: diverged")
 
     def outputs(self):
         m = self.model
-        return {"theta": m.theta, "omega": m.omega, "F_x": m.pull(self.values["a_pivot"])}
+        return m.theta, m.omega, m.pull(self.a_pivot)
 
     def model_state(self):
-        return self.model.theta, self.model.omega
+        return self.model.theta, self.model.omega, self.a_pivot
 
     def restore_model_state(self, state):
-        self.model.theta, self.model.omega = state
+        self.model.theta, self.model.omega, self.a_pivot = state

@@ -2,7 +2,9 @@
 
 A slave declares its variables (name, unit, start, description, dependencies) and implements
 ``build`` (parameters → model), ``initialize`` (inputs → initial state), ``advance`` (one
-communication step) and ``outputs``. This module does the FMI side once: registration,
+communication step) and ``outputs``. Values live in one list indexed by value reference;
+outputs are computed at their first read after a step (or before the next input is set), not
+in doStep. This module does the FMI side once: registration,
 units and ModelStructure in the model description, outputs that follow inputs and
 parameters during initialisation, mode checks, complete state get/set/serialize, and error reporting within
 what pythonfmu 0.7.0 allows (it has no fmi2Error, and its fmi2Fatal path logs with a NULL
@@ -14,6 +16,7 @@ import pickle
 import sys
 import traceback
 from dataclasses import dataclass, fields
+from operator import itemgetter
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -42,6 +45,21 @@ class Var:
     description: str = ""
     kind: type = float
     depends: tuple = None
+
+
+class Values:
+    """Variable values by name, stored by value reference in one list (``flat``, the hot path's
+    storage: pythonfmu numbers the variables 0, 1, … in registration order)."""
+    __slots__ = ("flat", "index")
+
+    def __init__(self, flat: list, index: dict):
+        self.flat, self.index = flat, index
+
+    def __getitem__(self, name: str):
+        return self.flat[self.index[name]]
+
+    def __setitem__(self, name: str, value) -> None:
+        self.flat[self.index[name]] = value
 
 
 class StepRejected(Exception):
@@ -73,6 +91,13 @@ def _raise_all(problems):
         raise ValueError("; ".join(problems))
 
 
+def _as_slice(indices):
+    """A slice for consecutive ``indices`` (a list), else the list."""
+    if indices and indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return indices
+
+
 def _drop_repeated_path(resources):
     """pythonfmu's wrapper puts the resources folder at the front of sys.path for every
     instance: keep one entry per folder, so sys.path does not grow with each instance."""
@@ -86,14 +111,15 @@ class ModelSlave(Fmi2Slave):
     PARAMETERS = ()
     INPUTS = ()
     OUTPUTS = ()
-    ON_DEMAND = ()      # names of outputs computed by ``outputs_on_demand`` at their first read after a step
+    ON_DEMAND = ()      # names of outputs computed by ``outputs_on_demand`` apart from ``outputs``
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         _drop_repeated_path(kwargs.get("resources"))
-        self.values = {}
+        self.flat = []                    # every variable's value, by value reference
+        self._references = {}             # name → value reference
+        self.values = Values(self.flat, self._references)
         self.model = None
-        self.out = {}
         self._built_from = None
         self._initial_from = None
         self._initialized = False
@@ -107,12 +133,19 @@ class ModelSlave(Fmi2Slave):
             self._register(var, Fmi2Causality.input, Fmi2Variability.continuous)
         for var in self.OUTPUTS:
             self._register(var, Fmi2Causality.output, Fmi2Variability.continuous)
-        # value reference → (name, role) of every Real, for the hot get_real/set_real path
+        # value reference → (name, role) of every Real, for the checks of get_real/set_real
         roles = {v.name: role for role, group in (("parameter", self.PARAMETERS), ("input", self.INPUTS),
                                                    ("output", self.OUTPUTS)) for v in group if v.kind is float}
         self._reals = {vr: (v.name, roles[v.name]) for vr, v in self.vars.items() if v.name in roles}
-        self._input_names = [v.name for v in self.INPUTS if v.kind is float]
-        self._references = {v.name: vr for vr, v in self.vars.items()}
+        n_p, n_i = len(self.PARAMETERS), len(self.INPUTS)
+        self._parameter_slice, self._input_slice = slice(0, n_p), slice(n_p, n_p + n_i)
+        self._real_inputs = all(v.kind is float for v in self.INPUTS)
+        eager = [self._references[v.name] for v in self.OUTPUTS if v.name not in self.ON_DEMAND]
+        demand = [self._references[v.name] for v in self.OUTPUTS if v.name in self.ON_DEMAND]
+        self._eager, self._demand = _as_slice(eager), _as_slice(demand)
+        self._eager_set, self._demand_set = frozenset(eager), frozenset(demand)
+        self._stale = self._stale_demand = False   # outputs not yet computed for the current state
+        self._reads, self._writes = {}, {}          # value references asked for → prepared access
 
     # --- to be provided by the model's slave ------------------------------------------
     def build(self):
@@ -128,12 +161,14 @@ class ModelSlave(Fmi2Slave):
         raise NotImplementedError
 
     def outputs(self):
-        """Output values as a dict name → float (all but those in ON_DEMAND)."""
+        """The values of OUTPUTS but those in ON_DEMAND, in their declared order, from the
+        model's state alone: they are computed when first read, perhaps after the host has
+        set the next step's inputs, so they must not read ``self.values`` of an input."""
         raise NotImplementedError
 
     def outputs_on_demand(self):
-        """Values of the ON_DEMAND outputs (dict), computed only when one of them is read."""
-        return {}
+        """The values of the ON_DEMAND outputs, in their declared order."""
+        return ()
 
     def model_state(self):
         """The model's complete internal state as a picklable, independent copy."""
@@ -144,13 +179,15 @@ class ModelSlave(Fmi2Slave):
 
     # --- registration -----------------------------------------------------------------
     def _register(self, var, causality, variability):
-        self.values[var.name] = var.kind(var.start)
+        self._references[var.name] = len(self.flat)      # pythonfmu's next value reference
+        self.flat.append(var.kind(var.start))
         variable_type = {float: Real, int: Integer, bool: Boolean}[var.kind]
         options = dict(causality=causality, variability=variability, description=var.description or None)
+        values = self.values
         if causality == Fmi2Causality.output:
             options.update(initial=Fmi2Initial.calculated, getter=lambda n=var.name: self._output(n))
         else:
-            options.update(getter=lambda n=var.name: self.values[n],
+            options.update(getter=lambda n=var.name: values[n],
                            setter=lambda value, v=var, c=causality: self._set(v, c, value))
         self.register_variable(variable_type(var.name, **options))
 
@@ -160,13 +197,14 @@ class ModelSlave(Fmi2Slave):
                          "the value is ignored")
             return
         self.values[var.name] = var.kind(value)
+        self._writes.clear()
 
     def _output(self, name):
         """pythonfmu's per-variable getter: the same path as get_real."""
         return self.get_real([self._references[name]])[0]
 
     def _snapshot(self, variables):
-        return tuple(self.values[v.name] for v in variables)
+        return tuple(self.flat[self._parameter_slice if variables is self.PARAMETERS else self._input_slice])
 
     def _prepare(self):
         """Build the model and its initial state if parameters or inputs changed; a ValueError
@@ -180,7 +218,8 @@ class ModelSlave(Fmi2Slave):
                 _raise_all(self._not_finite(self.INPUTS, "input"))
                 self.initialize()
                 self._initial_from = self._snapshot(self.INPUTS)
-                self.out = self.outputs()
+                self._stale = self._stale_demand = True
+                self._refresh()
         except ValueError as error:
             message = f"{self.instance_name}: {error}"
             if message != self._reported:             # once, however often the host asks
@@ -244,42 +283,88 @@ class ModelSlave(Fmi2Slave):
             return
         self._phase = "initialization"
 
+    def _refresh(self, vrs=None):
+        """Compute the stale outputs (those among ``vrs`` only, when given) for the current state.
+        A failure is logged and leaves NaN: no FMI call raises."""
+        if self._initial_from is None:      # no model yet (its set-up failed): nothing to show
+            return
+        groups = ((self._eager, self._eager_set, "_stale", self.outputs),
+                  (self._demand, self._demand_set, "_stale_demand", self.outputs_on_demand))
+        for where, members, flag, compute in groups:
+            if not getattr(self, flag) or (vrs is not None and members.isdisjoint(vrs)):
+                continue
+            setattr(self, flag, False)
+            try:
+                values = list(compute())
+                if len(values) != len(members):
+                    raise ValueError(f"{compute.__name__}() gave {len(values)} values for {len(members)} outputs")
+            except Exception:
+                self._misuse(f"computing the outputs failed at t = {self._time:.9g} s\n" + traceback.format_exc())
+                values = [math.nan] * len(members)
+            if isinstance(where, slice):
+                self.flat[where] = values
+            else:
+                for vr, value in zip(where, values):
+                    self.flat[vr] = value
+
+    def _read_plan(self, key):
+        """(getter of the values of ``key`` from ``flat``, whether it reads outputs), or None when
+        a value reference in it is not a Real (the slow path logs it)."""
+        if any(vr not in self._reals for vr in key):
+            return None
+        pick = itemgetter(*key)
+        getter = (lambda flat: [pick(flat)]) if len(key) == 1 else (lambda flat: list(pick(flat)))
+        return getter, not (self._eager_set.isdisjoint(key) and self._demand_set.isdisjoint(key))
+
     def get_real(self, vrs):
         if self._phase in ("instantiated", "initialization"):
             try:
                 self._prepare()
             except ValueError:      # logged; exiting initialisation refuses the steps
                 pass
-        out, values, reals = self.out, self.values, self._reals
+        key = tuple(vrs)
+        plan = self._reads.get(key)
+        if plan is None:
+            plan = self._reads[key] = self._read_plan(key) or (None, True)
+        getter, outputs = plan
+        if outputs and (self._stale or self._stale_demand):
+            self._refresh(key)
+        if getter is None:
+            return self._get_checked(key)
+        return getter(self.flat)
+
+    def _get_checked(self, vrs):
         result = []
         for vr in vrs:
-            entry = reals.get(vr) or self._entry(vr, "Real")
-            if entry is None:
-                result.append(math.nan)
-            elif entry[1] != "output":
-                result.append(values[entry[0]])
-            else:
-                value = out.get(entry[0])
-                if value is None:                     # an ON_DEMAND output, first read since the step
-                    if self._initial_from is None:    # no model yet (its set-up failed): nothing to show
-                        result.append(0.0)
-                        continue
-                    out.update(self.outputs_on_demand())
-                    value = out[entry[0]]
-                result.append(value)
+            entry = self._reals.get(vr) or self._entry(vr, "Real")
+            result.append(math.nan if entry is None else self.flat[vr])
         return result
 
     def set_real(self, vrs, values):
-        reals = self._reals
+        key = tuple(vrs)
+        plan = self._writes.get(key)
+        if plan is None:
+            simple = all(self._reals.get(vr, ("", ""))[1] == "input" for vr in key)
+            plan = self._writes[key] = _as_slice(list(key)) if simple else False
+        if plan is False:
+            self._set_checked(vrs, values)
+        elif isinstance(plan, slice):
+            self.flat[plan] = values
+        else:
+            flat = self.flat
+            for vr, value in zip(plan, values):
+                flat[vr] = value
+
+    def _set_checked(self, vrs, values):
         for vr, value in zip(vrs, values):
-            entry = reals.get(vr)
+            entry = self._reals.get(vr)
             if entry is None or entry[1] == "output":      # misuse: logged by _entry
                 self._entry(vr, "Real", writing=True)
                 continue
             if entry[1] == "parameter" and self._initialized:
                 self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
                 continue
-            self.values[entry[0]] = float(value)
+            self.flat[vr] = float(value)
 
     def _other(self, vrs, kind, values=None):
         """get/set of Integer, Boolean and String variables, with misuse logged, not raised."""
@@ -351,11 +436,12 @@ class ModelSlave(Fmi2Slave):
         if self._failed is not None:
             self._misuse(f"cannot step, {self._failed}")
             return False
-        values = self.values
-        if not all(map(math.isfinite, [values[n] for n in self._input_names])):
-            for name in self._input_names:
-                if not math.isfinite(values[name]):
-                    self.log(f"input {name} = {values[name]!r} at t = {current_time:.9g} s is not finite; "
+        flat = self.flat
+        if not (self._real_inputs and math.isfinite(sum(flat[self._input_slice]))):
+            for var in self.INPUTS:
+                value = self.values[var.name]
+                if var.kind is float and not math.isfinite(value):
+                    self.log(f"input {var.name} = {value!r} at t = {current_time:.9g} s is not finite; "
                              "step refused", Fmi2Status.discard)
                     return False
         try:
@@ -368,24 +454,24 @@ class ModelSlave(Fmi2Slave):
             self._misuse(f"unexpected failure at t = {current_time:.9g} s; every later step is refused\n"
                          + traceback.format_exc())
             return False
-        self.out = self.outputs()
+        self._stale = self._stale_demand = True
         self._time = current_time + step_size
         return True
 
     def _get_fmu_state(self):
-        return {"values": dict(self.values), "out": dict(self.out), "initialized": self._initialized,
+        return {"flat": list(self.flat), "stale": (self._stale, self._stale_demand), "initialized": self._initialized,
                 "phase": self._phase, "time": self._time, "failed": self._failed,
                 "built_from": self._built_from, "initial_from": self._initial_from,
                 "model": self.model_state() if self.model is not None else None}
 
     def _set_fmu_state(self, state):
-        self.values = dict(state["values"])
+        self.flat[:] = state["flat"]
+        self._stale, self._stale_demand = state["stale"]
         if state["built_from"] is not None and self._built_from != state["built_from"]:
             self.build()
         self._built_from, self._initial_from = state["built_from"], state["initial_from"]
         if state["model"] is not None:
             self.restore_model_state(pickle.loads(pickle.dumps(state["model"])))
-        self.out = dict(state["out"])
         self._initialized = state["initialized"]
         self._phase, self._time, self._failed = state["phase"], state["time"], state["failed"]
 

@@ -3,13 +3,18 @@
 Trolley-point kinematics (docs/model.md, "Frame"), with s = Nᵀq the girder displacement at x_T:
     ṡ = Nᵀq̇ + ẋ_T N'ᵀq,   a⁰ = Nᵀq̈ + 2ẋ_T N'ᵀq̇ + ẋ_T² N''ᵀq,   s' = N'ᵀq.
 """
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
 
 from .assembly import assemble, modes, rayleigh
 from .beam import shape_functions
+from .kernel import CompiledStep
 from .newmark import GRAVITY, ModalState, MovingMassIntegrator
+from .reduction import ResidualFlexibility, truncated_modes
+
+_I3, _ZERO3 = np.eye(3), np.zeros(3)
 
 
 @dataclass
@@ -28,10 +33,13 @@ class FrameModel:
 
     mesh: a ``Mesh`` whose girder runs along +x from x = 0 (e.g. ``GantryGeometry().mesh()``);
     zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0; rho_inf: the
-    integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py).
+    integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py);
+    library: the compiled step (``kernel.load()``), None for numpy (the reference); n_modes:
+    keep the lowest n_modes modes and correct the trolley point statically for the others
+    (reduction.py; 0: every mode, no correction).
     """
 
-    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=0.9):
+    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=0.9, library=None, n_modes=0):
         if not m_T >= 0 or not np.isfinite(m_T):
             raise ValueError(f"m_T = {m_T!r} must be ≥ 0")
         if not 0 <= zeta < 1:
@@ -43,17 +51,21 @@ class FrameModel:
             raise ValueError(f"girder must run along +x from x = 0, found x = {ends.tolist()}")
         self.span = float(ends[1])
         self.matrices = assemble(self.mesh)
-        self.omega, self.phi = modes(self.matrices)
+        self.omega, self.phi = truncated_modes(self.matrices, n_modes) if n_modes else modes(self.matrices)
         a, b = rayleigh(zeta, self.omega[0], self.omega[1])
         self.integrator = MovingMassIntegrator(self.omega, a + b * self.omega**2, m_T, g, rho_inf)
         index = self.matrices.reduced_index(self.mesh.n_dof)
         girder = self.mesh.girder_elements
         self._girder_x0 = self.mesh.nodes[self.mesh.elements[girder, 0], 0]
         self._girder_L = self.matrices.length[girder]
+        self._girder_starts = self._girder_x0.tolist()
         padded = np.vstack([self.phi, np.zeros(self.n_modes)])     # row −1: fixed DOF, no motion
-        self._girder_phi = np.stack([padded[index[d]] for d in self.mesh.element_dofs()[girder]])
+        girder_dofs = index[self.mesh.element_dofs()[girder]]
+        self._girder_phi = padded[girder_dofs]
         self._girder_poly = np.stack([_point_polynomial(t, length).reshape(4, -1)
                                       for t, length in zip(self.matrices.T[girder], self._girder_L)])
+        self.residual = None if not n_modes or self.rigid else ResidualFlexibility(
+            self.matrices, self.omega, self.phi, girder_dofs, self._girder_poly, self._local(self.span / 2))
         self._cp_rows = self.point_rows(self.span / 2)
         self._cp_curvature = self.shapes(self.span / 2)[7]                         # v'' row at c_p
         # support reactions R = K_cf q + C_cf q̇ + M_cf q̈ on the fixed DOFs, in modal form
@@ -67,20 +79,26 @@ class FrameModel:
         self._girder_EIz = np.array([self.mesh.sections[self.mesh.section[e]].E *
                                      self.mesh.sections[self.mesh.section[e]].Iz for e in girder])
         self._cp_EIz = float(self._girder_EIz[self._element_at(self.span / 2)])
+        self.compiled = None if library is None or self.rigid else CompiledStep(
+            library, self._girder_phi, self._girder_poly, self._cp_rows, self.integrator, self.residual)
 
     @property
     def n_modes(self):
         return self.omega.size
 
     def _element_at(self, x):
-        e = int(np.searchsorted(self._girder_x0, x, side="right")) - 1
-        return min(max(e, 0), len(self._girder_x0) - 1)
+        e = bisect_right(self._girder_starts, x) - 1
+        return min(max(e, 0), len(self._girder_starts) - 1)
+
+    def _local(self, x):
+        """(girder element, ξ ∈ [0, 1]) of girder coordinate x (clamped)."""
+        x = min(max(x, 0.0), self.span)
+        e = self._element_at(x)
+        return e, float((x - self._girder_x0[e]) / self._girder_L[e])
 
     def shapes(self, x):
         """Modal point shapes (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ (u, v, w) at girder coordinate x (clamped)."""
-        x = min(max(x, 0.0), self.span)
-        e = self._element_at(x)
-        xi = (x - self._girder_x0[e]) / self._girder_L[e]
+        e, xi = self._local(x)
         point = (np.array([1.0, xi, xi * xi, xi * xi * xi]) @ self._girder_poly[e]).reshape(9, 12)
         return point @ self._girder_phi[e]
 
@@ -98,7 +116,33 @@ class FrameModel:
         f = self.integrator.load(load)
         if static:
             state.x[0] = self.integrator.static(shapes, f)
-        return self.integrator.start(state, shapes, xd, xdd, f)
+        state = self.integrator.start(state, shapes, xd, xdd, f)
+        return self._with_residual(state, x, f)
+
+    def _with_residual(self, state, x, f, response=None):
+        """``state`` with the reduced frame's static load (x, f), energy and midpoint set;
+        ``response``: ``residual.at`` for x when known."""
+        if self.residual is None:
+            return state
+        point, midpoint = response or self.residual.at(*self._local(x))
+        modal = self.integrator.energy(state) if state.energy is None else state.energy
+        f = np.asarray(f, float)
+        state.load = (x, f)
+        state.energy = modal + 0.5 * float(f @ point[0:3] @ f)
+        state.midpoint = (self._cp_rows @ state.eta if state.midpoint is None else state.midpoint) \
+            + midpoint[0:3] @ f
+        return state
+
+    def _static_split(self, f, stiffness, reference, g):
+        """(load, stiffness, reference) for the retained modes of the reduced frame, G the
+        static flexibility at the trolley point: with s = Ñᵀη + G f_total and
+        f_total = f + K_L (s_L − s), the modes see f_total = (I − K' G)(f + K_L s_L) − K' Ñᵀη,
+        K' = K_L (I + G K_L)⁻¹."""
+        if stiffness is None:
+            return f, None, None
+        f0 = f + stiffness @ reference
+        k_eff = stiffness @ np.linalg.inv(_I3 + g @ stiffness)
+        return f0 - k_eff @ (g @ f0), k_eff, _ZERO3
 
     def step(self, state, h, x, xd, xdd, load, stiffness=None, reference=None):
         """Advance by h [s] with the trolley at x [m], speed xd, acceleration xdd along the girder.
@@ -112,17 +156,39 @@ class FrameModel:
         """
         if self.rigid:
             return state, self.trolley_point(state, x, xd)
+        e, xi = self._local(x)
+        f = (load[0], load[1] - self.integrator.m_T * self.integrator.g, load[2])
+        if self.compiled is not None:                  # the same arithmetic, the reduction included
+            x_new, balance, p, address = self.compiled.step(state, e, xi, h, xd, xdd, f, stiffness, reference)
+            new = ModalState(x_new, balance, state.dissipated + float(p[15]))
+            new.energy, new.midpoint, new.address = float(p[16]), p[17:20], address
+            if self.residual is not None:
+                new.load = (x, p[20:23])
+            return new, TrolleyPoint(p[0:3], p[3:6], p[6:9], p[9:12], p[12:15])
+        if self.residual is not None:
+            response = self.residual.at(e, xi)
+            f, stiffness, reference = self._static_split(np.array(f), stiffness, reference, response[0][0:3])
         shapes = self.shapes(x)
-        f = self.integrator.load(load)
-        state = self.integrator.step(state, h, shapes, xd, xdd, f, stiffness, reference)
-        return state, self._point(state, shapes, xd)
+        new = self.integrator.step(state, h, shapes, xd, xdd, np.asarray(f, float), stiffness, reference)
+        point = self._point(new, shapes, xd)
+        if self.residual is None:
+            return new, point
+        f_total = f - (0.0 if stiffness is None else stiffness @ point.s)
+        return self._with_residual(new, x, f_total, response), self._corrected(point, x, f_total, response)
+
+    def _corrected(self, point, x, f, response=None):
+        """The trolley point with the static response of the truncated modes to f added."""
+        response = (response or self.residual.at(*self._local(x)))[0] @ f
+        return TrolleyPoint(point.s + response[0:3], point.sd, point.a0, point.slope + response[3:6],
+                            point.curvature + response[6:9])
 
     def trolley_point(self, state, x, xd):
         """s, ṡ, a⁰, s' at girder coordinate x for trolley speed xd."""
         if self.rigid:
             z = np.zeros(3)
             return TrolleyPoint(z, z.copy(), z.copy(), z.copy(), z.copy())
-        return self._point(state, self.shapes(x), xd)
+        point = self._point(state, self.shapes(x), xd)
+        return point if state.load is None else self._corrected(point, *state.load)
 
     @staticmethod
     def _point(state, shapes, xd):
@@ -158,12 +224,14 @@ class FrameModel:
         if self.rigid:
             return 0.0, 0.0
         x = min(max(x, 0.0), self.span)
-        return (self._cp_EIz * float(self._cp_curvature @ state.eta),
-                float(self._girder_EIz[self._element_at(x)] * point.curvature[1]))
+        cp_curvature = float(self._cp_curvature @ state.eta)
+        if state.load is not None:
+            cp_curvature += float(self.residual.at(*self._local(state.load[0]))[1][3] @ state.load[1])
+        return (self._cp_EIz * cp_curvature, float(self._girder_EIz[self._element_at(x)] * point.curvature[1]))
 
     def midpoint(self, state):
         """Displacement (u, v, w) of the girder midpoint c_p [m]."""
-        return self._cp_rows @ state.eta
+        return self._cp_rows @ state.eta if state.midpoint is None else state.midpoint
 
     def energy(self, state):
         """½q̇ᵀMq̇ + ½qᵀKq [J] (0 when rigid)."""
@@ -175,12 +243,13 @@ class FrameModel:
     def static_state(self, x, load):
         """Static equilibrium under a point load (global 3-vector [N]) at girder coordinate x."""
         state = ModalState.zeros(self.n_modes)
-        state.x[0] = self.integrator.static(self.shapes(x), np.asarray(load, float))
-        return state
+        f = np.asarray(load, float)
+        state.x[0] = self.integrator.static(self.shapes(x), f)
+        return self._with_residual(state, x, f)
 
     def static_deflection(self, x, load):
         """Static girder displacement at x under a point load (global 3-vector [N]) at x."""
-        return self.point_rows(x) @ self.static_state(x, load).eta
+        return self.trolley_point(self.static_state(x, load), x, 0.0).s
 
 
 def riding_load(k_yy, k_yz, k_zz, s_v, s_w):
@@ -204,8 +273,9 @@ def _point_polynomial(t, length):
     return np.linalg.solve(vandermonde, values.reshape(4, -1)).reshape(4, 9, 12)
 
 
-def frame_from_parameters(v):
-    """FrameModel from the FlexibleFrame FMU's parameter values (a dict keyed by FMU names)."""
+def frame_from_parameters(v, library=None):
+    """FrameModel from the FlexibleFrame FMU's parameter values (a dict keyed by FMU names);
+    ``library``: the compiled step (None: numpy)."""
     from .mesh import GantryGeometry, Section
     material = dict(E=v["E"], G=v["G"], rho=v["rho"])
     geometry = GantryGeometry(
@@ -213,4 +283,5 @@ def frame_from_parameters(v):
         girder=Section(A=v["girder_A"], Iy=v["girder_Iy"], Iz=v["girder_Iz"], J=v["girder_J"], **material),
         leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
         clamped_feet=v["clamped_feet"])
-    return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"], rho_inf=v["rho_inf"])
+    return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"], rho_inf=v["rho_inf"],
+                      library=library, n_modes=v["n_modes"])

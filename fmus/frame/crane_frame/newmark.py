@@ -40,13 +40,18 @@ def generalized_alpha(rho_inf):
 class ModalState:
     """Modal displacement, velocity and acceleration as rows of one (3, n) array; the
     generalized-α balance α_m[M η̈] + α_f[C η̇ + K η − F] carried to the next step (n); the
-    energy dissipated by damping so far [J]."""
-    __slots__ = ("x", "balance", "dissipated")
+    energy dissipated by damping so far [J]. ``energy`` [J] and ``midpoint`` (u, v, w [m])
+    are the state's frame energy and midpoint displacement when the step that made it
+    computed them (the compiled step does), else None; ``address``: where x and then the
+    balance lie in memory, one block, when the compiled step made them (else None); ``load``:
+    (x [m], f [N]) the load the truncated modes of a reduced frame respond to (else None)."""
+    __slots__ = ("x", "balance", "dissipated", "energy", "midpoint", "address", "load")
 
     def __init__(self, x, balance=None, dissipated=0.0):
         self.x = np.asarray(x, float)
         self.balance = np.zeros(self.x.shape[1]) if balance is None else np.asarray(balance, float)
         self.dissipated = float(dissipated)
+        self.energy = self.midpoint = self.address = self.load = None
 
     @classmethod
     def zeros(cls, n):
@@ -65,7 +70,9 @@ class ModalState:
         return self.x[2]
 
     def copy(self):
-        return ModalState(self.x.copy(), self.balance.copy(), self.dissipated)
+        new = ModalState(self.x.copy(), self.balance.copy(), self.dissipated)
+        new.energy, new.midpoint, new.load = self.energy, self.midpoint, self.load   # address: None, new arrays
+        return new
 
 
 def solve3(a, r):
@@ -166,4 +173,6 @@ class MovingMassIntegrator:
 
     def energy(self, state):
         """Strain plus kinetic energy of the bare frame ½η̇ᵀη̇ + ½ηᵀΩ²η [J]."""
+        if state.energy is not None:
+            return state.energy
         return 0.5 * float(state.eta_d @ state.eta_d + state.eta @ (self.omega2 * state.eta))

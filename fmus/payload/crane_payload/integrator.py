@@ -11,6 +11,7 @@ twentieth of the buffer's period.
 """
 from dataclasses import dataclass, field, replace
 from math import ceil, pi, sin, sqrt
+from typing import NamedTuple
 
 from .dynamics import Drive, buffer_mode, derivatives
 
@@ -34,19 +35,27 @@ def breakpoints(p):
     return (p.bb_start, p.bb_start + p.bb_pulse, p.bb_start + 2 * p.bb_pulse) if p.profile == Drive.BANG_BANG else ()
 
 
+class Force(NamedTuple):
+    """A drive force over a piece of a step: ``value`` [N] when omega = 0, else value sin(omega t)."""
+    value: float
+    omega: float = 0.0
+
+    def __call__(self, t: float) -> float:
+        return self.value if self.omega == 0.0 else self.value * sin(self.omega * t)
+
+
 def drive(p, f_input, t_mid):
-    """The drive force f(t) [N] on a piece of the step whose midpoint is t_mid."""
+    """The drive force f(t) on a piece of the step whose midpoint is t_mid (a Force)."""
     if p.profile == Drive.BANG_BANG:
-        value = bang_bang(p, t_mid)
-        return lambda t: value
+        return Force(bang_bang(p, t_mid))
     if p.profile == Drive.HARMONIC:
-        omega = p.hm_ratio * p.omega_n
-        return lambda t: p.hm_amplitude * sin(omega * t)
-    return lambda t: f_input
+        return Force(p.hm_amplitude, p.hm_ratio * p.omega_n)
+    return Force(f_input)
 
 
 def rk4(p, y, t, h, force, girder, mode=None):
-    """One classical fourth-order Runge–Kutta step of the 10-entry state."""
+    """One classical fourth-order Runge–Kutta step of the 10-entry state (a list); kernel.c
+    computes the same (``CompiledPayload``)."""
     n = len(y)
     k1 = derivatives(p, y, force(t), girder, mode)
     k2 = derivatives(p, [y[i] + 0.5 * h * k1[i] for i in range(n)], force(t + 0.5 * h), girder, mode)
@@ -81,10 +90,13 @@ class Contacts:
             self.events[-1].released = True
 
     def copy(self) -> "Contacts":
-        return Contacts([replace(e) for e in self.events])
+        """An independent copy (only the last contact can still change: the others are shared)."""
+        if self.events and not self.events[-1].released:
+            return Contacts([*self.events[:-1], replace(self.events[-1])])
+        return Contacts(list(self.events))
 
 
-def _switch_fraction(p, y, t, h, force, girder, mode):
+def _switch_fraction(p, y, t, h, force, girder, mode, rk4):
     """Largest fraction s of the step that stays in ``mode`` (bisection on RK4 steps)."""
     lo, hi = 0.0, 1.0
     for _ in range(48):
@@ -97,8 +109,10 @@ def _switch_fraction(p, y, t, h, force, girder, mode):
     return hi
 
 
-def advance(p, y, t, H, f_input, girder, contacts):
-    """Integrate the state y from t over H [s]; returns (y, force at the end of the step)."""
+def advance(p, y, t, H, f_input, girder, contacts, kernel=None):
+    """Integrate the state y from t over H [s]; returns (y, force at the end of the step).
+    ``kernel``: a ``CompiledPayload`` to compute the same (None: this module's Python)."""
+    step = rk4 if kernel is None else kernel
     end = t + H
     h_max = p.max_step if p.max_step > 0 else H
     cuts = [b for b in breakpoints(p) if t + SWITCH_TOLERANCE < b < end - SWITCH_TOLERANCE]
@@ -107,12 +121,18 @@ def advance(p, y, t, H, f_input, girder, contacts):
     for a, b in zip(edges, edges[1:]):
         force = drive(p, f_input, 0.5 * (a + b))
         n = max(1, ceil((b - a) / h_max - 1e-9))
+        free = None
+        if kernel is not None and (not contacts.events or contacts.events[-1].released):
+            free = kernel.free_steps(y, a, b, n, force, girder)     # None once a buffer pushes
+        if free is not None:
+            y = free
+            continue
         for i in range(n):
-            y = _contact_step(p, y, a + (b - a) * i / n, (b - a) / n, force, girder, contacts)
+            y = _contact_step(p, y, a + (b - a) * i / n, (b - a) / n, force, girder, contacts, step)
     return y, force(end)
 
 
-def _contact_step(p, y, t, h, force, girder, contacts):
+def _contact_step(p, y, t, h, force, girder, contacts, rk4):
     """One RK4 step of size h, cut where the buffer mode switches and refined in contact."""
     end = t + h
     mode = buffer_mode(p, y[0], y[4])
@@ -122,7 +142,7 @@ def _contact_step(p, y, t, h, force, girder, contacts):
         y1 = rk4(p, y, t, step, force, girder, mode)
         new_mode = buffer_mode(p, y1[0], y1[4])
         if new_mode != mode:
-            s = _switch_fraction(p, y, t, step, force, girder, mode)
+            s = _switch_fraction(p, y, t, step, force, girder, mode, rk4)
             if s * step > 1e-12:
                 step *= s
                 y1 = rk4(p, y, t, step, force, girder, mode)

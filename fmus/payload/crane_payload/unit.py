@@ -1,10 +1,11 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from math import isfinite, sin
 
 from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
-                       derivatives, energy, positions, reanchor)
+                       derivatives, energy, girder_load, positions, reanchor)
 from .integrator import Contacts, advance, bang_bang
+from .kernel import CompiledPayload
 
 
 @dataclass
@@ -35,14 +36,16 @@ class TrolleyPayload:
     input drive force are held over a step: the trolley point moves with the held a⁰ and s'.
     ``anchor`` = (s, ṡ) is the girder point the state refers to: after a step, the one the
     held motion predicts; ``take_girder`` moves the state onto the frame's reported point.
+    ``library``: the compiled RK4 step (``kernel.load()``), None for Python (the reference).
     """
 
-    def __init__(self, params=None, height=10.6):
+    def __init__(self, params=None, height=10.6, library=None):
         self.p = params or PayloadParameters()
         problems = self.p.problems()
         if problems:
             raise ValueError("; ".join(problems))
         self.height = height
+        self.kernel = None if library is None else CompiledPayload(library, self.p)
         p = self.p
         delta0 = p.static_stretch if p.delta0 < 0 else p.delta0
         self.y = [p.x_T0, p.theta0, p.phi0, delta0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -80,13 +83,14 @@ class TrolleyPayload:
             return
         anchor = (girder.s, girder.sd)
         if anchor != self.anchor:
-            self.y = reanchor(self.p, self.y, self.anchor, anchor)
+            move = reanchor if self.kernel is None else self.kernel.reanchor
+            self.y = move(self.p, self.y, self.anchor, anchor)
             self.anchor = anchor
         self.girder = girder
 
     def step(self, t, h):
         """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged)."""
-        new = step_state(self.p, self.state(copy=False), t, h)
+        new = step_state(self.p, self.state(copy=False), t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
 
     def state(self, copy: bool = True) -> "PayloadState":
@@ -133,6 +137,18 @@ class TrolleyPayload:
     def energy(self):
         return energy(self.p, self.y, self.point, self.height, self.datum)
 
+    def observables(self) -> list:
+        """[ẍ_T, the load on the girder point (3), its stiffness K_yy, K_yz, K_zz, the cable force
+        on the trolley (3), the tension, the buffer force, the payload position (3), the energy]
+        at the current state (SI; see the properties of the same names)."""
+        if self.kernel is not None:
+            return self.kernel.observables(self.y, self.f_drive, self.girder, self.anchor, self.height, self.datum)
+        p, y, point = self.p, self.y, self.point
+        kinematics = positions(p, y, point, self.height)
+        xdd = self.acceleration
+        return [xdd, *girder_load(p, y, xdd, point), *cable_stiffness(p, y), *cable_force(p, y), self.tension,
+                self.buffer_force, *kinematics[2], energy(p, y, point, self.height, self.datum, kinematics)]
+
     @property
     def momentum_x(self):
         """Trolley-plus-payload momentum along x [kg m/s]."""
@@ -140,28 +156,33 @@ class TrolleyPayload:
         return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
 
 
-def step_state(p: PayloadParameters, state: PayloadState, t: float, h: float) -> PayloadState:
+def step_state(p: PayloadParameters, state: PayloadState, t: float, h: float,
+               kernel: CompiledPayload | None = None) -> PayloadState:
     """The state one communication step after ``state`` at t [s], h [s], with the girder point
     and the input force it holds (``state`` is not changed); raises StepFailure on a state the
-    model must not continue from."""
+    model must not continue from. ``kernel``: the compiled step (None: Python)."""
     g, y0 = state.girder, state.y
     contacts = state.contacts.copy()
-    y, force = advance(p, y0, t, h, state.f_input, g, contacts)
+    y, force = advance(p, y0, t, h, state.f_input, g, contacts, kernel)
     check(p, y, t + h)
     # the trolley point the held motion predicts: s̈ = a⁰ + ẍ_T s' (a⁰, s' held)
-    travel, gain = y[0] - y0[0] - y0[4] * h, y[4] - y0[4]
-    anchor = (tuple(g.s[i] + h * g.sd[i] + 0.5 * h * h * g.a0[i] + travel * g.slope[i] for i in range(3)),
-              tuple(g.sd[i] + h * g.a0[i] + gain * g.slope[i] for i in range(3)))
-    return replace(state, y=y, anchor=anchor, f_drive=force, contacts=contacts)
+    travel, gain, half = y[0] - y0[0] - y0[4] * h, y[4] - y0[4], 0.5 * h * h
+    s, sd, a0, slope = g.s, g.sd, g.a0, g.slope
+    anchor = ((s[0] + h * sd[0] + half * a0[0] + travel * slope[0], s[1] + h * sd[1] + half * a0[1] + travel * slope[1],
+               s[2] + h * sd[2] + half * a0[2] + travel * slope[2]),
+              (sd[0] + h * a0[0] + gain * slope[0], sd[1] + h * a0[1] + gain * slope[1],
+               sd[2] + h * a0[2] + gain * slope[2]))
+    return PayloadState(y, g, anchor, state.f_input, force, contacts, state.datum, state.started)
 
 
 def check(p: PayloadParameters, y: list, t: float) -> None:
     """Raise StepFailure if the state ``y`` at t is not finite, the cable slack or the trolley
     more than 0.1 m off the girder (the message names the value)."""
-    names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
-    for name, value in zip(names, y):
-        if not isfinite(value):
-            raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
+    if not isfinite(sum(y[0:8])):                          # one test on the hot path
+        names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
+        for name, value in zip(names, y):
+            if not isfinite(value):
+                raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
     if y[3] <= 0.0:
         raise StepFailure(f"cable slack at t = {t:.6g} s: tension = {p.k * y[3]:.6g} N "
                           f"(delta = {y[3]:.6g} m); an elastic cable cannot push")
@@ -170,8 +191,9 @@ def check(p: PayloadParameters, y: list, t: float) -> None:
                           f"[{p.x_min}, {p.x_max}] by more than 0.1 m")
 
 
-def unit_from_parameters(values):
-    """TrolleyPayload from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names)."""
+def unit_from_parameters(values, library=None):
+    """TrolleyPayload from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names);
+    ``library``: the compiled RK4 step (None: Python)."""
     from dataclasses import fields
     params = PayloadParameters(**{f.name: values[f.name] for f in fields(PayloadParameters)})
-    return TrolleyPayload(params, height=values["H_F"])
+    return TrolleyPayload(params, height=values["H_F"], library=library)

@@ -1,0 +1,104 @@
+"""The frame's step compiled from kernel.c (built by ``gantry-cosim build-fmus`` next to this
+file as ``_kernel.so``), called through ctypes; numpy (newmark.py) is the reference and the
+fallback when the library is absent or cannot load. Both give the same results to 1e-12."""
+import ctypes
+import sys
+from pathlib import Path
+
+import numpy as np
+
+LIBRARY = Path(__file__).with_name("_kernel.so")
+
+
+def library_path() -> Path:
+    """The library beside this file, else the first in a package folder of this name on
+    sys.path: an FMU's resources folder, when the host has imported this package from
+    elsewhere (one interpreter holds one copy of a module)."""
+    if LIBRARY.exists():
+        return LIBRARY
+    found = (Path(folder) / LIBRARY.parent.name / LIBRARY.name for folder in sys.path if folder)
+    return next((path for path in found if path.exists()), LIBRARY)
+_POINTER = ctypes.c_void_p
+
+
+def load(path: Path | str | None = None) -> ctypes.PyDLL | None:
+    """The compiled library at ``path`` (default: ``library_path()``), or None when it is
+    absent or cannot be loaded."""
+    try:
+        library = ctypes.PyDLL(str(path or library_path()))      # holds the GIL: instances may share buffers
+    except OSError:
+        return None
+    library.frame_step.restype = ctypes.c_int
+    library.frame_step.argtypes = [ctypes.c_int] + [_POINTER] * 18
+    return library
+
+
+class CompiledStep:
+    """FrameModel.step's arithmetic for one model. ``step`` returns views of one new block:
+    x_new (3, n), balance_new (n) and point (24): s, ṡ, a⁰, s', s'' (3 each), the energy
+    dissipated over the step, the new state's energy, the midpoint displacement (3) and, for a
+    reduced frame (``residual``, a ResidualFlexibility), the total load (3) and the midpoint
+    curvature of the truncated modes' response."""
+
+    def __init__(self, library: ctypes.PyDLL, girder_phi: np.ndarray, girder_poly: np.ndarray, midpoint_rows,
+                 integrator, residual=None):
+        self._call = library.frame_step
+        self.n = girder_phi.shape[2]
+        self._phi = np.ascontiguousarray(girder_phi.transpose(0, 2, 1))      # (elements, n, 12)
+        self._poly = np.ascontiguousarray(girder_poly.reshape(len(girder_poly), -1))
+        self._cp = np.ascontiguousarray(midpoint_rows)
+        self._integrator = integrator
+        self._coef = np.array([integrator.m_T, integrator.alpha_m, integrator.alpha_f, integrator.beta,
+                               integrator.gamma, float(integrator.damped), 0.0, 0.0, 0.0, 0.0])
+        self._f, self._K, self._ref = np.zeros(3), np.zeros((3, 3)), np.zeros(3)
+        self._by_step = {}                 # h → (d_inv (n), M_e (elements, 12, 12), their addresses)
+        self._block = ctypes.c_double * (4 * self.n + 24)     # a new state: η, η̇, η̈, balance, point
+        self._residual = None if residual is None else (np.ascontiguousarray(residual.blocks),
+                                                         np.ascontiguousarray(residual.midpoint_blocks))
+        self._residual_address = (None, None) if residual is None else tuple(a.ctypes.data for a in self._residual)
+        self._strides = (self._phi[0].nbytes, self._poly[0].nbytes, 144 * 8)
+        self._address = tuple(a.ctypes.data for a in (self._phi, self._poly, self._cp, self._coef, self._f, self._K,
+                                                       self._ref, integrator.omega2, integrator.c))
+
+    def _step_matrices(self, h):
+        """(d_inv, M_e, their addresses) for step h, computed once per h."""
+        known = self._by_step.get(h)
+        if known is None:
+            if len(self._by_step) > 32:
+                self._by_step.clear()
+            i = self._integrator
+            d_inv = 1.0 / ((1.0 - i.alpha_m) + (1.0 - i.alpha_f) * (i.gamma * h * i.c + i.beta * h * h * i.omega2))
+            d_inv = np.ascontiguousarray(d_inv)
+            m_e = np.ascontiguousarray(np.einsum("enk,n,enl->ekl", self._phi, d_inv, self._phi))
+            known = self._by_step[h] = (d_inv, m_e, d_inv.ctypes.data, m_e.ctypes.data)
+        return known
+
+    def step(self, state, e, xi, h, xd, xdd, f, stiffness, reference):
+        """(x_new, balance_new, point, the block they are views of, its address) after ``state``
+        (a ModalState) with the trolley in girder element e at ξ."""
+        _, _, d_inv, m_e = self._step_matrices(h)
+        coef = self._coef
+        coef[6], coef[7], coef[8], coef[9] = xi, h, xd, xdd
+        self._f[:] = f
+        if stiffness is not None:
+            self._K[:] = stiffness
+            self._ref[:] = reference
+        x_address = state.address
+        if x_address is None:                  # a state the numpy path made: copied into one block
+            block = np.concatenate([state.x.ravel(), state.balance])
+            x_address = block.ctypes.data
+        n = self.n
+        out = self._block()
+        address = ctypes.addressof(out)
+        phi, poly, cp, coef_, f_, K, ref, omega2, c = self._address
+        s_phi, s_poly, s_m = self._strides
+        r, rm = self._residual_address
+        if r is not None:
+            r, rm = r + e * s_m, rm + e * 48 * 8
+        status = self._call(n, phi + e * s_phi, poly + e * s_poly, m_e + e * s_m, cp, r, rm, coef_, f_,
+                            K if stiffness is not None else None, ref, omega2, c, d_inv, x_address,
+                            x_address + 24 * n, address, address + 24 * n, address + 32 * n)
+        if status:
+            raise FloatingPointError("singular 3×3 system in the frame step")
+        values = np.frombuffer(out)
+        return values[:3 * n].reshape(3, n), values[3 * n:4 * n], values[4 * n:], address

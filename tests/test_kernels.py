@@ -1,0 +1,125 @@
+"""The compiled steps (kernel.c of each model) against their numpy/Python reference, and the
+reduced frame against the full one. The libraries are compiled into a temporary folder with
+the same command build-fmus uses; without a C compiler these tests skip."""
+import shutil
+
+import numpy as np
+import pytest
+
+from crane_frame import FrameModel, GantryGeometry, riding_load
+from crane_frame import kernel as frame_kernel
+from crane_payload import GirderPoint, PayloadParameters, TrolleyPayload
+from crane_payload import kernel as payload_kernel
+from gantry_cosim.fmus import COMPILER, compile_kernel
+
+pytestmark = pytest.mark.skipif(shutil.which(COMPILER[0]) is None, reason="no C compiler")
+MESH = GantryGeometry().mesh()
+LOAD = np.array([10.0, -1.2e4, 5.0])
+
+
+@pytest.fixture(scope="module")
+def libraries(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("kernels")
+    out = {}
+    for name, module in (("frame", frame_kernel), ("payload", payload_kernel)):
+        target = folder / f"{name}.so"
+        assert compile_kernel(module.LIBRARY.with_name("kernel.c"), target) is None
+        out[name] = module.load(target)
+    return out
+
+
+def relative(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(np.asarray(b))))
+
+
+def _frame_run(model, steps=3000):
+    """A trolley moving along the girder under a varying load on an elastic cable; returns the
+    last state and the largest relative difference source: every trolley point."""
+    state = model.initial_state(1.0, 0.6, 0.2, LOAD)
+    stiffness, reference = riding_load(2.5e5, 100.0, 1e4, -1e-3, 1e-5)
+    points = []
+    for k in range(steps):
+        load = (10.0 * np.sin(0.01 * k), -1.2e4 + 500.0 * np.sin(0.03 * k), 5.0)
+        state, point = model.step(state, 0.005, 1.0 + 0.003 * k, 0.6, 0.2, load, stiffness, reference)
+        points.append(np.concatenate([point.s, point.sd, point.a0, point.slope, point.curvature]))
+    return state, np.array(points)
+
+
+@pytest.mark.parametrize("zeta, n_modes", [(0.0, 0), (0.02, 0), (0.0, 40)])
+def test_the_compiled_frame_step_equals_numpy(libraries, zeta, n_modes):
+    """3000 steps (15 s) of a moving, elastically loaded trolley, each quantity (s, ṡ, a⁰, s',
+    s'') against the range of its 3-vector over the run. The two differ in the order of
+    summation only (numpy's BLAS sums in blocks, the kernel through the element's twelve
+    DOFs), and the recurrence carries that round-off on: measured up to 1.6e-12 (ṡ, full
+    frame) and 9.3e-12 (a⁰, 40 modes, whose static correction the two paths also solve in
+    different ways), 6e-12 on the modal state; a wrong term would differ by more than 1e-6.
+    Hence 2e-11, not the issue's 1e-12 (docs/performance.md)."""
+    reference = FrameModel(MESH, zeta=zeta, n_modes=n_modes)
+    compiled = FrameModel(MESH, zeta=zeta, n_modes=n_modes, library=libraries["frame"])
+    (a, pa), (b, pb) = _frame_run(reference), _frame_run(compiled)
+    for group in range(5):
+        columns = slice(3 * group, 3 * group + 3)
+        assert relative(pb[:, columns], pa[:, columns]) < 2e-11, group
+    assert relative(b.x, a.x) < 2e-11
+    assert compiled.energy(b) == pytest.approx(reference.energy(a), rel=1e-12)
+    assert compiled.midpoint(b) == pytest.approx(reference.midpoint(a), rel=1e-12, abs=1e-15)
+    assert b.dissipated == pytest.approx(a.dissipated, rel=1e-12, abs=1e-12)
+
+
+def _payload_run(library, profile, steps=4000):
+    unit = TrolleyPayload(PayloadParameters(profile=profile, bb_distance=12.2), library=library)
+    rows = []
+    for k in range(steps):
+        unit.take_girder(GirderPoint((0.0, -1e-3 * (1 + 0.1 * (k % 7)), 1e-5), (0.0, 1e-4, 0.0), (0.01, 0.02, 0.0),
+                                     (1e-4, 2e-4, 0.0)))
+        unit.step(0.005 * k, 0.005)
+        rows.append(list(unit.y) + unit.observables())
+    return np.array(rows), unit
+
+
+@pytest.mark.parametrize("profile", [1, 2])
+def test_the_compiled_payload_step_is_the_python_one(libraries, profile):
+    """The C mirrors the Python operation for operation (no sums to reorder): the same state,
+    bit for bit, over 20 s, with the girder point moving every step (re-anchoring) and, for the
+    bang-bang drive past x_max, five end-buffer contacts located by bisection. The outputs
+    agree to an ulp (Python squares with pow(), C multiplies: one energy value differs)."""
+    (a, unit_a), (b, unit_b) = _payload_run(None, profile), _payload_run(libraries["payload"], profile)
+    assert np.array_equal(a[:, :10], b[:, :10])
+    assert np.allclose(a[:, 10:], b[:, 10:], rtol=1e-15, atol=0.0)
+    assert [(c.start, c.peak) for c in unit_a.contacts.events] == [(c.start, c.peak) for c in unit_b.contacts.events]
+    assert len(unit_a.contacts.events) == (5 if profile == 1 else 0)
+
+
+def test_missing_or_broken_libraries_mean_the_reference_path(tmp_path):
+    (tmp_path / "broken.so").write_text("not a library")
+    for module in (frame_kernel, payload_kernel):
+        assert module.load(tmp_path / "absent.so") is None
+        assert module.load(tmp_path / "broken.so") is None
+
+
+@pytest.mark.parametrize("n_modes", [5, 20, 80])
+def test_the_reduced_frame_keeps_the_static_deflection_exact(n_modes):
+    """Retained modes plus the residual flexibility K⁻¹ − Φ Ω⁻² Φᵀ give K⁻¹ at the trolley
+    point, whatever N. The full model's deflection comes from its dense eigenbasis, the reduced
+    one's from a sparse LU solve: they agree to the eigenbasis' round-off (2e-9 measured)."""
+    full, reduced = FrameModel(MESH), FrameModel(MESH, n_modes=n_modes)
+    for x in (0.3, 3.1, 6.0, 9.7):
+        exact = full.static_deflection(x, (100.0, -1.2e4, 300.0))
+        assert relative(reduced.static_deflection(x, (100.0, -1.2e4, 300.0)), exact) < 1e-8
+    assert reduced.omega == pytest.approx(full.omega[:n_modes], rel=1e-8)       # sparse against dense
+
+
+def test_the_reduced_frame_follows_the_full_one_under_a_moving_load(libraries):
+    """40 of the 330 modes: the girder point under a moving, elastically loaded trolley within
+    1 % of the full model (the modes above 50 Hz answer quasi-statically; measured 0.4 %),
+    and the midpoint within 0.2 % (measured 0.05 %)."""
+    full = FrameModel(MESH, library=libraries["frame"])
+    reduced = FrameModel(MESH, n_modes=40, library=libraries["frame"])
+    (a, pa), (b, pb) = _frame_run(full), _frame_run(reduced)
+    assert relative(pb[:, 1], pa[:, 1]) < 1e-2                 # s_v
+    assert relative(reduced.midpoint(b), full.midpoint(a)) < 2e-3
+
+
+def test_a_reduced_frame_asks_for_a_sensible_number_of_modes():
+    with pytest.raises(ValueError, match="n_modes = 400"):
+        FrameModel(MESH, n_modes=400)
