@@ -1,84 +1,24 @@
 """gantry-cosim bench: where the time goes, measured in one run (ratios, not absolute times).
 
-Cases, each in a fresh process (so peak memory is its own), for the 20 s bang-bang 12 m
-flexible scenario at 5 ms:
-  (a) the two FMUs under the master (Jacobi, Gauss–Seidel),
-  (b) the same models called directly with the same exchange (gantry_cosim.direct),
-  (c) the monolithic reference (exchange iterated to convergence every step).
-Then the frame's cost per step against mesh size, and a 5-step validation ladder run serially
-and on two processes.
+Each case (gantry_cosim.bench_cases) runs in a fresh process pinned to core 0; the stepping
+cases are interleaved and repeated, and each keeps its fastest repeat: this machine is shared
+and noisy, and the least disturbed run is the best estimate of a case's cost. Then the
+frame's step against mesh size (full, compiled, reduced), the reduced frame's accuracy, peak
+memory against stop time for a run streaming to disk, and a validation ladder serially and
+on two processes. Writes bench.json, bench.md and bench.png.
 """
 import json
 import multiprocessing
-import resource
-import time
+import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .references import parameter_values
+from . import bench_cases as cases
+from .bench_report import figure, markdown
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper" / "bang-bang-12m.toml"
-MESHES = ((24, 8), (48, 16), (96, 32), (192, 64), (400, 150))
-
-
-def _peak_mb():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def _fmu_case(algorithm, stop):
-    from cosim_master import load_scenario, run_scenario
-    result = run_scenario(load_scenario(SCENARIO, algorithm=algorithm, stop=stop), runs=["base"])["base"]
-    if not result.completed:
-        raise RuntimeError(result.error)
-    return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": _peak_mb()}
-
-
-def _values(algorithm):
-    from cosim_master import load_scenario
-    scenario = load_scenario(SCENARIO, algorithm=algorithm)
-    return parameter_values(scenario, "FlexibleFrame")[1], parameter_values(scenario, "TrolleyPayload")[1]
-
-
-def _direct_case(algorithm, stop):
-    from crane_frame import frame_from_parameters
-    from crane_payload import unit_from_parameters
-
-    from .direct import DirectCrane
-    fv, pv = _values(algorithm)
-    crane = DirectCrane(frame_from_parameters(fv), unit_from_parameters(pv), algorithm)
-    wall, steps = crane.run(0.005, stop)
-    return {"stepping_s": wall, "steps": steps, "frame_s": crane.frame_time, "payload_s": crane.payload_time,
-            "peak_mb": _peak_mb()}
-
-
-def _monolithic_case(stop):
-    from .monolithic import MonolithicCrane
-    fv, pv = _values("iterative")
-    crane = MonolithicCrane(fv, pv)
-    n = int(round(stop / 0.005))
-    started = time.perf_counter()
-    for k in range(n):
-        crane.step(k * 0.005, 0.005)
-    return {"stepping_s": time.perf_counter() - started, "steps": n, "iterations": crane.iterations,
-            "peak_mb": _peak_mb()}
-
-
-def _mesh_case(n_girder, n_leg, steps=300):
-    import numpy as np
-    from crane_frame import FrameModel, GantryGeometry
-    started = time.perf_counter()
-    model = FrameModel(GantryGeometry(n_girder=n_girder, n_leg=n_leg).mesh(), m_T=50.0)
-    setup = time.perf_counter() - started
-    state = model.initial_state(6.0, 0.0, 0.0, np.array([0.0, -1.2e4, 0.0]))
-    stiffness, reference = np.diag([1e3, 2.5e5, 1e4]), model.trolley_point(state, 6.0, 0.0).s
-    per_step = float("inf")
-    for _ in range(3):                            # fastest of three blocks (a shared, noisy machine)
-        started = time.perf_counter()
-        for k in range(steps):
-            state, _ = model.step(state, 0.005, 6.0 + 1e-3 * k, 0.2, 0.0, (10.0, -1.2e4, 5.0), stiffness, reference)
-        per_step = min(per_step, (time.perf_counter() - started) / steps)
-    return {"elements": n_girder + 4 * n_leg, "dofs": model.n_modes, "setup_s": setup, "step_us": per_step * 1e6,
-            "peak_mb": _peak_mb()}
+MESHES = ((24, 8), (96, 32), (400, 150))          # 56, 224, 1000 elements
+REDUCED = (20, 40, 80)
 
 
 def _isolated(fn, *args):
@@ -86,45 +26,106 @@ def _isolated(fn, *args):
         return pool.submit(fn, *args).result()
 
 
-def benchmark(stop=20.0, meshes=MESHES, ladder=True, repeats=3, log=print):
-    """Run every case; returns the report dict. The FMU and direct cases are interleaved and
-    repeated ``repeats`` times; each keeps its fastest repeat (this machine is shared and noisy,
-    the minimum is the least disturbed measurement), and the spread is reported."""
-    report = {"scenario": str(SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats}
-    cases = (("fmu_jacobi", _fmu_case, ("jacobi", stop)), ("direct_jacobi", _direct_case, ("jacobi", stop)),
-             ("fmu_gauss_seidel", _fmu_case, ("gauss-seidel", stop)),
-             ("direct_gauss_seidel", _direct_case, ("gauss-seidel", stop)))
-    samples = {name: [] for name, _, _ in cases}
-    for repeat in range(repeats):
-        for name, fn, args in cases:
-            log(f"  {name} (repeat {repeat + 1}/{repeats}) ...")
-            samples[name].append(_isolated(fn, *args))
-    for name, runs in samples.items():
-        best = min(runs, key=lambda c: c["stepping_s"])
-        best["stepping_s_all"] = [c["stepping_s"] for c in runs]
-        report[name] = best
-    log("  monolithic ...")
-    report["monolithic"] = _isolated(_monolithic_case, stop)
-    for name in ("fmu_jacobi", "fmu_gauss_seidel", "direct_jacobi", "direct_gauss_seidel", "monolithic"):
-        case = report[name]
-        case["real_time_factor"] = stop / case["stepping_s"]
-        case["per_step_us"] = case["stepping_s"] / case["steps"] * 1e6
-    for algo in ("jacobi", "gauss_seidel"):
-        a, b = report[f"fmu_{algo}"], report[f"direct_{algo}"]
-        frame_us = b["frame_s"] / b["steps"] * 1e6
-        payload_us = b["payload_s"] / b["steps"] * 1e6
-        report[f"split_{algo}"] = {"frame_us": frame_us, "payload_us": payload_us,
-                                  "direct_exchange_us": b["per_step_us"] - frame_us - payload_us,
-                                  "master_and_fmi_overhead_us": a["per_step_us"] - frame_us - payload_us,
-                                  "ratio_fmu_over_direct": a["stepping_s"] / b["stepping_s"]}
-    report["meshes"] = []
-    for n_girder, n_leg in meshes:
-        log(f"  frame mesh {n_girder} girder + 4 × {n_leg} leg elements ...")
-        report["meshes"].append(_isolated(_mesh_case, n_girder, n_leg))
+def _kernels(folder):
+    """The compiled steps built the way build-fmus builds them, into ``folder``."""
+    from crane_frame import kernel as frame_kernel
+    from crane_payload import kernel as payload_kernel
+
+    from .fmus import compile_kernel
+    out = {}
+    for name, module in (("frame", frame_kernel), ("payload", payload_kernel)):
+        target = Path(folder) / f"{name}.so"
+        failed = compile_kernel(module.LIBRARY.with_name("kernel.c"), target)
+        if failed:
+            return None
+        out[name] = str(target)
+    return out
+
+
+def _engines(ssp, stop, step):
+    """The engine cases that can run here: ecos (needs libtbb12) and libcosim."""
+    import ctypes.util
+    out = []
+    try:
+        import ecospy  # noqa: F401
+        if ctypes.util.find_library("tbb") or Path("/usr/lib/x86_64-linux-gnu/libtbb.so.12").exists():
+            out.append(("ecos_jacobi", cases.ecos, (str(ssp), stop, step)))
+    except ImportError:
+        pass
+    try:
+        import libcosimpy  # noqa: F401
+        out.append(("libcosim_jacobi", cases.libcosim, (str(ssp), stop, step)))
+    except ImportError:
+        pass
+    return out
+
+
+def benchmark(stop=20.0, repeats=3, meshes=MESHES, reduced=REDUCED, memory_stops=(25.0, 100.0, 400.0), ladder=True,
+              log=print):
+    """Run every case; returns the report dict."""
+    from cosim_master import load_scenario
+    from cosim_master.export import write_ssp
+    report = {"scenario": str(SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats, "core": 0}
+    with tempfile.TemporaryDirectory() as tmp:
+        libraries = _kernels(tmp)
+        report["compiled"] = libraries is not None
+        ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
+        stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)), ("raw_gauss_seidel", cases.raw, (stop,)),
+                    ("master_jacobi", cases.master, ("jacobi", stop)),
+                    ("direct_numpy", cases.direct, (stop, None))]
+        if libraries:
+            stepping.append(("direct_compiled", cases.direct, (stop, libraries)))
+        stepping += _engines(ssp, stop, 0.005)
+        samples = {name: [] for name, _, _ in stepping}
+        for repeat in range(repeats):
+            for name, fn, args in stepping:
+                log(f"  {name} (repeat {repeat + 1}/{repeats}) ...")
+                samples[name].append(_isolated(fn, *args))
+        report["cases"] = {}
+        for name, runs in samples.items():
+            best = dict(min(runs, key=lambda c: c["stepping_s"]))
+            best["stepping_s_all"] = [c["stepping_s"] for c in runs]
+            best["per_step_us"] = best["stepping_s"] / best["steps"] * 1e6
+            best["real_time_factor"] = stop / best["stepping_s"]
+            report["cases"][name] = best
+        report["derived"] = _derived(report["cases"])
+        report["meshes"] = []
+        for n_girder, n_leg in meshes:
+            log(f"  frame step, {n_girder + 4 * n_leg} elements ...")
+            variants = [(0, False)] + ([(0, True)] + [(n, True) for n in reduced] if libraries else [])
+            report["meshes"] += _isolated(cases.mesh, n_girder, n_leg, tuple(variants),
+                                          libraries["frame"] if libraries else None)
+        report["reduced"] = []
+        if libraries and reduced:
+            for n_girder, n_leg in dict.fromkeys((meshes[0], meshes[-1])):
+                log(f"  reduced frame accuracy, {n_girder + 4 * n_leg} elements ...")
+                report["reduced"] += _isolated(cases.reduced_accuracy, n_girder, n_leg, tuple(reduced), libraries, stop)
+        report["memory"] = []
+        for memory_stop in memory_stops:
+            log(f"  streaming run to {memory_stop:g} s ...")
+            with tempfile.TemporaryDirectory() as folder:
+                report["memory"].append({"stop_s": memory_stop, **_isolated(cases.streaming, memory_stop, folder)})
     if ladder:
         log("  validation ladder, serial and parallel ...")
         report["ladder"] = _ladder()
     return report
+
+
+def _derived(c):
+    """The targets' figures: per-step costs [µs] and ratios."""
+    us = {name: case["per_step_us"] for name, case in c.items()}
+    out = {"master_own_us": us["master_gauss_seidel"] - us["raw_gauss_seidel"],
+           "numpy_over_compiled": us["direct_numpy"] / us["direct_compiled"] if "direct_compiled" in us else None}
+    physics = c.get("direct_compiled") or c["direct_numpy"]
+    out["frame_us"] = physics["frame_s"] / physics["steps"] * 1e6
+    out["payload_us"] = physics["payload_s"] / physics["steps"] * 1e6
+    out["master_and_fmi_us"] = us["master_gauss_seidel"] - out["frame_us"] - out["payload_us"]
+    out["master_over_physics"] = us["master_gauss_seidel"] / physics["per_step_us"]
+    if "ecos_jacobi" in us:
+        out["master_over_ecos"] = us["master_jacobi"] / us["ecos_jacobi"]
+    if "libcosim_jacobi" in us:
+        out["libcosim_over_master"] = us["libcosim_jacobi"] / us["master_jacobi"]
+    return out
 
 
 def _ladder():
@@ -139,39 +140,18 @@ def _ladder():
     return out
 
 
-def markdown(report):
-    lines = [f"# Benchmark: {Path(report['scenario']).stem}, {report['simulated_s']:g} s at "
-             f"{report['step_s'] * 1e3:g} ms", "",
-             "| case | stepping [s] | real-time factor | per step [µs] | peak memory [MB] |", "|---|---|---|---|---|"]
-    for name in ("fmu_jacobi", "fmu_gauss_seidel", "direct_jacobi", "direct_gauss_seidel", "monolithic"):
-        c = report[name]
-        lines.append(f"| {name} | {c['stepping_s']:.3f} | {c['real_time_factor']:.0f}× | {c['per_step_us']:.1f} | "
-                     f"{c['peak_mb']:.0f} |")
-    lines += ["", "| algorithm | frame [µs/step] | payload [µs/step] | master + FMI overhead [µs/step] | (a)/(b) |",
-              "|---|---|---|---|---|"]
-    for algo in ("jacobi", "gauss_seidel"):
-        s = report[f"split_{algo}"]
-        lines.append(f"| {algo} | {s['frame_us']:.1f} | {s['payload_us']:.1f} | {s['master_and_fmi_overhead_us']:.1f} | "
-                     f"{s['ratio_fmu_over_direct']:.2f} |")
-    lines += ["", "| elements | DOFs | setup [s] | frame step [µs] | µs per element |", "|---|---|---|---|---|"]
-    for m in report["meshes"]:
-        lines.append(f"| {m['elements']} | {m['dofs']} | {m['setup_s']:.2f} | {m['step_us']:.1f} | "
-                     f"{m['step_us'] / m['elements']:.3f} |")
-    if "ladder" in report:
-        lad = report["ladder"]
-        lines += ["", f"Validation ladder ({len(lad['steps'])} steps, 20 s each): {lad['processes_1_s']:.1f} s on one "
-                  f"process, {lad['processes_2_s']:.1f} s on two ({lad['speedup']:.2f}× faster)."]
-    return "\n".join(lines) + "\n"
-
-
 def main_bench(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    meshes = MESHES if not args.quick else MESHES[:2]
-    report = benchmark(stop=args.stop, meshes=meshes, ladder=not args.quick)
+    if args.quick:
+        report = benchmark(stop=args.stop, repeats=1, meshes=MESHES[:1], reduced=(20,), memory_stops=(args.stop,),
+                           ladder=False)
+    else:
+        report = benchmark(stop=args.stop)
     (out / "bench.json").write_text(json.dumps(report, indent=1))
     text = markdown(report)
     (out / "bench.md").write_text(text)
+    figure(report, out / "bench.png")
     print(text)
-    print(f"written: {out / 'bench.json'}, {out / 'bench.md'}")
+    print(f"written: {out / 'bench.json'}, {out / 'bench.md'}, {out / 'bench.png'}")
     return 0

@@ -375,10 +375,11 @@ def build_parser():
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("bench", help="benchmark: FMUs vs direct calls vs monolithic, mesh scaling, parallel ladder")
+    p = sub.add_parser("bench", help="benchmark: the master against a bare fmpy loop, the direct models, ecos and "
+                       "libcosim; frame step against mesh size (full, reduced); memory; parallel ladder")
     p.add_argument("--out", default="results/bench")
     p.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
-    p.add_argument("--quick", action="store_true", help="two meshes, no ladder (for smoke tests)")
+    p.add_argument("--quick", action="store_true", help="one repeat, the default mesh, no ladder (smoke tests)")
     p.set_defaults(func=lambda args: __import__("gantry_cosim.bench", fromlist=["x"]).main_bench(args))
 
     p = sub.add_parser("describe", help="an FMU's parameters, inputs and outputs (name, unit, default, meaning)")

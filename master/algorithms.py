@@ -21,6 +21,9 @@ class StepInfo:
     next_step: float = None
 
 
+ONE_STEP = StepInfo()        # what a fixed-step, single-sweep step did (shared: never changed)
+
+
 class Jacobi:
     """Every slave steps with the inputs from the previous communication point."""
     name = "jacobi"
@@ -33,7 +36,7 @@ class Jacobi:
         for name in system.order:
             system.slaves[name].do_step(t, h)
         system.commit(t + h, {n: system.read(n, t + h) for n in system.outputs})
-        return StepInfo()
+        return ONE_STEP
 
 
 class GaussSeidel:
@@ -50,7 +53,7 @@ class GaussSeidel:
             if name in system.outputs:
                 pending[name] = (t + h, system.read(name, t + h))
         system.commit(t + h, {n: v for n, (_, v) in pending.items()})
-        return StepInfo()
+        return ONE_STEP
 
 
 class Iterative:

@@ -74,10 +74,11 @@ def recorded_reader(slaves: dict, names: list, system: CoupledSystem = None):
         groups[inst][1].append(var)
     shared, own = [], []
     for inst, (idx, variables) in groups.items():
+        where = slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[-1] + 1)) else np.array(idx)
         if system is not None and system.also_read(inst, variables):
-            shared.append((inst, np.array(idx)))
+            shared.append((inst, where))
         else:
-            own.append((slaves[inst], np.array(idx), slaves[inst].refs(variables)))
+            own.append((slaves[inst], where, slaves[inst].refs(variables)))
     values = np.empty(len(names))
 
     def read(t):

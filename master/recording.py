@@ -40,7 +40,7 @@ class Thinned:
     """At most ``capacity`` rows: every ``stride``-th row plus the latest one."""
 
     def __init__(self, width: int, capacity: int = 1 << 15):
-        self.kept = np.empty((capacity, width))
+        self.kept = np.full((capacity, width), np.nan)      # touched now: memory does not grow later
         self.count = 0          # rows kept
         self.seen = 0           # rows offered
         self.stride = 1
@@ -118,12 +118,13 @@ class Recorder:
         self.read = read
         self.sinks = sinks
         self.count = 0
+        self._row = np.empty(len(self.names) + 1)
 
     def record(self, t: float) -> None:
-        row = np.empty(len(self.names) + 1)
+        row = self._row
         row[0] = t
         row[1:] = self.read(t)
-        for sink in self.sinks:
+        for sink in self.sinks:                  # each sink copies what it keeps
             sink.add(row)
         self.count += 1
 

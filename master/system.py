@@ -53,6 +53,15 @@ class CoupledSystem:
             self.feeds[target].append((source, index, [c.target[1] for c in items], order))
         self.input_refs = {n: slaves[n].refs([name for _, _, names, _ in self.feeds[n] for name in names])
                            for n in slaves}
+        # target → (its input buffer, one view of it per feed): an FMU's Refs buffer is filled in
+        # place (no array is made per step); a slave without one gets a buffer of its own
+        self._input_buffers = {}
+        for n, feeds in self.feeds.items():
+            buffer = getattr(self.input_refs[n], "view", None)
+            if buffer is None:
+                buffer = np.empty(sum(len(index) for _, index, _, _ in feeds))
+            bounds = np.cumsum([0] + [len(index) for _, index, _, _ in feeds])
+            self._input_buffers[n] = (buffer, [buffer[a:b] for a, b in zip(bounds, bounds[1:])])
         self.history = {n: [] for n in self.outputs}   # source → [(t, values)], newest last, ≤ 3 kept
         self.recorded = {}                             # name → (names, latest values) read with the coupling
 
@@ -72,7 +81,9 @@ class CoupledSystem:
 
     def read(self, name, t=None):
         """Current values of ``name``'s connected outputs."""
-        values = np.asarray(self.slaves[name].get_real(self.output_refs[name], t), float)
+        values = self.slaves[name].get_real(self.output_refs[name], t)
+        if type(values) is not np.ndarray:
+            values = np.asarray(values, float)
         recorded = self.recorded.get(name)
         if recorded is not None:
             n = len(self.outputs[name])
@@ -92,10 +103,11 @@ class CoupledSystem:
         """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval with the
         polynomial of ``order`` (default: the system's extrapolation order)."""
         order = self.extrapolation if order is None else order
-        points = self.history[source]
-        if pending and source in pending:
-            points = points + [pending[source]]
-        if order == 0 or len(points) == 1:
+        newest = pending.get(source) if pending else None
+        if order == 0:                                  # held: the newest value, no polynomial
+            return newest[1] if newest is not None else self.history[source][-1][1]
+        points = self.history[source] if newest is None else self.history[source] + [newest]
+        if len(points) == 1:
             return points[-1][1]
         points = points[-(order + 1):]
         return lagrange([p[0] for p in points], [p[1] for p in points], t_eval)
@@ -110,13 +122,9 @@ class CoupledSystem:
         if point == 0.0:
             pending = None
         refs = self.input_refs[name]
-        buffer = getattr(refs, "view", None)          # an FMU's: filled in place, no new array
-        if buffer is None:
-            buffer = np.empty(sum(len(index) for _, index, _, _ in feeds))
-        start = 0
-        for src, index, _, order in feeds:
-            np.take(self.source_value(src, t_eval, pending, order), index, out=buffer[start:start + len(index)])
-            start += len(index)
+        buffer, parts = self._input_buffers[name]
+        for (src, index, _, order), part in zip(feeds, parts):
+            np.take(self.source_value(src, t_eval, pending, order), index, out=part)
         self.slaves[name].set_real(refs, buffer, t)
 
     def vector(self, values):

@@ -1,0 +1,197 @@
+"""The benchmark's cases, each run in a fresh process pinned to one core (gantry_cosim.bench).
+
+Every case steps the 20 s, 12 m bang-bang flexible scenario at 5 ms (or the time given) and
+returns its stepping wall time [s], the steps and its peak memory [MB]:
+  master       the two FMUs under this master (the product path, recording included);
+  raw          the same FMUs and the same exchange in a bare loop of fmpy's raw FMI calls;
+  direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
+  ecos, libcosim  the exported SSP (Jacobi) in those engines, stepping only.
+"""
+import os
+import resource
+import time
+
+SCENARIO_NAME = "bang-bang-12m"
+
+
+def pin(core: int = 0) -> None:
+    """This process, and the threads it starts, on one core; numpy single-threaded."""
+    os.sched_setaffinity(0, {core})
+
+
+def peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _scenario(algorithm, stop):
+    from cosim_master import load_scenario
+
+    from .bench import SCENARIO
+    return load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
+
+
+def master(algorithm: str, stop: float) -> dict:
+    from cosim_master import run_scenario
+    pin()
+    result = run_scenario(_scenario(algorithm, stop), runs=["base"])["base"]
+    if not result.completed:
+        raise RuntimeError(result.error)
+    return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}
+
+
+def raw(stop: float) -> dict:
+    """Gauss–Seidel in the master's order, inputs held, the master's reads (coupling and
+    recorded outputs in one getReal per FMU), nothing else: the floor a Python host on fmpy
+    can reach with these FMUs."""
+    from cosim_master.execution import initialized, recorded_reader
+    pin()
+    scenario = _scenario("gauss-seidel", stop)
+    h = scenario.simulation.step
+    with initialized(scenario) as system:
+        recorded_reader(system.slaves, scenario.outputs, system)
+        buffers = {name: refs.buffer for name, refs in system.output_refs.items()}
+        plan = []
+        for name in system.order:
+            slave, inputs, out = system.slaves[name], system.input_refs[name], system.output_refs.get(name)
+            get, set_, step = slave._raw
+            sources = [(buffers[src], int(i)) for src, index, _, _ in system.feeds[name] for i in index]
+            plan.append((slave._component, get, set_, step, inputs.vr, inputs.n, inputs.buffer, sources,
+                         out.vr if out else None, out.n if out else 0, out.buffer if out else None))
+            if out is not None:
+                slave.get_real(out)
+        n = int(round(stop / h))
+        started = time.perf_counter()
+        for k in range(n):
+            t = k * h
+            for component, get, set_, step, ivr, ni, ibuf, sources, ovr, no, obuf in plan:
+                for i, (source, j) in enumerate(sources):
+                    ibuf[i] = source[j]
+                if set_(component, ivr, ni, ibuf) > 1 or step(component, t, h, 1) > 1:
+                    raise RuntimeError(f"an FMU refused the step at t = {t:g} s")
+                if ovr is not None and get(component, ovr, no, obuf) > 1:
+                    raise RuntimeError(f"getReal failed at t = {t:g} s")
+        wall = time.perf_counter() - started
+    return {"stepping_s": wall, "steps": n, "peak_mb": peak_mb()}
+
+
+def direct(stop: float, libraries: dict | None) -> dict:
+    """The models in-process with the FMUs' exchange; ``libraries``: {"frame": path,
+    "payload": path} of the compiled steps, None for the numpy/Python reference."""
+    from crane_frame import frame_from_parameters
+    from crane_frame import kernel as frame_kernel
+    from crane_payload import kernel as payload_kernel
+    from crane_payload import unit_from_parameters
+
+    from .direct import DirectCrane
+    from .references import parameter_values
+    pin()
+    scenario = _scenario("gauss-seidel", stop)
+    frame_values = parameter_values(scenario, "FlexibleFrame")[1]
+    payload_values = parameter_values(scenario, "TrolleyPayload")[1]
+    frame_library = frame_kernel.load(libraries["frame"]) if libraries else None
+    payload_library = payload_kernel.load(libraries["payload"]) if libraries else None
+    crane = DirectCrane(frame_from_parameters(frame_values, frame_library),
+                        unit_from_parameters(payload_values, payload_library), "gauss-seidel")
+    wall, steps = crane.run(scenario.simulation.step, stop)
+    return {"stepping_s": wall, "steps": steps, "frame_s": crane.frame_time, "payload_s": crane.payload_time,
+            "peak_mb": peak_mb()}
+
+
+def ecos(ssp: str, stop: float, step: float) -> dict:
+    from ecospy.EcosSimulation import EcosSimulation
+    pin()
+    n = int(round(stop / step))
+    with EcosSimulation(ssp_path=ssp, step_size=step) as sim:
+        sim.init(parameter_set="scenario")
+        started = time.perf_counter()
+        sim.step(n)
+        wall = time.perf_counter() - started
+        sim.terminate()
+    return {"stepping_s": wall, "steps": n, "peak_mb": peak_mb()}
+
+
+def libcosim(ssp: str, stop: float, step: float) -> dict:
+    from libcosimpy.CosimExecution import CosimExecution
+    pin()
+    n = int(round(stop / step))
+    execution = CosimExecution.from_ssp_file(ssp_path=ssp, step_size=int(round(step * 1e9)))
+    started = time.perf_counter()
+    if not execution.step(n):
+        raise RuntimeError("libcosim failed to step")
+    return {"stepping_s": time.perf_counter() - started, "steps": n, "peak_mb": peak_mb()}
+
+
+def streaming(stop: float, folder: str) -> dict:
+    """The master streaming its rows to ``folder`` (the CLI's run): peak memory against stop time."""
+    from cosim_master import run
+    pin()
+    result = run(_scenario("gauss-seidel", stop), "base", folder=folder)
+    if not result.completed:
+        raise RuntimeError(result.error)
+    return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}
+
+
+def mesh(n_girder: int, n_leg: int, variants: tuple, frame_library: str | None, steps: int = 300) -> list:
+    """The frame's step [µs] on one mesh: ``variants`` of (n_modes, compiled)."""
+    import numpy as np
+    from crane_frame import FrameModel, GantryGeometry, riding_load
+    from crane_frame import kernel as frame_kernel
+    pin()
+    library = frame_kernel.load(frame_library) if frame_library else None
+    geometry_mesh = GantryGeometry(n_girder=n_girder, n_leg=n_leg).mesh()
+    out = []
+    for n_modes, compiled in variants:
+        started = time.perf_counter()
+        model = FrameModel(geometry_mesh, m_T=50.0, n_modes=n_modes, library=library if compiled else None)
+        setup = time.perf_counter() - started
+        state = model.initial_state(6.0, 0.0, 0.0, np.array([0.0, -1.2e4, 0.0]))
+        stiffness, reference = riding_load(2.5e5, 0.0, 1e4, model.trolley_point(state, 6.0, 0.0).s[1], 0.0)
+        best = float("inf")
+        for _ in range(3):                     # fastest of three blocks (a shared, noisy machine)
+            started = time.perf_counter()
+            for k in range(steps):
+                state, _ = model.step(state, 0.005, 6.0 + 1e-3 * k, 0.2, 0.0, (10.0, -1.2e4, 5.0), stiffness,
+                                      reference)
+            best = min(best, (time.perf_counter() - started) / steps)
+        out.append({"elements": n_girder + 4 * n_leg, "dofs": int(model.matrices.K.shape[0]), "n_modes": n_modes,
+                    "modes": model.n_modes, "compiled": compiled, "setup_s": setup, "step_us": best * 1e6})
+    return out
+
+
+def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, stop: float) -> list:
+    """θ, c_p and the energy balance of the reduced frames against the full one, in the
+    direct coupled run of the scenario (compiled steps)."""
+    import numpy as np
+    from crane_frame import frame_from_parameters
+    from crane_frame import kernel as frame_kernel
+    from crane_payload import kernel as payload_kernel
+    from crane_payload import unit_from_parameters
+
+    from .direct import DirectCrane
+    from .references import parameter_values
+    pin()
+    scenario = _scenario("gauss-seidel", stop)
+    frame_values = dict(parameter_values(scenario, "FlexibleFrame")[1], n_girder=n_girder, n_leg=n_leg)
+    payload_values = parameter_values(scenario, "TrolleyPayload")[1]
+    frame_library, payload_library = frame_kernel.load(libraries["frame"]), payload_kernel.load(libraries["payload"])
+    h = scenario.simulation.step
+
+    def history(n_modes):
+        frame = frame_from_parameters(dict(frame_values, n_modes=n_modes), frame_library)
+        crane = DirectCrane(frame, unit_from_parameters(payload_values, payload_library), "gauss-seidel")
+        rows = []
+        for k in range(int(round(stop / h))):
+            crane.step(k * h, h)
+            rows.append((crane.payload.y[1], frame.midpoint(crane.state)[1], crane.energy_error()))
+        return np.array(rows), crane.frame_time / len(rows) * 1e6
+
+    full, full_us = history(0)
+    out = [{"elements": n_girder + 4 * n_leg, "n_modes": 0, "theta_rel": 0.0, "cp_rel": 0.0,
+            "energy_error_J": float(np.max(np.abs(full[:, 2]))), "frame_us": full_us}]
+    for count in counts:
+        rows, us = history(count)
+        out.append({"elements": n_girder + 4 * n_leg, "n_modes": count,
+                    "theta_rel": float(np.max(np.abs(rows[:, 0] - full[:, 0])) / np.max(np.abs(full[:, 0]))),
+                    "cp_rel": float(np.max(np.abs(rows[:, 1] - full[:, 1])) / np.max(np.abs(full[:, 1]))),
+                    "energy_error_J": float(np.max(np.abs(rows[:, 2]))), "frame_us": us})
+    return out
