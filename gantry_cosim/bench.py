@@ -45,18 +45,13 @@ def _kernels(folder):
 def _engines(ssp, stop, step):
     """The engine cases that can run here: ecos (needs libtbb12) and libcosim."""
     import ctypes.util
+    from importlib.util import find_spec
     out = []
-    try:
-        import ecospy  # noqa: F401
-        if ctypes.util.find_library("tbb") or Path("/usr/lib/x86_64-linux-gnu/libtbb.so.12").exists():
-            out.append(("ecos_jacobi", cases.ecos, (str(ssp), stop, step)))
-    except ImportError:
-        pass
-    try:
-        import libcosimpy  # noqa: F401
+    tbb = ctypes.util.find_library("tbb") or Path("/usr/lib/x86_64-linux-gnu/libtbb.so.12").exists()
+    if find_spec("ecospy") and tbb:
+        out.append(("ecos_jacobi", cases.ecos, (str(ssp), stop, step)))
+    if find_spec("libcosimpy"):
         out.append(("libcosim_jacobi", cases.libcosim, (str(ssp), stop, step)))
-    except ImportError:
-        pass
     return out
 
 

@@ -54,7 +54,7 @@ def markdown(report):
     lines += [f"| {a} | {b} | {c} |" for a, b, c in _targets(report)]
     lines += ["", "| elements | DOFs | modes | step | setup [s] | frame step [µs] |", "|---|---|---|---|---|---|"]
     for m in report["meshes"]:
-        kind = "numpy" if not m["compiled"] else ("compiled" if not m["n_modes"] else f"compiled, reduced")
+        kind = "numpy" if not m["compiled"] else ("compiled" if not m["n_modes"] else "compiled, reduced")
         lines.append(f"| {m['elements']} | {m['dofs']} | {m['modes']} | {kind} | {m['setup_s']:.2f} | "
                      f"{m['step_us']:.1f} |")
     if report["reduced"]:
