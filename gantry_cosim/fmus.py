@@ -1,8 +1,10 @@
-"""Build the project's FMUs with pythonfmu (sources under fmus/, outputs under build/fmus/)."""
+"""Build the project's FMUs (sources under fmus/): FMI 2.0 with pythonfmu into build/fmus/, and
+FMI 3.0 with pythonfmu3 into build/fmus/fmi3/, from the same slaves and physics."""
 import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
@@ -27,12 +29,29 @@ FMUS = {
 # keeps each copy (it leaks the MRO lists it inspects): 17-64 KB per instance. So this file
 # only imports the class (Python imports the adapter once) and holds one reference to its own
 # dict per run, which balances the one the wrapper drops.
-ENTRY = '''"""Entry module of the {name} FMU (written by gantry-cosim build-fmus; the slave is in
+ENTRY = '''"""Entry module of the {name} FMI 2.0 FMU (written by gantry-cosim build-fmus; the slave is in
 {module}.py). See gantry_cosim/fmus.py for why it is this small."""
-from {module} import {name}  # noqa: F401
+from fmu_support.fmi2 import slave_class as _fmu_class
+from {module} import {name} as _slave
 
+{name} = _fmu_class(_slave)
+del _fmu_class, _slave      # the wrapper inspects (and leaks a little of) every class left here
 globals().setdefault("_held_by_the_wrapper", []).append(globals())
 '''
+
+# pythonfmu3 imports the entry module once and finds the slave class by the pattern
+# "class Name(... Fmi3Slave ...):" in its text, so the class is written out here. The module
+# is Name_fmi3: module names are process-wide, and Name is the FMI 2.0 FMU's entry module.
+ENTRY3 = '''"""Entry module of the {name} FMI 3.0 FMU (written by gantry-cosim build-fmus; the slave is in
+{module}.py, the FMI 3.0 binding in fmu_support/fmi3.py)."""
+from fmu_support.fmi3 import Binding as Fmi3Slave
+from {module} import {name} as _Slave
+
+
+class {name}(_Slave, Fmi3Slave):
+    __doc__ = _Slave.__doc__
+'''
+FMI3_FOLDER = "fmi3"
 
 
 # a physics package's compiled step: kernel.c → _kernel.so beside its kernel.py (docs/performance.md)
@@ -63,8 +82,8 @@ def _with_kernel(package: Path, tmp: Path, log) -> Path:
     return copy
 
 
-def build_fmu(name, out=DEFAULT_OUT, log=print):
-    """Build one FMU into ``out`` and return its path."""
+def build_fmu(name, out=DEFAULT_OUT, log=print, fmi_version=2):
+    """Build one FMU (FMI 2.0 or 3.0) into ``out`` and return its path."""
     adapter, packages = FMUS[name]
     if not (SOURCE / adapter).exists():
         raise FileNotFoundError(f"FMU source {SOURCE / adapter} not found: gantry-cosim must be "
@@ -74,22 +93,52 @@ def build_fmu(name, out=DEFAULT_OUT, log=print):
     with tempfile.TemporaryDirectory() as tmp:
         files = ([SOURCE / adapter] + [_with_kernel(SOURCE / p, Path(tmp), log) for p in packages]
                  + [SOURCE / "common" / "fmu_support"])
-        entry = Path(tmp) / f"{name}.py"
-        entry.write_text(ENTRY.format(name=name, module=(SOURCE / adapter).stem), encoding="utf-8")
+        entry = Path(tmp) / (f"{name}.py" if fmi_version == 2 else f"{name}_fmi3.py")
+        template = ENTRY if fmi_version == 2 else ENTRY3
+        entry.write_text(template.format(name=name, module=(SOURCE / adapter).stem), encoding="utf-8")
         sys.path[:0] = folders                    # the builder imports the entry module
         try:
-            return FmuBuilder.build_FMU(entry, dest=Path(out), project_files=files,
-                                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+            if fmi_version == 2:
+                return FmuBuilder.build_FMU(entry, dest=Path(out), project_files=files,
+                                            canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+            from pythonfmu3.builder import FmuBuilder as Fmu3Builder
+            path = Fmu3Builder.build_FMU(entry, dest=Path(out), project_files=files,
+                                         canGetAndSetFMUState=True, canSerializeFMUState=True)
+            terminals = _terminals(name)
+            if terminals:      # added here: pythonfmu3 0.3.4's builder zips a binary in its place
+                with zipfile.ZipFile(path, "a") as archive:
+                    archive.writestr("terminalsAndIcons/terminalsAndIcons.xml", terminals)
+            return path
         finally:
             for folder in folders:
                 sys.path.remove(folder)
 
 
-def build_all(out=DEFAULT_OUT, names=None, log=print):
+def _terminals(name):
+    """The terminalsAndIcons.xml text of an FMU whose slave declares TERMINALS, else None."""
+    import importlib
+    module = importlib.import_module(Path(FMUS[name][0]).stem)
+    terminals = getattr(getattr(module, name), "TERMINALS", None)
+    if not terminals:
+        return None
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<fmiTerminalsAndIcons fmiVersion="3.0">', "  <Terminals>"]
+    for terminal, (description, members) in terminals.items():
+        lines.append(f'    <Terminal name="{terminal}" matchingRule="plug" description="{description}">')
+        lines += [f'      <TerminalMemberVariable variableName="{m}" memberName="{m}" variableKind="signal"/>'
+                  for m in members]
+        lines.append("    </Terminal>")
+    lines += ["  </Terminals>", "</fmiTerminalsAndIcons>"]
+    return "\n".join(lines) + "\n"
+
+
+def build_all(out=DEFAULT_OUT, names=None, log=print, fmi_versions=(2, 3)):
+    """Every FMU: FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3."""
     paths = []
-    for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
-        paths.append(build_fmu(name, out, log))
-        log(f"built {paths[-1]}")
+    for version in fmi_versions:
+        folder = Path(out) if version == 2 else Path(out) / FMI3_FOLDER
+        for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
+            paths.append(build_fmu(name, folder, log, version))
+            log(f"built {paths[-1]}")
     return paths
 
 

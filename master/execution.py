@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CosimError, Interrupted, ScenarioError
+from .fmu import open_slave
 from .protocols import Algorithm
 from .recording import CsvStream, Recorder, Table, Thinned, structured
 from .results import csv_name
 from .scenario import BASE_RUN, INPUT_POINTS, Scenario, Simulation
 from .schemes import make_algorithm
-from .slave import FmuSlave
 from .system import CoupledSystem
 
 
@@ -183,7 +183,7 @@ def initialized(scenario: Scenario, run_name: str = BASE_RUN):
     slaves = {}
     try:
         for name, spec in scenario.fmus.items():
-            slaves[name] = FmuSlave(spec.path, name, spec.model)
+            slaves[name] = open_slave(spec.path, name, spec.model)
         system = _system(scenario, slaves)
         _initialize(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
         system.commit(scenario.simulation.start, {n: system.read(n) for n in system.outputs})
@@ -199,7 +199,7 @@ def coupled_initial_inputs(scenario: Scenario, run_name: str = BASE_RUN) -> dict
     slaves = {}
     try:
         for name, spec in scenario.fmus.items():
-            slaves[name] = FmuSlave(spec.path, name, spec.model)
+            slaves[name] = open_slave(spec.path, name, spec.model)
         system = _system(scenario, slaves)
         _exchange_initial_values(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
         out = {name: {} for name in slaves}
@@ -319,7 +319,7 @@ def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, f
                 sinks.append(CsvStream(file, ["time"] + list(scenario.outputs), units))
             recorder = Recorder(scenario.outputs, lambda t: np.zeros(0), sinks)
             for name, spec in scenario.fmus.items():
-                slaves[name] = FmuSlave(spec.path, name, spec.model, fmu_log)
+                slaves[name] = open_slave(spec.path, name, spec.model, fmu_log)
                 _check_interrupt(interrupt, f"while loading {name}")
             if algorithm.needs_state:
                 missing = [n for n, s in slaves.items() if not s.can_get_state]

@@ -19,6 +19,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from .execution import coupled_initial_inputs
 from .scenario import BASE_RUN
+from .slave import kind
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -45,10 +46,10 @@ def start_values(scenario, run=BASE_RUN):
 
 
 def _typed(model, name, value):
-    kind = next(v.type for v in model.modelVariables if v.name == name)
-    text = repr(float(value)) if kind == "Real" else (str(bool(value)).lower() if kind == "Boolean"
-                                                      else str(int(value)) if kind == "Integer" else str(value))
-    return kind, text
+    found = next(kind(v) for v in model.modelVariables if v.name == name)
+    text = repr(float(value)) if found == "Real" else (str(bool(value)).lower() if found == "Boolean"
+                                                       else str(int(value)) if found == "Integer" else str(value))
+    return found, text
 
 
 def _fmu_file(spec):
@@ -74,14 +75,14 @@ def write_ssp(scenario, path, run: str = BASE_RUN) -> Path:
         for v in spec.model.modelVariables:
             if (name, v.name) in used or name + "." + v.name in scenario.outputs:
                 connector = SubElement(connectors, "ssd:Connector", name=v.name, kind=v.causality)
-                SubElement(connector, f"ssc:{v.type}", {"unit": v.unit} if v.unit else {})
+                SubElement(connector, f"ssc:{kind(v)}", {"unit": v.unit} if v.unit else {})
         bindings = SubElement(component, "ssd:ParameterBindings")
         parameter_set = SubElement(SubElement(SubElement(bindings, "ssd:ParameterBinding"), "ssd:ParameterValues"),
                                    "ssv:ParameterSet", version="1.0", name=PARAMETER_SET)
         parameters = SubElement(parameter_set, "ssv:Parameters")
         for key, value in values[name].items():
-            kind, text = _typed(spec.model, key, value)
-            SubElement(SubElement(parameters, "ssv:Parameter", name=key), f"ssv:{kind}", value=text)
+            found, text = _typed(spec.model, key, value)
+            SubElement(SubElement(parameters, "ssv:Parameter", name=key), f"ssv:{found}", value=text)
     connections = SubElement(system, "ssd:Connections")
     for c in scenario.connections:
         SubElement(connections, "ssd:Connection", startElement=c.source[0], startConnector=c.source[1],
@@ -136,8 +137,8 @@ def write_osp(scenario, folder, run: str = BASE_RUN) -> Path:
         simulator = SubElement(simulators, "Simulator", name=name, source=_fmu_file(spec), stepSize=repr(sim.step))
         initial = SubElement(simulator, "InitialValues")
         for key, value in values[name].items():
-            kind, text = _typed(spec.model, key, value)
-            SubElement(SubElement(initial, "InitialValue", variable=key), kind, value=text)
+            found, text = _typed(spec.model, key, value)
+            SubElement(SubElement(initial, "InitialValue", variable=key), found, value=text)
     connections = SubElement(root, "Connections")
     for c in scenario.connections:
         connection = SubElement(connections, "VariableConnection")

@@ -11,12 +11,11 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import fmpy
-
 from .errors import ScenarioError
 from .expressions import parse_expression
 from .limits import exceeded_limits, parse_limits
 from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from .slave import kind, read_model
 
 BASE_RUN = "base"
 # where in a step [t, t + h] an FMU applies its held inputs, as a fraction of h
@@ -192,7 +191,7 @@ class Scenario:
         run's values on top."""
         convert = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1"),
                    "String": str}
-        values = {v.name: convert[v.type](v.start) for v in self.fmus[instance].model.modelVariables
+        values = {v.name: convert[kind(v)](v.start) for v in self.fmus[instance].model.modelVariables
                   if v.causality == "parameter"}
         values.update(self.parameters_for(run)[instance])
         return values
@@ -250,8 +249,12 @@ def _read(path, chain):
     for spec in (fmus.values() if isinstance(fmus, dict) else []):
         if isinstance(spec, dict) and isinstance(spec.get("path"), str):
             spec["path"] = str((path.parent / spec["path"]).resolve())
-            if elsewhere and (Path(elsewhere) / Path(spec["path"]).name).is_file():
-                spec["path"] = str((Path(elsewhere) / Path(spec["path"]).name).resolve())
+            if elsewhere:
+                named = Path(spec["path"])
+                for candidate in (Path(elsewhere) / named.parent.name / named.name, Path(elsewhere) / named.name):
+                    if candidate.is_file():
+                        spec["path"] = str(candidate.resolve())
+                        break
     validation = raw.get("validation")
     if isinstance(validation, dict) and str(validation.get("reference", "")).endswith(".csv"):
         validation["reference"] = str((path.parent / validation["reference"]).resolve())
@@ -268,8 +271,9 @@ def _read(path, chain):
     return _merge(_read(path.parent / base, chain + (path.resolve(),)), raw, set(replace))
 
 
-# a folder to take every FMU from, by file name, instead of the folder a scenario names (when
-# the file is there): for test sessions and installations that build the FMUs elsewhere
+# a folder to take every FMU from, by its folder and file name (fmi3/X.fmu) or file name alone,
+# instead of the folder a scenario names (when the file is there): for test sessions and
+# installations that build the FMUs elsewhere
 FMU_DIR_VARIABLE = "COSIM_FMU_DIR"
 REDUCTIONS = ("max", "min", "mean", "final", "ptp", "maxabs", "settle")
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
@@ -473,7 +477,7 @@ def _parse_fmus(problems, raw, base):
             problems.append(f"{where}path = {spec['path']!r}: no such file {path}")
         else:
             try:
-                fmu.model = fmpy.read_model_description(str(path))
+                fmu.model = read_model(path)
             except Exception as error:  # a corrupt archive or model description
                 problems.append(f"{where}path = {spec['path']!r}: not a readable FMU ({error})")
         fmus[name] = fmu
@@ -494,10 +498,10 @@ def _check_start_value(problems, where, variables, key, value):
         problems.append(f"{where} = {value!r}: '{key}' is {v.causality} ({v.variability}), not a settable "
                         "parameter or input")
     else:
-        expected = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}[v.type]
-        if isinstance(value, bool) and v.type != "Boolean" or not isinstance(value, expected):
-            problems.append(f"{where} = {value!r}: '{key}' is of type {v.type}")
-        elif v.type == "Real" and not math.isfinite(value):
+        expected = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}[kind(v)]
+        if isinstance(value, bool) and kind(v) != "Boolean" or not isinstance(value, expected):
+            problems.append(f"{where} = {value!r}: '{key}' is of type {kind(v)}")
+        elif kind(v) == "Real" and not math.isfinite(value):
             problems.append(f"{where} = {value!r}: must be finite")
 
 
@@ -578,8 +582,8 @@ def _parse_connections(problems, raw, scenario):
             problems.append(f"{where}: {c['from']} -> {c['to']} connects an FMU to itself")
         ms, md = scenario.fmus[src[0]].model, scenario.fmus[dst[0]].model
         if ms is not None and md is not None:
-            ts = next(v.type for v in ms.modelVariables if v.name == src[1])
-            td = next(v.type for v in md.modelVariables if v.name == dst[1])
+            ts = next(kind(v) for v in ms.modelVariables if v.name == src[1])
+            td = next(kind(v) for v in md.modelVariables if v.name == dst[1])
             if ts != td:
                 problems.append(f"{where}: {c['from']} ({ts}) -> {c['to']} ({td}): incompatible types")
             elif ts != "Real":
@@ -602,15 +606,15 @@ def _parse_output(problems, raw, scenario):
         names = problems.names(out["variables"], "output.variables")
     else:                              # by default every Real output of every FMU is recorded
         names = [f"{n}.{v.name}" for n, spec in scenario.fmus.items() if spec.model is not None
-                 for v in spec.model.modelVariables if v.causality == "output" and v.type == "Real"]
+                 for v in spec.model.modelVariables if v.causality == "output" and kind(v) == "Real"]
     for name in names:
         ref = _reference(problems, name, "output.variables", scenario.fmus)
         if ref is None:
             continue
         model = scenario.fmus[ref[0]].model
-        kind = next((v.type for v in model.modelVariables if v.name == ref[1]), "Real") if model else "Real"
-        if kind != "Real":
-            problems.append(f"output.variables: {name!r} is {kind}; only Real variables are recorded")
+        found = next((kind(v) for v in model.modelVariables if v.name == ref[1]), "Real") if model else "Real"
+        if found != "Real":
+            problems.append(f"output.variables: {name!r} is {found}; only Real variables are recorded")
             continue
         scenario.outputs.append(name)
     variants = raw.get("variants", {})

@@ -85,16 +85,32 @@ def _release_pythonfmu_libraries():
             library.finalizePythonInterpreter()
 
 
-def _unloadable(folder, identifier):
+def read_model(path) -> "fmpy.model_description.ModelDescription":
+    """fmpy's model description of an FMU (FMI 2.0 or 3.0)."""
+    return fmpy.read_model_description(str(path))
+
+
+def kind(variable) -> str:
+    """A variable's type as one of the master's four kinds, FMI 2.0's names: Real, Integer,
+    Boolean, String (FMI 3.0's Float64 is Real, its integer types are Integer)."""
+    return _KINDS.get(variable.type, variable.type)
+
+
+_KINDS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer", "Int16": "Integer",
+          "Int8": "Integer", "UInt64": "Integer", "UInt32": "Integer", "UInt16": "Integer", "UInt8": "Integer",
+          "Boolean": "Boolean", "String": "String"}
+
+
+def _unloadable(folder, identifier, platform=fmpy.platform):
     """Why the unpacked FMU in ``folder`` cannot be loaded safely here, or None: no binary for
     this platform, or a pythonfmu FMU without the Python module its wrapper runs (the wrapper
     then dereferences a null class and crashes the host)."""
     folder = Path(folder)
-    binary = folder / "binaries" / fmpy.platform / (identifier + fmpy.sharedLibraryExtension)
+    binary = folder / "binaries" / platform / (identifier + fmpy.sharedLibraryExtension)
     if not binary.is_file():
         platforms = sorted(p.name for p in (folder / "binaries").iterdir()) if (folder / "binaries").is_dir() else []
-        return (f"has no binary for this platform ({fmpy.platform}; it has "
-                f"{', '.join(platforms) or 'none'}): rebuild it for {fmpy.platform}")
+        return (f"has no binary for this platform ({platform}; it has "
+                f"{', '.join(platforms) or 'none'}): rebuild it for {platform}")
     module = folder / "resources" / "slavemodule.txt"
     if module.is_file():
         name = module.read_text(encoding="utf-8").strip()
@@ -117,12 +133,14 @@ class Refs:
 
 
 class FmuSlave:
-    """One instance of an FMU. ``model`` is fmpy's ModelDescription; values are set and read
-    by variable name. ``log`` receives (instance, status, message) of every FMU message."""
+    """One instance of an FMI 2.0 FMU (``fmi3.Fmu3Slave``: FMI 3.0). ``model`` is fmpy's
+    ModelDescription; values are set and read by variable name. ``log`` receives (instance,
+    status, message) of every FMU message."""
+    PLATFORM = fmpy.platform
 
     def __init__(self, path, name, model=None, log=None):
         self.path, self.name = str(path), name
-        self.model = model or fmpy.read_model_description(self.path)
+        self.model = model or read_model(self.path)
         if self.model.coSimulation is None:
             raise SlaveError(name, "load", None, [f"{path} is not a co-simulation FMU"])
         self.variables = {v.name: v for v in self.model.modelVariables}
@@ -131,15 +149,13 @@ class FmuSlave:
         self.dead = False
         self._log = log
         self._unzipped = _extracted(self.path)
-        problem = _unloadable(self._unzipped, self.capabilities.modelIdentifier)
+        problem = _unloadable(self._unzipped, self.capabilities.modelIdentifier, self.PLATFORM)
         if problem:
             raise SlaveError(name, "load", None, [f"{path} {problem}"])
-        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
-                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=name)
         _LIVE[name] = self
         self._instantiated = False
         try:
-            self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
+            self._instantiate()
         except SlaveError:
             self.close()
             raise
@@ -147,9 +163,14 @@ class FmuSlave:
         self._mode = "instantiated"          # → "initialization" → "step"
         self._refs = {}
         self._reported = len(self.messages)
+        self._component = self._fmu.component
+
+    def _instantiate(self):
+        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
+                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
+        self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
         self._raw = tuple(functions.get(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
-        self._component = self._fmu.component
 
     def receive(self, status, text):
         self.messages.append((status, text))

@@ -11,17 +11,31 @@ REPOSITORY = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    """name → path of every FMU, built from the sources at session start."""
+def built(tmp_path_factory):
+    """Every FMU (FMI 2.0 and 3.0), built from the sources at session start."""
     from cosim_master.scenario import FMU_DIR_VARIABLE
     from gantry_cosim.fmus import build_all
     folder = tmp_path_factory.mktemp("fmus")
-    built = {p.stem: p for p in build_all(folder, log=lambda message: None)}
+    paths = build_all(folder, log=lambda message: None)
     os.environ[FMU_DIR_VARIABLE] = str(folder)
-    return built
+    return folder, paths
+
+
+@pytest.fixture(scope="session")
+def fmus(built):
+    """name → path of every FMI 2.0 FMU."""
+    folder, paths = built
+    return {p.stem: p for p in paths if p.parent == folder}
+
+
+@pytest.fixture(scope="session")
+def fmus3(built):
+    """name → path of every FMI 3.0 FMU."""
+    folder, paths = built
+    return {p.stem: p for p in paths if p.parent != folder}
 
 
 def pytest_collection_modifyitems(items):
     for item in items:
-        if "fmus" in getattr(item, "fixturenames", ()):
+        if {"fmus", "fmus3", "built"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.fmu)

@@ -127,18 +127,20 @@ def _growth_per_cycle_kb(path):
     return float(out.stdout.split()[-1])
 
 
-# pythonfmu 0.7.0's wrapper itself keeps about 1.3-1.5 KB per instance (the MRO list and reprs
-# it inspects, a sys.path string); before the entry-module fix it was 17-71 KB. 2 KB per cycle
-# over 1000 cycles is the target; RSS moves in pages, so 1000 cycles resolve it to 4 B.
+# pythonfmu 0.7.0's wrapper itself keeps 1.2-2.0 KB per instance (the MRO and reprs it
+# inspects, a sys.path string; measured with tracemalloc: all of it allocated inside
+# fmi2Instantiate by the wrapper, none by the slave); before the entry-module fix it was 17-71
+# KB. The FMI binding class adds one class to that MRO (about +0.3 KB). 2.5 KB per cycle over
+# 1000 cycles is the bound; RSS moves in pages, so 1000 cycles resolve it to 4 B.
 @pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload"])
-def test_instantiate_and_free_1000_times_grows_at_most_2_kb_per_cycle(fmus, name):
-    assert _growth_per_cycle_kb(fmus[name]) <= 2.0
+def test_instantiate_and_free_1000_times_grows_at_most_2_5_kb_per_cycle(fmus, name):
+    assert _growth_per_cycle_kb(fmus[name]) <= 2.5
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["MassSpringDamper", "Pendulum"])
-def test_every_fmu_instantiates_and_frees_1000_times_within_2_kb_per_cycle(fmus, name):
-    assert _growth_per_cycle_kb(fmus[name]) <= 2.0
+def test_every_fmu_instantiates_and_frees_1000_times_within_2_5_kb_per_cycle(fmus, name):
+    assert _growth_per_cycle_kb(fmus[name]) <= 2.5
 
 
 def test_the_fmu_module_keeps_its_references_balanced_across_instances(fmus):

@@ -1,9 +1,12 @@
-"""The adapter base (fmu_support.ModelSlave) driven as pythonfmu's wrapper drives it, in
-Python: values by value reference, outputs computed only when read, misuse answered without
-raising. No FMU is built."""
+"""The adapter base (fmu_support.ModelSlave, with its FMI 2.0 binding) driven as pythonfmu's
+wrapper drives it, in Python: values by value reference, outputs computed only when read,
+misuse answered without raising. No FMU is built."""
 import math
 
+import pytest
+
 from fmu_support import ModelSlave, Var
+from fmu_support.fmi2 import slave_class
 
 
 class Counter(ModelSlave):
@@ -38,8 +41,13 @@ class Counter(ModelSlave):
         self.model = list(state)
 
 
-def started():
-    slave = Counter(instance_name="counter")
+def fmi3_class(slave):
+    from fmu_support.fmi3 import Binding
+    return type(slave.__name__, (slave, Binding), {})
+
+
+def started(compose=slave_class):
+    slave = compose(Counter)(instance_name="counter")
     slave.logged = []
     slave.log = lambda message, status=None, *args, **kwargs: slave.logged.append(message)
     slave.setup_experiment(0.0)
@@ -52,13 +60,15 @@ def vr(slave, name):
     return next(r for r, v in slave.vars.items() if v.name == name)
 
 
-def test_outputs_are_computed_when_read_not_in_do_step():
-    slave = started()
+@pytest.mark.parametrize("compose", [slave_class, fmi3_class], ids=["fmi2", "fmi3"])
+def test_outputs_are_computed_when_read_not_in_do_step(compose):
+    slave = started(compose)
     u, x, twice, square = (vr(slave, n) for n in ("u", "x", "twice", "square"))
     slave.set_real([u], [2.0])
     before = dict(slave.computed)
     for k in range(8):
-        assert slave.do_step(0.25 * k, 0.25)
+        result = slave.do_step(0.25 * k, 0.25)
+        assert result is True or result.status == 0
     assert slave.computed == before                       # nothing computed by stepping
     assert slave.get_real([x, twice]) == [5.0, 10.0]
     assert slave.get_real([twice, x]) == [10.0, 5.0]      # read again: not recomputed

@@ -1,4 +1,5 @@
-"""AntiSwayController: trolley positioning with anti-sway (crane_control) as an FMI 2.0 CS slave.
+"""AntiSwayController: trolley positioning with anti-sway (crane_control) as a co-simulation
+slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
 The force is computed in doStep(t, h) from the inputs at t and held over [t, t + h]: stepped
 before the payload (Gauss-Seidel, controller first) the payload drives with it over the same
@@ -7,9 +8,7 @@ crane_control/__init__.py; README.md beside this file.
 """
 from dataclasses import fields
 
-from fmu_support import ModelSlave, Var, missing
-from pythonfmu import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
+from fmu_support import DefaultExperiment, ModelSlave, Var, missing
 
 from crane_control import ControllerParameters
 
@@ -76,8 +75,8 @@ class AntiSwayController(ModelSlave):
     def advance(self, t, h):
         if h > self.model.p.design_step * (1 + 1e-9) and not self._warned:
             self._warned = True
-            self.log(f"{self.instance_name}: step h = {h:g} s exceeds design_step = {self.model.p.design_step:g} s: "
-                     "the gains were designed for the smaller step and the loop may be unstable", Fmi2Status.warning)
+            self.warn(f"step h = {h:g} s exceeds design_step = {self.model.p.design_step:g} s: "
+                     "the gains were designed for the smaller step and the loop may be unstable")
         self._control(t, h)
 
     def outputs(self):

@@ -1,12 +1,11 @@
-"""FlexibleFrame: the gantry framework (3D beam FE, Newmark-β) as an FMI 2.0 CS slave.
+"""FlexibleFrame: the gantry framework (3D beam FE, Newmark-β) as a co-simulation
+slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
 Equations, conventions and the interface: fmus/frame/README.md and docs/model.md.
 """
 import math
 
-from fmu_support import ModelSlave, StepRejected, Var, missing
-from pythonfmu import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missing
 
 try:
     import numpy as np
@@ -22,6 +21,14 @@ _AT_REST = ("x_T", "load_x", "load_y", "load_z")
 _MOVING = _AT_REST + ("xd_T",)
 _ACCELERATING = _MOVING + ("xdd_T",)
 _FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
+# the trolley-point interface as FMI 3.0 terminals (TrolleyPayload declares the same members)
+TERMINALS = {
+    "girderPoint": ("the girder point under the trolley: s, sd, a0, slope (frame to trolley unit)",
+                    [f"{p}_{c}" for p in ("s", "sd", "a0", "slope") for c in "uvw"]),
+    "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
+                    ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "K_yy", "K_yz", "K_zz", "s_ref_v",
+                     "s_ref_w"]),
+}
 
 
 def _vector(prefix, unit, description, depends=_AT_REST):
@@ -97,13 +104,14 @@ class FlexibleFrame(ModelSlave):
                        for name in _FOOT_OUTPUTS))
 
     ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
+    TERMINALS = TERMINALS
 
     def build(self):
         key = self._snapshot(self.PARAMETERS)
         library = kernel.load() if kernel is not None and self.values["compiled"] else None
         if kernel is not None and self.values["compiled"] and library is None:
-            self.log(f"{self.instance_name}: the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
-                     "not load here; stepping with numpy (same results, slower)", Fmi2Status.warning)
+            self.warn(f"the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
+                     "not load here; stepping with numpy (same results, slower)")
         model = _BUILT.pop(key, None) or frame_from_parameters(self.values, library)
         _BUILT[key] = model                           # newest last
         while len(_BUILT) > 4:

@@ -1,13 +1,12 @@
-"""TrolleyPayload: trolley, elastic hoist cable and 3D payload (RK4) as an FMI 2.0 CS slave.
+"""TrolleyPayload: trolley, elastic hoist cable and 3D payload (RK4) as a co-simulation
+slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
 Equations, conventions and the interface: fmus/payload/README.md and docs/model.md.
 """
 from dataclasses import fields
 
 from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, unit_from_parameters
-from fmu_support import ModelSlave, StepRejected, Var
-from pythonfmu import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
 
 _GIRDER_INPUTS = {"s": ("m", "girder displacement under the trolley"), "sd": ("m/s", "its velocity"),
                   "a0": ("m/s2", "its acceleration without the x_T-acceleration term"),
@@ -44,10 +43,19 @@ _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")   # through xdd_T and a0_x
 
 
+# the trolley-point interface as FMI 3.0 terminals (FlexibleFrame declares the same members)
+TERMINALS = {
+    "girderPoint": ("the girder point under the trolley: s, sd, a0, slope (frame to trolley unit)", list(_GIRDER)),
+    "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
+                    ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", *_STIFFNESS, "s_ref_v", "s_ref_w"]),
+}
+
+
 class TrolleyPayload(ModelSlave):
     """Trolley on the girder, elastic cable and payload swinging in two angles."""
 
     description = "Gantry crane trolley, elastic hoist cable and 3D payload on a moving girder point (RK4)"
+    TERMINALS = TERMINALS
     author = "gantry-cosim"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.005)
 
@@ -96,8 +104,8 @@ class TrolleyPayload(ModelSlave):
     def build(self):
         library = kernel.load() if kernel is not None and self.values["compiled"] else None
         if kernel is not None and self.values["compiled"] and library is None:
-            self.log(f"{self.instance_name}: the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
-                     "not load here; stepping with Python (same results, slower)", Fmi2Status.warning)
+            self.warn(f"the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
+                     "not load here; stepping with Python (same results, slower)")
         self.model = unit_from_parameters(self.values, library)      # raises ValueError naming bad values
         self.reported = 0
         first = self._references[_GIRDER[0]]
@@ -128,8 +136,8 @@ class TrolleyPayload(ModelSlave):
             if not contact.released:
                 return
             side = "right (x_max)" if contact.side > 0 else "left (x_min)"
-            self.log(f"{self.instance_name}: trolley met the {side} end buffer at t = {contact.start:.6g} s, "
-                     f"peak compression {contact.peak * 1e3:.3g} mm", Fmi2Status.warning)
+            self.warn(f"trolley met the {side} end buffer at t = {contact.start:.6g} s, "
+                     f"peak compression {contact.peak * 1e3:.3g} mm")
             self.reported += 1
 
     def outputs(self):

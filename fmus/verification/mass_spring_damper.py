@@ -1,12 +1,12 @@
-"""MassSpringDamper: the cart of the verification system (Newmark-β) as an FMI 2.0 CS slave.
+"""MassSpringDamper: the cart of the verification system (Newmark-β) as a co-simulation
+slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
 Equations: coupled_oscillators/__init__.py and docs/model.md §6.
 """
 from dataclasses import fields
 
 from coupled_oscillators import CartNewmark, OscillatorParameters
-from fmu_support import ModelSlave, StepRejected, Var
-from pythonfmu import DefaultExperiment
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
 
 _UNITS = {"M": ("kg", "cart mass"), "k": ("N/m", "spring stiffness"), "c": ("N.s/m", "damper"),
           "F0": ("N", "drive amplitude F0 of F0 sin(Omega t)"), "Omega": ("rad/s", "drive frequency"),

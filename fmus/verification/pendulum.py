@@ -1,12 +1,12 @@
-"""Pendulum: the pendulum of the verification system (RK4) as an FMI 2.0 CS slave.
+"""Pendulum: the pendulum of the verification system (RK4) as a co-simulation
+slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
 Equations: coupled_oscillators/__init__.py and docs/model.md §6.
 """
 from dataclasses import fields
 
 from coupled_oscillators import PendulumParameters, PendulumRK4
-from fmu_support import ModelSlave, StepRejected, Var
-from pythonfmu import DefaultExperiment
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
 
 _UNITS = {"m": ("kg", "bob mass"), "l": ("m", "rod length"), "g": ("m/s2", "gravitational acceleration"),
           "theta0": ("rad", "initial angle"), "omega0": ("rad/s", "initial angular velocity")}

@@ -1,4 +1,6 @@
-"""Thin FMI 2.0 co-simulation adapter over a plain model, shared by every FMU of this project.
+"""The adapter between a plain model and FMI co-simulation, shared by every FMU of this project
+and by both FMI versions: ``fmi2.Binding`` (pythonfmu) and ``fmi3.Binding`` (pythonfmu3) only
+declare the variables and name the statuses; everything else is here, once.
 
 A slave declares its variables (name, unit, start, description, dependencies) and implements
 ``build`` (parameters → model), ``initialize`` (inputs → initial state), ``advance`` (one
@@ -17,11 +19,7 @@ import sys
 import traceback
 from dataclasses import dataclass, fields
 from operator import itemgetter
-from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
-from pythonfmu.variables import Boolean, Integer, Real
 
 # SI base-unit exponents of every unit used by the project's FMUs
 UNITS = {
@@ -60,6 +58,15 @@ class Values:
 
     def __setitem__(self, name: str, value) -> None:
         self.flat[self.index[name]] = value
+
+
+@dataclass(frozen=True)
+class DefaultExperiment:
+    """The FMU's default experiment [s] (both bindings write it into the model description)."""
+    start_time: float = None
+    stop_time: float = None
+    step_size: float = None
+    tolerance: float = None
 
 
 class StepRejected(Exception):
@@ -105,8 +112,11 @@ def _drop_repeated_path(resources):
         sys.path.remove(resources)
 
 
-class ModelSlave(Fmi2Slave):
-    """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)."""
+class ModelSlave:
+    """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)
+    and the model's five methods; an FMU class is a slave with one binding (fmi2, fmi3) after it
+    (``class FMU(Slave, Binding)``). The binding provides ``_declare`` (one variable),
+    ``_status`` (a log level's status), ``_step_result`` and ``_kind`` (a variable's type)."""
 
     PARAMETERS = ()
     INPUTS = ()
@@ -127,12 +137,9 @@ class ModelSlave(Fmi2Slave):
         self._failed = None
         self._phase = "instantiated"     # → "initialization" → "step" → "terminated" (FMI 2.0 §4.2.4)
         self._time = 0.0                 # where the next step must start [s]
-        for var in self.PARAMETERS:
-            self._register(var, Fmi2Causality.parameter, Fmi2Variability.fixed)
-        for var in self.INPUTS:
-            self._register(var, Fmi2Causality.input, Fmi2Variability.continuous)
-        for var in self.OUTPUTS:
-            self._register(var, Fmi2Causality.output, Fmi2Variability.continuous)
+        for role, group in (("parameter", self.PARAMETERS), ("input", self.INPUTS), ("output", self.OUTPUTS)):
+            for var in group:
+                self._register(var, role)
         # value reference → (name, role) of every Real, for the checks of get_real/set_real
         roles = {v.name: role for role, group in (("parameter", self.PARAMETERS), ("input", self.INPUTS),
                                                    ("output", self.OUTPUTS)) for v in group if v.kind is float}
@@ -178,21 +185,17 @@ class ModelSlave(Fmi2Slave):
         raise NotImplementedError
 
     # --- registration -----------------------------------------------------------------
-    def _register(self, var, causality, variability):
-        self._references[var.name] = len(self.flat)      # pythonfmu's next value reference
+    def _register(self, var, role):
+        self._references[var.name] = len(self.flat)      # the binding's next value reference
         self.flat.append(var.kind(var.start))
-        variable_type = {float: Real, int: Integer, bool: Boolean}[var.kind]
-        options = dict(causality=causality, variability=variability, description=var.description or None)
         values = self.values
-        if causality == Fmi2Causality.output:
-            options.update(initial=Fmi2Initial.calculated, getter=lambda n=var.name: self._output(n))
+        if role == "output":
+            self._declare(var, role, lambda n=var.name: self._output(n), None)
         else:
-            options.update(getter=lambda n=var.name: values[n],
-                           setter=lambda value, v=var, c=causality: self._set(v, c, value))
-        self.register_variable(variable_type(var.name, **options))
+            self._declare(var, role, lambda n=var.name: values[n], lambda value, v=var, r=role: self._set(v, r, value))
 
-    def _set(self, var, causality, value):
-        if causality == Fmi2Causality.parameter and self._initialized:
+    def _set(self, var, role, value):
+        if role == "parameter" and self._initialized:
             self._misuse(f"parameter {var.name} is fixed: it cannot be set to {value!r} after initialisation; "
                          "the value is ignored")
             return
@@ -223,7 +226,7 @@ class ModelSlave(Fmi2Slave):
         except ValueError as error:
             message = f"{self.instance_name}: {error}"
             if message != self._reported:             # once, however often the host asks
-                self.log(message, Fmi2Status.error)
+                self.log(message, self._status("error"))
                 self._reported = message
             raise
 
@@ -252,19 +255,24 @@ class ModelSlave(Fmi2Slave):
                 if var.kind is float and not math.isfinite(self.values[var.name])]
 
     # --- FMI calls ----------------------------------------------------------------------
-    # pythonfmu 0.7.0 turns an exception into fmi2Fatal and then releases the Python instance,
-    # so the host's next call crashes inside the wrapper; it has no fmi2Error. So no call
-    # raises: misuse is logged as an error (which names the call and the value), a refused
-    # step returns False (fmi2Discard), a bad read gives NaN, a bad write is ignored.
+    # pythonfmu turns an exception into fmi2Fatal and then releases the Python instance, so the
+    # host's next call crashes inside the wrapper; FMI 2.0's fmi2Error cannot be reached, and
+    # pythonfmu3 reaches fmi3Error only from doStep. So no call raises: misuse is logged as an
+    # error (which names the call and the value), a refused step is refused (``_step_result``),
+    # a bad read gives NaN, a bad write is ignored.
     def _misuse(self, message):
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        self.log(f"{self.instance_name}: {message}", self._status("error"))
+
+    def warn(self, message):
+        """Log a warning naming this instance."""
+        self.log(f"{self.instance_name}: {message}", self._status("warning"))
 
     def _entry(self, vr, kind, writing=False):
         """(name, role) of the Real ``vr``; None (logged) for an unknown or non-Real one."""
         entry = self._reals.get(vr)
         if entry is None:
             var = self.vars.get(vr)
-            what = f"is {type(var).__name__}, not Real" if var is not None else "does not exist"
+            what = f"is {self._kind(var)}, not Real" if var is not None else "does not exist"
             self._misuse(f"{'set' if writing else 'get'}{kind}: value reference {vr} {what}")
         elif writing and entry[1] == "output":
             self._misuse(f"setReal: {entry[0]} (value reference {vr}) is an output; it cannot be set")
@@ -362,7 +370,7 @@ class ModelSlave(Fmi2Slave):
                 self._entry(vr, "Real", writing=True)
                 continue
             if entry[1] == "parameter" and self._initialized:
-                self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), Fmi2Causality.parameter, value)
+                self._set(next(v for v in self.PARAMETERS if v.name == entry[0]), "parameter", value)
                 continue
             self.flat[vr] = float(value)
 
@@ -371,8 +379,8 @@ class ModelSlave(Fmi2Slave):
         result = []
         for i, vr in enumerate(vrs):
             var = self.vars.get(vr)
-            if var is None or type(var).__name__ != kind:
-                what = f"is {type(var).__name__}, not {kind}" if var is not None else "does not exist"
+            if var is None or self._kind(var) != kind:
+                what = f"is {self._kind(var)}, not {kind}" if var is not None else "does not exist"
                 self._misuse(f"{'set' if values is not None else 'get'}{kind}: value reference {vr} {what}")
                 result.append({"Integer": 0, "Boolean": False, "String": ""}[kind])
             elif values is not None:
@@ -432,31 +440,31 @@ class ModelSlave(Fmi2Slave):
         refused = self._step_refused(current_time, step_size)
         if refused:
             self._misuse(refused)
-            return False
+            return self._step_result(False, error=True)
         if self._failed is not None:
             self._misuse(f"cannot step, {self._failed}")
-            return False
+            return self._step_result(False, error=True)
         flat = self.flat
         if not (self._real_inputs and math.isfinite(sum(flat[self._input_slice]))):
             for var in self.INPUTS:
                 value = self.values[var.name]
                 if var.kind is float and not math.isfinite(value):
                     self.log(f"input {var.name} = {value!r} at t = {current_time:.9g} s is not finite; "
-                             "step refused", Fmi2Status.discard)
-                    return False
+                             "step refused", self._status("bad input"))
+                    return self._step_result(False, error=True)
         try:
             self.advance(current_time, step_size)
         except StepRejected as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.discard)
-            return False
+            self.log(f"{self.instance_name}: {error}", self._status("discard"))
+            return self._step_result(False)
         except Exception:               # a bug: reported in full; the instance refuses every later step
             self._failed = f"the model failed at t = {current_time:.9g} s"
             self._misuse(f"unexpected failure at t = {current_time:.9g} s; every later step is refused\n"
                          + traceback.format_exc())
-            return False
+            return self._step_result(False, error=True)
         self._stale = self._stale_demand = True
         self._time = current_time + step_size
-        return True
+        return self._step_result(True)
 
     def _get_fmu_state(self):
         return {"flat": list(self.flat), "stale": (self._stale, self._stale_demand), "initialized": self._initialized,
@@ -482,31 +490,3 @@ class ModelSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(data):
         return pickle.loads(data)
-
-    # --- model description ----------------------------------------------------------------
-    def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
-        root = super().to_xml(model_options)
-        specs = {v.name: v for v in self.PARAMETERS + self.INPUTS + self.OUTPUTS}
-        units = sorted({specs[v.name].unit for v in self.vars.values() if isinstance(v, Real)})
-        definitions = Element("UnitDefinitions")
-        for unit in units:
-            SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                       {k: str(e) for k, e in UNITS[unit].items()})
-        position = list(root).index(root.find("CoSimulation")) + 1
-        root.insert(position, definitions)
-        index = {}
-        for i, node in enumerate(root.find("ModelVariables"), start=1):
-            index[node.get("name")] = i
-            real = node.find("Real")
-            if real is not None:
-                real.set("unit", specs[node.get("name")].unit)
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = SubElement(structure, "Outputs")
-        initial = SubElement(structure, "InitialUnknowns")
-        for var in self.OUTPUTS:
-            SubElement(outputs, "Unknown", index=str(index[var.name]), dependencies="")
-            SubElement(initial, "Unknown", index=str(index[var.name]),
-                       dependencies=" ".join(str(index[d]) for d in var.depends))
-        return root

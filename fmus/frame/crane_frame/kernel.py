@@ -21,13 +21,20 @@ def library_path() -> Path:
 _POINTER = ctypes.c_void_p
 
 
+_LOADED = {}
+
+
 def load(path: Path | str | None = None) -> ctypes.PyDLL | None:
-    """The compiled library at ``path`` (default: ``library_path()``), or None when it is
-    absent or cannot be loaded."""
+    """The compiled library at ``path`` (default: ``library_path()``), loaded once per
+    process, or None when it is absent or cannot be loaded."""
+    path = str(path or library_path())
+    if path in _LOADED:
+        return _LOADED[path]
     try:
-        library = ctypes.PyDLL(str(path or library_path()))      # holds the GIL: instances may share buffers
+        library = ctypes.PyDLL(path)      # holds the GIL: instances may share buffers
     except OSError:
         return None
+    _LOADED[path] = library
     library.frame_step.restype = ctypes.c_int
     library.frame_step.argtypes = [ctypes.c_int] + [_POINTER] * 18
     return library

@@ -1,0 +1,97 @@
+"""An FMI 3.0 co-simulation FMU driven through fmpy's FMI 3 API, behind the interface of
+``slave.FmuSlave`` (the algorithms cannot tell the versions apart): Float64 for Real, the
+start and stop time passed on entering initialisation (FMI 3.0 has no setupExperiment), and
+fmi3Error, which FMI 3.0 FMUs can return, reported like any status above warning."""
+from ctypes import byref, c_bool, c_double
+
+import fmpy
+from fmpy.fmi3 import FMU3Slave
+
+from .slave import FmuSlave, kind
+
+_SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
+            "Boolean": "setBoolean", "String": "setString"}
+_CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+class Fmu3Slave(FmuSlave):
+    """One instance of an FMI 3.0 co-simulation FMU."""
+    PLATFORM = fmpy.platform_tuple
+
+    def _instantiate(self):
+        self._fmu = FMU3Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
+                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
+        self._call("fmi3InstantiateCoSimulation", None, self._fmu.instantiate, loggingOn=True,
+                   logMessage=lambda environment, status, category, message: self.receive(
+                       status, message.decode("utf-8", "replace")))
+        functions = self._fmu._functions
+        self._raw = tuple(functions.get(f) for f in ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
+        self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())
+        self._experiment = (0.0, None)
+
+    def set_start_values(self, values, time=None):
+        for name, value in values.items():
+            v = self.variables[name]
+            setter = getattr(self._fmu, _SETTERS[v.type])
+            value = _CONVERT[kind(v)](value)
+            self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
+
+    def get_values(self, names):
+        out = {}
+        for name in names:
+            v = self.variables[name]
+            getter = getattr(self._fmu, "get" + _SETTERS[v.type][3:])
+            out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
+        return out
+
+    def set_real(self, refs, values, time=None):
+        if self.dead:
+            self._alive("fmi3SetFloat64", time)
+        if values is not refs.view:
+            refs.view[:] = values
+        status = self._raw[1](self._component, refs.vr, refs.n, refs.buffer, refs.n)
+        if status > 1:
+            self._fail("fmi3SetFloat64", time, status)
+
+    def get_real(self, refs, time=None):
+        if self.dead:
+            self._alive("fmi3GetFloat64", time)
+        status = self._raw[0](self._component, refs.vr, refs.n, refs.buffer, refs.n)
+        if status > 1:
+            self._fail("fmi3GetFloat64", time, status)
+        return refs.view.copy()
+
+    def setup(self, start, stop=None):
+        self._experiment = (start, stop)
+
+    def enter_initialization(self, time):
+        start, stop = self._experiment
+        self._call("fmi3EnterInitializationMode", time, self._fmu.enterInitializationMode, startTime=start,
+                   stopTime=stop)
+        self._mode = "initialization"
+
+    def do_step(self, t, h):
+        if self.dead:
+            self._alive("fmi3DoStep", t)
+        event, terminate, early, last = self._step_flags
+        status = self._raw[2](self._component, t, h, True, byref(event), byref(terminate), byref(early),
+                              byref(last))
+        if status > 1:
+            self._fail("fmi3DoStep", t, status)
+        if terminate.value:
+            self._fail("fmi3DoStep", t, 3, "the FMU asked to terminate the simulation")
+
+    def get_state(self):
+        return self._call("fmi3GetFMUState", None, self._fmu.getFMUState)
+
+    def set_state(self, state):
+        self._call("fmi3SetFMUState", None, self._fmu.setFMUState, state)
+
+    def free_state(self, state):
+        self._call("fmi3FreeFMUState", None, self._fmu.freeFMUState, state)
+
+    def serialize_state(self, state):
+        return bytes(self._call("fmi3SerializeFMUState", None, self._fmu.serializeFMUState, state))
+
+    def deserialize_state(self, data):
+        return self._call("fmi3DeserializeFMUState", None, self._fmu.deserializeFMUState, data)

@@ -1,0 +1,11 @@
+"""FMUs of either FMI version behind one interface: ``open_slave`` picks the FMI 2.0
+(``slave.FmuSlave``) or FMI 3.0 (``fmi3.Fmu3Slave``) implementation by the model description."""
+from .fmi3 import Fmu3Slave
+from .slave import FmuSlave, read_model
+
+
+def open_slave(path, name: str, model=None, log=None) -> FmuSlave:
+    """An instance of the FMU at ``path``, named ``name``; ``log`` as for FmuSlave."""
+    model = model or read_model(path)
+    kind = Fmu3Slave if model.fmiVersion.startswith("3") else FmuSlave
+    return kind(path, name, model, log)
