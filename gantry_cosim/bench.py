@@ -65,7 +65,9 @@ def benchmark(stop=20.0, repeats=3, meshes=MESHES, reduced=REDUCED, memory_stops
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
         ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
-        stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)), ("raw_gauss_seidel", cases.raw, (stop,)),
+        stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
+                    ("master_python_gauss_seidel", cases.master, ("gauss-seidel", stop, False)),
+                    ("raw_gauss_seidel", cases.raw, (stop,)),
                     ("master_jacobi", cases.master, ("jacobi", stop)),
                     ("direct_numpy", cases.direct, (stop, None))]
         if libraries:
@@ -110,6 +112,7 @@ def _derived(c):
     """The targets' figures: per-step costs [µs] and ratios."""
     us = {name: case["per_step_us"] for name, case in c.items()}
     out = {"master_own_us": us["master_gauss_seidel"] - us["raw_gauss_seidel"],
+           "python_loop_own_us": us["master_python_gauss_seidel"] - us["raw_gauss_seidel"],
            "numpy_over_compiled": us["direct_numpy"] / us["direct_compiled"] if "direct_compiled" in us else None}
     physics = c.get("direct_compiled") or c["direct_numpy"]
     out["frame_us"] = physics["frame_s"] / physics["steps"] * 1e6

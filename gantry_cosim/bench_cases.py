@@ -2,7 +2,8 @@
 
 Every case steps the 20 s, 12 m bang-bang flexible scenario at 5 ms (or the time given) and
 returns its stepping wall time [s], the steps and its peak memory [MB]:
-  master       the two FMUs under this master (the product path, recording included);
+  master       the two FMUs under this master (the product path, recording included), its
+               step loop compiled (master/core.c) or in Python;
   raw          the same FMUs and the same exchange in a bare loop of fmpy's raw FMI calls;
   direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
   ecos, libcosim  the exported SSP (Jacobi) in those engines, stepping only.
@@ -30,10 +31,11 @@ def _scenario(algorithm, stop):
     return load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
 
 
-def master(algorithm: str, stop: float) -> dict:
-    from cosim_master import run_scenario
+def master(algorithm: str, stop: float, compiled: bool = True) -> dict:
+    """``compiled``: the step loop in the compiled core (master/core.py), else in Python."""
+    from cosim_master import run
     pin()
-    result = run_scenario(_scenario(algorithm, stop), runs=["base"])["base"]
+    result = run(_scenario(algorithm, stop), "base", compiled=compiled)
     if not result.completed:
         raise RuntimeError(result.error)
     return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}

@@ -3,6 +3,7 @@ from pathlib import Path
 
 CASES = {
     "master_gauss_seidel": "FMUs under this master, Gauss–Seidel",
+    "master_python_gauss_seidel": "same, the master's step loop in Python",
     "raw_gauss_seidel": "same FMUs, bare fmpy loop, Gauss–Seidel",
     "master_jacobi": "FMUs under this master, Jacobi",
     "ecos_jacobi": "ecos on the exported SSP, Jacobi",
@@ -18,7 +19,8 @@ def _targets(report):
              f"{c['master_gauss_seidel']['real_time_factor']:.0f}×"),
             ("master + FMI overhead per step (master − frame − payload)", "≤ 20 µs (notes)",
              f"{d['master_and_fmi_us']:.1f} µs"),
-            ("this master's own cost per step (master − bare fmpy loop)", "≤ 10 µs", f"{d['master_own_us']:.1f} µs")]
+            ("this master's own cost per step (master − bare fmpy loop)", "≤ 10 µs",
+             f"{d['master_own_us']:.1f} µs (step loop in Python: {d['python_loop_own_us']:.1f} µs)")]
     if "master_over_ecos" in d:
         rows.append(("this master's time ÷ ecos's, same SSP, Jacobi", "≤ 1.05 (notes)", f"{d['master_over_ecos']:.2f}"))
     if "libcosim_over_master" in d:

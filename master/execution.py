@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .core import CHUNK, Core
+from .core import library as core_library
 from .errors import CosimError, Interrupted, ScenarioError
 from .fmu import open_slave
 from .protocols import Algorithm
@@ -232,14 +234,20 @@ def _check_interrupt(interrupt, when):
 
 
 def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim: Simulation, interrupt=None,
-              progress=None,
-              tally: list = None) -> tuple:
+              progress=None, tally: list = None, compiled: bool = True) -> tuple:
     """Advance an initialised ``system`` from sim.start to sim.stop with ``algorithm``, recording
     every communication point; returns (iterations, rejected steps). The loop alone owns time,
     interrupts, progress and recording: a fixed-step algorithm's points are start + k·h, an
     error-controlled one advances by the step it took and ends exactly at stop. ``tally`` (a
-    list [iterations]) counts as it goes, so a run that fails keeps its count."""
+    list [iterations]) counts as it goes, so a run that fails keeps its count. ``compiled``:
+    hand Jacobi and Gauss–Seidel with held inputs to the compiled core when it can take them
+    (master/core.py; the same numbers)."""
     tally = [0] if tally is None else tally
+    if compiled and algorithm.fixed_step and Core.eligible(system, algorithm, recorder.names):
+        lib = core_library()
+        if lib is not None:
+            return _compiled_loop(Core(system, algorithm, recorder.names, lib), recorder, sim, interrupt, progress,
+                                  tally)
     rejected, k, t, h = 0, 0, sim.start, sim.step
     end = sim.stop - 1e-12 * max(1.0, abs(sim.stop))
     span, reported = sim.stop - sim.start, 0
@@ -266,6 +274,32 @@ def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, s
     return tally[0], rejected
 
 
+def _compiled_loop(core, recorder, sim, interrupt, progress, tally):
+    """step_loop's fixed-step path in the compiled core, CHUNK steps per call."""
+    end = sim.stop - 1e-12 * max(1.0, abs(sim.stop))
+    total = max(int((end - sim.start) / sim.step) - 1, 0)
+    while sim.start + total * sim.step < end:          # the Python loop's count, exactly
+        total += 1
+    k, span, reported = 0, sim.stop - sim.start, 0
+    while k < total:
+        if interrupt is not None and interrupt.raised:
+            raise Interrupted(f"interrupted by the user at t = {sim.start + k * sim.step:.9g} s")
+        rows, failure = core.run(sim.start, sim.step, k, min(CHUNK, total - k))
+        recorder.record_rows(rows)
+        k += len(rows)
+        tally[0] += len(rows)
+        if len(rows):
+            core.commit(sim.start + k * sim.step)
+        if failure is not None:
+            name, call, status = failure
+            core.system.slaves[name]._fail(call, sim.start + k * sim.step, status)
+        t = sim.start + k * sim.step
+        if progress and int(100 * (t - sim.start) / span) > reported:
+            reported = int(100 * (t - sim.start) / span)
+            progress((t - sim.start) / span, t)
+    return tally[0], 0
+
+
 def variable_units(scenario: Scenario) -> dict:
     """{"instance.variable": unit} of the recorded outputs, and "time": "s"."""
     units = {"time": "s"}
@@ -276,14 +310,16 @@ def variable_units(scenario: Scenario) -> dict:
     return units
 
 
-def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, folder: Path = None) -> RunResult:
+def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, folder: Path = None,
+        compiled: bool = True) -> RunResult:
     """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
 
     progress(fraction, t) is called about a hundred times; log(instance, status, message)
     receives every FMU message and the master's warnings (instance "master"). With a
     ``folder``, rows stream to its ``*.incomplete.csv`` while the run goes (renamed to the
     final name when it completes) and ``data`` is a thinned copy of bounded size; without,
-    every row is kept in ``data``.
+    every row is kept in ``data``. ``compiled``: let the compiled core take the fixed-step
+    schemes it can (step_loop).
     """
     sim = scenario.simulation
     warnings = []
@@ -333,7 +369,7 @@ def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, f
             recorder.record(sim.start)
             _check_interrupt(interrupt, "during initialisation")
             t0 = clock.perf_counter()
-            iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress, tally)
+            iterations, rejected = step_loop(system, algorithm, recorder, sim, interrupt, progress, tally, compiled)
     except CosimError as caught:
         if isinstance(caught, ScenarioError) and folder is None:
             raise

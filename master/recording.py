@@ -30,6 +30,17 @@ class Table:
         self.blocks[-1][self.count % self.block] = row
         self.count += 1
 
+    def add_rows(self, rows: np.ndarray) -> None:
+        i = 0
+        while i < len(rows):
+            if self.count == len(self.blocks) * self.block:
+                self.blocks.append(np.empty((self.block, self.width)))
+            at = self.count % self.block
+            take = min(self.block - at, len(rows) - i)
+            self.blocks[-1][at:at + take] = rows[i:i + take]
+            self.count += take
+            i += take
+
     def rows(self) -> np.ndarray:
         if not self.blocks:
             return np.zeros((0, self.width))
@@ -57,6 +68,21 @@ class Thinned:
                 self.count += 1
         self.latest = row.copy()
         self.seen += 1
+
+    def add_rows(self, rows: np.ndarray) -> None:
+        """``add`` for each row, touching only the rows it keeps."""
+        i, n = 0, len(rows)
+        while i < n:
+            skip = (-self.seen) % self.stride
+            if i + skip >= n:
+                self.seen += n - i
+                break
+            i += skip
+            self.seen += skip
+            self.add(rows[i])
+            i += 1
+        if n:
+            self.latest = rows[-1].copy()
 
     def rows(self) -> np.ndarray:
         kept = self.kept[:self.count]
@@ -91,6 +117,12 @@ class CsvStream:
         if time.monotonic() - self.flushed >= self.interval or len(self.pending) >= 4096:
             self.flush()
 
+    def add_rows(self, rows: np.ndarray) -> None:
+        form = self.format
+        self.pending += [form % tuple(row) for row in rows.tolist()]
+        if time.monotonic() - self.flushed >= self.interval or len(self.pending) >= 4096:
+            self.flush()
+
     def flush(self) -> None:
         try:
             self.file.write("".join(self.pending))
@@ -119,6 +151,12 @@ class Recorder:
         self.sinks = sinks
         self.count = 0
         self._row = np.empty(len(self.names) + 1)
+
+    def record_rows(self, rows: np.ndarray) -> None:
+        """Rows made elsewhere (the compiled core): time first, then the recorded variables."""
+        for sink in self.sinks:
+            sink.add_rows(rows)
+        self.count += len(rows)
 
     def record(self, t: float) -> None:
         row = self._row

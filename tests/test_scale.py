@@ -47,7 +47,8 @@ def test_benchmark_runs_and_reports(fmus, tmp_path):
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     report = json.loads((tmp_path / "bench.json").read_text())
-    for case in ("master_gauss_seidel", "raw_gauss_seidel", "master_jacobi", "direct_numpy"):
+    for case in ("master_gauss_seidel", "master_python_gauss_seidel", "raw_gauss_seidel", "master_jacobi",
+                 "direct_numpy"):
         assert report["cases"][case]["steps"] == 100 and report["cases"][case]["stepping_s"] > 0
     assert report["derived"]["master_over_physics"] > 0 and report["meshes"][0]["elements"] == 56
     assert report["memory"][0]["steps"] == 100

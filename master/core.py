@@ -1,0 +1,144 @@
+"""The compiled stepping core (core.c) for fixed-step Jacobi and Gauss–Seidel with held inputs:
+the step loop's inner steps in C, calling the FMUs' FMI functions directly and writing rows into
+a block, back in Python every ``CHUNK`` steps for the recorder's sinks, progress and Ctrl-C.
+
+It is compiled on first use with the machine's C compiler into a cache folder
+(``$XDG_CACHE_HOME/gantry-cosim``, else ``~/.cache/gantry-cosim``); without a compiler, or for
+any other algorithm, input extrapolation, or a slave that is not an FMU, the Python loop runs.
+Both give the same numbers (tests/test_core.py).
+"""
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+from ctypes import POINTER, c_double, c_int, c_long, c_uint, c_void_p
+from pathlib import Path
+
+import numpy as np
+
+from .slave import FmuSlave
+
+SOURCE = Path(__file__).with_name("core.c")
+CHUNK = 256                     # steps per call: about 20 ms of the crane, so Ctrl-C answers at once
+_CALLS = {False: ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"), True: ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
+_LIBRARY = []
+
+
+class _Unit(ctypes.Structure):
+    _fields_ = [("component", c_void_p), ("get", c_void_p), ("set", c_void_p), ("step", c_void_p), ("fmi3", c_int),
+                ("n_in", c_int), ("in_vr", POINTER(c_uint)), ("in_", POINTER(c_double)), ("n_out", c_int),
+                ("out_vr", POINTER(c_uint)), ("out", POINTER(c_double)), ("out_start", POINTER(c_double)),
+                ("src_unit", POINTER(c_int)), ("src_index", POINTER(c_int)), ("src_latest", POINTER(c_int))]
+
+
+def library():
+    """The compiled core, or None (no C compiler, or it failed): compiled once per source."""
+    if _LIBRARY:
+        return _LIBRARY[0]
+    _LIBRARY.append(_compiled())
+    return _LIBRARY[0]
+
+
+def _compiled():
+    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "gantry-cosim"
+    target = cache / f"core-{digest}.so"
+    if not target.exists():
+        compiler = shutil.which("cc")
+        if compiler is None:
+            return None
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            partial = target.with_suffix(f".{os.getpid()}.tmp")
+            done = subprocess.run([compiler, "-O2", "-std=c99", "-shared", "-fPIC", "-o", str(partial), str(SOURCE)],
+                                  capture_output=True)
+            if done.returncode != 0:
+                return None
+            os.replace(partial, target)
+        except OSError:
+            return None
+    try:
+        lib = ctypes.CDLL(str(target))
+    except OSError:
+        return None
+    lib.fixed_steps.restype = c_int
+    lib.fixed_steps.argtypes = [POINTER(_Unit), c_int, POINTER(c_int), c_double, c_double, c_long, c_int, c_int,
+                                POINTER(c_int), POINTER(c_int), POINTER(c_double), POINTER(c_int), POINTER(c_int),
+                                POINTER(c_int)]
+    return lib
+
+
+def _ints(values):
+    return (c_int * max(len(values), 1))(*values)
+
+
+class Core:
+    """The system's fixed-step loop in C; ``eligible`` says whether it can take a run."""
+
+    def __init__(self, system, algorithm, recorded: list, lib):
+        self.system, self.lib = system, lib
+        names = list(system.slaves)
+        self.names = names
+        self.units = (_Unit * len(names))()
+        self._keep = []                     # the ctypes arrays the structures point into
+        point_zero = algorithm.name == "jacobi"
+        for u, name in enumerate(names):
+            slave, unit = system.slaves[name], self.units[u]
+            get, set_, step = slave._raw
+            unit.component, unit.fmi3 = slave._component, int(type(slave) is not FmuSlave)
+            unit.get, unit.set, unit.step = (ctypes.cast(f, c_void_p).value for f in (get, set_, step))
+            inputs, outputs = system.input_refs[name], system.output_refs.get(name)
+            sources, indices = [], []
+            for source, index, _, _ in system.feeds[name]:
+                sources += [names.index(source)] * len(index)
+                indices += [int(i) for i in index]
+            latest = [0 if point_zero or system.input_points[name] == 0.0 else 1] * len(sources)
+            arrays = [_ints(sources), _ints(indices), _ints(latest)]
+            out_start = (c_double * max(outputs.n if outputs else 0, 1))()
+            self._keep += arrays + [out_start]
+            unit.n_in, unit.in_vr, unit.in_ = inputs.n, inputs.vr, inputs.buffer
+            unit.src_unit, unit.src_index, unit.src_latest = arrays
+            if outputs is not None:
+                unit.n_out, unit.out_vr, unit.out, unit.out_start = outputs.n, outputs.vr, outputs.buffer, out_start
+        self.order = _ints([names.index(n) for n in system.order])
+        columns = [(0, 0)]
+        for full in recorded:
+            instance, variable = full.split(".", 1)
+            coupled = system.outputs[instance] + system.recorded[instance][0]
+            columns.append((names.index(instance), coupled.index(variable)))
+        self.width = len(columns)
+        self.col_unit, self.col_index = _ints([c[0] for c in columns]), _ints([c[1] for c in columns])
+        self.rows = np.zeros((CHUNK, self.width))
+        self._status = (c_int(), c_int(), c_int())
+
+    @staticmethod
+    def eligible(system, algorithm, recorded: list) -> bool:
+        """Fixed-step Jacobi or Gauss–Seidel, every input held, every slave an FMU with raw
+        FMI functions, every recorded variable read with its FMU's coupling outputs."""
+        if algorithm.name not in ("jacobi", "gauss-seidel") or system.extrapolation != 0:
+            return False
+        if any(order != 0 for feeds in system.feeds.values() for _, _, _, order in feeds):
+            return False
+        if not all(isinstance(s, FmuSlave) and None not in s._raw for s in system.slaves.values()):
+            return False
+        return all(r.split(".", 1)[0] in system.recorded for r in recorded)
+
+    def run(self, start: float, step: float, k0: int, n: int):
+        """Steps k0 … k0 + n − 1: (rows (n', width) of the steps done, None or the failure as
+        (slave name, FMI call, status))."""
+        failed, call, status = self._status
+        done = self.lib.fixed_steps(self.units, len(self.names), self.order, start, step, k0, n, self.width,
+                                    self.col_unit, self.col_index,
+                                    self.rows.ctypes.data_as(POINTER(c_double)), ctypes.byref(failed),
+                                    ctypes.byref(call), ctypes.byref(status))
+        if done == n:
+            return self.rows[:done], None
+        unit = failed.value
+        failure = (self.names[unit], _CALLS[bool(self.units[unit].fmi3)][call.value], status.value)
+        return self.rows[:done], failure
+
+    def commit(self, t: float) -> None:
+        """The coupling outputs now in the FMUs' buffers as the system's values at t."""
+        system = self.system
+        system.commit(t, {n: system.output_refs[n].view[:len(system.outputs[n])].copy() for n in system.outputs})
