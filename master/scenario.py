@@ -14,6 +14,7 @@ from pathlib import Path
 from .errors import ScenarioError
 from .expressions import parse_expression
 from .limits import exceeded_limits, parse_limits
+from .schema import option, read_table
 from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 from .slave import kind, read_model
 
@@ -22,45 +23,67 @@ BASE_RUN = "base"
 INPUT_POINTS = {"start": 0.0, "middle": 0.5, "end": 1.0}
 
 
+
+
+REDUCTIONS = ("max", "min", "mean", "final", "ptp", "maxabs", "settle")
+
+
+def _relaxation(value):
+    if value in ("aitken", "iqn-ils"):
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1:
+        return 'expected "aitken", "iqn-ils" or a factor in (0, 1]'
+    return None
+
+
+def _order(value):
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        return "expected a list of FMU instance names"
+    return None
+
+
 @dataclass
 class Iteration:
     """Strong coupling per step: convergence when |Δy| ≤ abs_tol + rel_tol |y| for every
     coupling output; relaxation a constant factor, "aitken" or "iqn-ils" (quasi-Newton, reusing
-    the secant pairs of the last ``reuse`` steps)."""
-    abs_tol: float = 1e-10
-    rel_tol: float = 1e-8
-    max_iterations: int = 30
-    relaxation: object = "aitken"
-    reuse: int = 8
-    sweep: str = "gauss-seidel"       # or "jacobi": how one iteration steps the slaves
+    the secant pairs of the last ``reuse`` steps); ``sweep``: how one iteration steps the slaves."""
+    abs_tol: float = option(1e-10, positive=True)
+    rel_tol: float = option(1e-8, minimum=0.0)
+    max_iterations: int = option(30, kind=int, positive=True)
+    relaxation: object = option("aitken", kind=object, check=_relaxation)
+    reuse: int = option(8, kind=int, minimum=0)
+    sweep: str = option("gauss-seidel", kind=str, choices=("gauss-seidel", "jacobi"))
 
 
 @dataclass
 class Adaptive:
     """Error-controlled communication step (step doubling): tolerances of the weighted RMS
-    norm, safety factor and step bounds [s]."""
-    abs_tol: float = 1e-6
-    rel_tol: float = 1e-4
-    safety: float = 0.9
-    min_step: float = 1e-5
-    max_step: float = 0.05
-    variables: list = field(default_factory=list)   # error-controlled outputs; default: coupling outputs
+    norm, safety factor and step bounds [s]; ``variables``: the error-controlled outputs
+    (default: the coupling outputs)."""
+    abs_tol: float = option(1e-6, positive=True)
+    rel_tol: float = option(1e-4, minimum=0.0)
+    safety: float = option(0.9, positive=True)
+    min_step: float = option(1e-5, positive=True)
+    max_step: float = option(0.05, positive=True)
+    variables: list = option(factory=list, kind="names")
 
 
 @dataclass
 class Validation:
     """What a step-size study compares: ``reference`` names a reference solver known to the
     tool running the study, or a CSV file of reference values (a path relative to the scenario
-    file; none: Richardson estimates only), ``variables`` the compared
-    outputs, ``energy`` an expression whose drift from its initial value is reported."""
-    reference: str = ""
-    variables: list = field(default_factory=list)
-    energy: str = ""
-    energy_tree: object = None
-    energy_scale: str = ""            # drift is also reported relative to max |energy_scale|
-    energy_scale_tree: object = None
-    until: float = None               # compare up to this time [s] (e.g. before a first contact)
-    horizon: float = None             # also run each step this long and check its energy for growth [s]
+    file; none: Richardson estimates only), ``variables`` the compared outputs, ``energy`` an
+    expression whose drift from its initial value is reported (also relative to max
+    |energy_scale|), ``until`` the end of the comparison [s] (e.g. before a first contact),
+    ``horizon`` how long each step also runs to check its energy for growth [s]."""
+    reference: str = option("", kind=str)
+    variables: list = option(factory=list, kind="names")
+    energy: str = option("", kind=str)
+    energy_tree: object = option(None, internal=True)
+    energy_scale: str = option("", kind=str)
+    energy_scale_tree: object = option(None, internal=True)
+    until: float = option(None, optional=True)
+    horizon: float = option(None, optional=True, positive=True)
 
 
 @dataclass
@@ -68,25 +91,28 @@ class Metric:
     """A number summarising a run (summary.json, sweeps): ``reduce`` (REDUCTIONS) of an
     expression of recorded columns over t ≥ ``after``; "settle" is the time from which
     |expression| stays within ``band`` to the end (NaN if it never does)."""
-    name: str
-    expression: str
-    reduce: str = "maxabs"
-    after: float = None
-    tree: object = None
-    band: float = None
+    name: str = option(kind=str)
+    expression: str = option(kind=str)
+    reduce: str = option("maxabs", kind=str, choices=REDUCTIONS)
+    after: float = option(None, optional=True)
+    tree: object = option(None, internal=True)
+    band: float = option(None, optional=True, positive=True)
 
 
 @dataclass
 class Simulation:
-    start: float = 0.0
-    stop: float = 1.0
-    step: float = 0.01
-    algorithm: str = "gauss-seidel"
-    order: list = None
-    extrapolation: int = 0
-    initialization_tolerance: float = 1e-12
-    iteration: Iteration = field(default_factory=Iteration)
-    adaptive: Adaptive = field(default_factory=Adaptive)
+    """The run: [start, stop] in steps of ``step`` [s], the coupling algorithm (schemes), the
+    Gauss–Seidel order (FMU instances), the input extrapolation order, the tolerance of the
+    coupled initialisation, and the iterative and adaptive schemes' settings."""
+    start: float = option(0.0)
+    stop: float = option(1.0)
+    step: float = option(0.01, positive=True)
+    algorithm: str = option("gauss-seidel", kind=str, choices=ALGORITHMS)
+    order: list = option(None, kind=object, optional=True, check=_order)
+    extrapolation: int = option(0, kind=int, choices=EXTRAPOLATION_ORDERS)
+    initialization_tolerance: float = option(1e-12, positive=True)
+    iteration: Iteration = option(factory=Iteration, kind=object)
+    adaptive: Adaptive = option(factory=Adaptive, kind=object)
 
     @property
     def steps(self):
@@ -275,7 +301,6 @@ def _read(path, chain):
 # instead of the folder a scenario names (when the file is there): for test sessions and
 # installations that build the FMUs elsewhere
 FMU_DIR_VARIABLE = "COSIM_FMU_DIR"
-REDUCTIONS = ("max", "min", "mean", "final", "ptp", "maxabs", "settle")
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
 MAX_STEPS = 10 ** 9
 
@@ -384,24 +409,7 @@ def _reference(problems, text, where, fmus, causalities=None):
 
 def _parse_simulation(problems, raw):
     where = "simulation."
-    table = raw.get("simulation", {})
-    if not isinstance(table, dict):
-        problems.append(f"simulation = {table!r}: expected a table")
-        return Simulation()
-    problems.unknown(table, {"start", "stop", "step", "algorithm", "order", "extrapolation",
-                             "initialization_tolerance", "iteration", "adaptive"}, where)
-    sim = Simulation(
-        start=_number(problems, table, "start", where, 0.0),
-        stop=_number(problems, table, "stop", where, 1.0),
-        step=_number(problems, table, "step", where, 0.01, positive=True),
-        algorithm=table.get("algorithm", "gauss-seidel"),
-        order=table.get("order"),
-        extrapolation=_number(problems, table, "extrapolation", where, 0, kind=int),
-        initialization_tolerance=_number(problems, table, "initialization_tolerance", where, 1e-12, positive=True))
-    if sim.algorithm not in ALGORITHMS:
-        problems.append(f"{where}algorithm = {sim.algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
-    if sim.extrapolation not in EXTRAPOLATION_ORDERS:
-        problems.append(f"{where}extrapolation = {sim.extrapolation!r}: expected 0, 1 or 2")
+    sim = read_table(problems, raw.get("simulation", {}), Simulation, where, skip=("iteration", "adaptive"))
     if not sim.stop > sim.start:
         problems.append(f"{where}stop = {sim.stop!r}: must exceed start = {sim.start!r}")
     elif sim.step > 0:
@@ -412,40 +420,13 @@ def _parse_simulation(problems, raw):
         elif abs(n - round(n)) > 1e-9 * max(1.0, n):
             problems.append(f"{where}step = {sim.step!r}: does not divide [{sim.start}, {sim.stop}] into whole "
                             f"steps ({n:.6g}); e.g. step = {(sim.stop - sim.start) / max(1, round(n)):.9g}")
-    iteration = table.get("iteration", {})
-    if not isinstance(iteration, dict):
-        problems.append(f"{where}iteration = {iteration!r}: expected a table")
-    else:
-        w = where + "iteration."
-        problems.unknown(iteration, {"abs_tol", "rel_tol", "max_iterations", "relaxation", "reuse", "sweep"}, w)
-        if iteration.get("sweep", "gauss-seidel") not in ("gauss-seidel", "jacobi"):
-            problems.append(f"{w}sweep = {iteration['sweep']!r}: expected \"gauss-seidel\" or \"jacobi\"")
-        relaxation = iteration.get("relaxation", "aitken")
-        if relaxation not in ("aitken", "iqn-ils") and (isinstance(relaxation, bool)
-                                                       or not isinstance(relaxation, (int, float))
-                                                       or not 0 < relaxation <= 1):
-            problems.append(f"{w}relaxation = {relaxation!r}: expected \"aitken\", \"iqn-ils\" or a factor in (0, 1]")
-        sim.iteration = Iteration(abs_tol=_number(problems, iteration, "abs_tol", w, 1e-10, positive=True),
-                                  rel_tol=_number(problems, iteration, "rel_tol", w, 1e-8, minimum=0.0),
-                                  max_iterations=_number(problems, iteration, "max_iterations", w, 30, kind=int,
-                                                         positive=True),
-                                  relaxation=relaxation,
-                                  reuse=_number(problems, iteration, "reuse", w, 8, kind=int, minimum=0),
-                                  sweep=iteration.get("sweep", "gauss-seidel"))
-    adaptive = table.get("adaptive", {})
-    if not isinstance(adaptive, dict):
-        problems.append(f"{where}adaptive = {adaptive!r}: expected a table")
-    else:
-        w = where + "adaptive."
-        problems.unknown(adaptive, {"abs_tol", "rel_tol", "safety", "min_step", "max_step", "variables"}, w)
-        sim.adaptive = Adaptive(abs_tol=_number(problems, adaptive, "abs_tol", w, 1e-6, positive=True),
-                                rel_tol=_number(problems, adaptive, "rel_tol", w, 1e-4, minimum=0.0),
-                                safety=_number(problems, adaptive, "safety", w, 0.9, positive=True),
-                                min_step=_number(problems, adaptive, "min_step", w, 1e-5, positive=True),
-                                max_step=_number(problems, adaptive, "max_step", w, 0.05, positive=True),
-                                variables=problems.names(adaptive.get("variables", []), w + "variables"))
+    table = raw.get("simulation", {})
+    if isinstance(table, dict):
+        sim.iteration = read_table(problems, table.get("iteration", {}), Iteration, where + "iteration.")
+        sim.adaptive = read_table(problems, table.get("adaptive", {}), Adaptive, where + "adaptive.")
         if sim.adaptive.min_step > sim.adaptive.max_step:
-            problems.append(f"{w}min_step = {sim.adaptive.min_step!r}: exceeds max_step = {sim.adaptive.max_step!r}")
+            problems.append(f"{where}adaptive.min_step = {sim.adaptive.min_step!r}: exceeds max_step = "
+                            f"{sim.adaptive.max_step!r}")
     return sim
 
 
@@ -674,22 +655,10 @@ def _parse_output(problems, raw, scenario):
 
 
 def _parse_validation(problems, raw, scenario):
-    table = raw.get("validation", {})
-    if not isinstance(table, dict):
-        problems.append(f"validation = {table!r}: expected a table")
-        return
-    problems.unknown(table, {"reference", "variables", "energy", "energy_scale", "until", "horizon"}, "validation.")
-    v = Validation(reference=str(table.get("reference", "")),
-                   variables=problems.names(table.get("variables", []), "validation.variables"),
-                   energy=str(table.get("energy", "")), energy_scale=str(table.get("energy_scale", "")),
-                   until=table.get("until"), horizon=table.get("horizon"))
-    if v.horizon is not None and (isinstance(v.horizon, bool) or not isinstance(v.horizon, (int, float))
-                                  or not v.horizon > 0 or not v.energy):
-        problems.append(f"validation.horizon = {v.horizon!r}: expected a time > 0 [s], with validation.energy set")
+    v = read_table(problems, raw.get("validation", {}), Validation, "validation.")
+    if v.horizon is not None and not v.energy:
+        problems.append(f"validation.horizon = {v.horizon!r}: needs validation.energy, the energy it checks")
         v.horizon = None
-    if v.until is not None and (isinstance(v.until, bool) or not isinstance(v.until, (int, float))):
-        problems.append(f"validation.until = {v.until!r}: expected a time in s")
-        v.until = None
     for name in v.variables:
         if name not in scenario.outputs:
             problems.append(f"validation.variables: {name!r} is not in output.variables")
@@ -705,26 +674,18 @@ def _parse_validation(problems, raw, scenario):
 def _parse_metrics(problems, raw, scenario):
     for i, m in enumerate(problems.array(raw, "metrics")):
         where = f"metrics[{i}]"
-        if (not isinstance(m, dict) or not isinstance(m.get("name"), str) or "expression" not in m
-                or set(m) - {"name", "expression", "reduce", "after", "band"}):
+        if not isinstance(m, dict) or not isinstance(m.get("name"), str) or "expression" not in m:
             problems.append(f"{where} = {m!r}: expected {{ name, expression, reduce, after, band }}")
             continue
-        reduce = m.get("reduce", "maxabs")
-        if reduce not in REDUCTIONS:
-            problems.append(f"{where}.reduce = {reduce!r}: expected one of {', '.join(REDUCTIONS)}")
-        band = m.get("band")
-        if (reduce == "settle") != (band is not None) or band is not None and (
-                isinstance(band, bool) or not isinstance(band, (int, float)) or not band > 0):
-            problems.append(f"{where}.band = {band!r}: reduce = \"settle\" needs a band > 0, and only it")
+        count = len(problems)
+        metric = read_table(problems, m, Metric, where + ".")
+        if (metric.reduce == "settle") != (metric.band is not None):
+            problems.append(f"{where}.band = {metric.band!r}: reduce = \"settle\" needs a band > 0, and only it")
+        if len(problems) > count:
             continue
         try:
-            tree = parse_expression(m["expression"], set(scenario.outputs))
+            metric.tree = parse_expression(metric.expression, set(scenario.outputs))
         except ValueError as error:
-            problems.append(f"{where}.expression = {m['expression']!r}: {error}")
+            problems.append(f"{where}.expression = {metric.expression!r}: {error}")
             continue
-        after = m.get("after")
-        if after is not None and (isinstance(after, bool) or not isinstance(after, (int, float))):
-            problems.append(f"{where}.after = {after!r}: expected a time in s")
-            continue
-        scenario.metrics.append(Metric(name=m["name"], expression=m["expression"], reduce=reduce,
-                                       after=after, tree=tree, band=band))
+        scenario.metrics.append(metric)

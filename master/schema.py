@@ -1,0 +1,66 @@
+"""Scenario tables read against their dataclasses: each field declares what it accepts
+(``option``), and one function (``read_table``) checks a TOML table against them, naming the
+key and the value of every problem, and builds the dataclass."""
+import math
+from dataclasses import MISSING, field, fields
+
+
+def option(default=MISSING, *, factory=None, kind=float, positive=False, minimum=None, choices=None, check=None,
+           optional=False, internal=False):
+    """A dataclass field with its specification: ``kind`` float, int, str, "names" (a list of
+    "instance.variable") or object (``check`` alone); ``positive`` (> 0), ``minimum`` (≥),
+    ``choices``, ``check`` (value → a message, or None), ``optional`` (None allowed, the
+    default), ``internal`` (not a key of the table)."""
+    metadata = {"kind": kind, "positive": positive, "minimum": minimum, "choices": choices, "check": check,
+                "optional": optional, "internal": internal}
+    if factory is not None:
+        return field(default_factory=factory, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+def _problem(spec, key, value):
+    """What is wrong with ``value`` for a field of ``spec``, or None."""
+    kind = spec["kind"]
+    if value is None and spec["optional"]:
+        return None
+    if kind in (float, int):
+        allowed = (int, float) if kind is float else (int,)
+        if isinstance(value, bool) or not isinstance(value, allowed) or (kind is float and not math.isfinite(value)):
+            return f"expected {'a number' if kind is float else 'an integer'}"
+        if spec["positive"] and not value > 0:
+            return "must be > 0"
+        if spec["minimum"] is not None and value < spec["minimum"]:
+            return f"must be ≥ {spec['minimum']}"
+    elif kind is str and not isinstance(value, str):
+        return "expected a string"
+    elif kind == "names" and (not isinstance(value, list) or not all(isinstance(v, str) for v in value)):
+        return "expected a list of \"instance.variable\" strings"
+    if spec["choices"] is not None and value not in spec["choices"]:
+        return f"expected one of {', '.join(map(repr, spec['choices']))}"
+    return spec["check"](value) if spec["check"] is not None else None
+
+
+def read_table(problems: list, table, cls, where: str, skip: tuple = ()):
+    """``cls`` (a dataclass made of ``option`` fields) from the TOML ``table``: unknown keys and
+    bad values are appended to ``problems`` as "where.key = value: what is wrong" (the field
+    keeps its default); ``skip``: keys read elsewhere (nested tables)."""
+    if not isinstance(table, dict):
+        problems.append(f"{where.rstrip('.')} = {table!r}: expected a table")
+        return cls()
+    specs = [f for f in fields(cls) if not f.metadata.get("internal")]
+    allowed = {f.name for f in specs}
+    for key in table:
+        if key not in allowed:
+            problems.append(f"{where}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+    values = {}
+    for f in specs:
+        if f.name in skip or f.name not in table:
+            continue
+        value = table[f.name]
+        wrong = _problem(f.metadata, f.name, value)
+        if wrong:
+            problems.append(f"{where}{f.name} = {value!r}: {wrong}")
+            continue
+        kind = f.metadata["kind"]
+        values[f.name] = kind(value) if kind in (float, int) and value is not None else value
+    return cls(**values)
