@@ -179,30 +179,33 @@ def _system(scenario, slaves):
 
 
 @contextmanager
-def initialized(scenario: Scenario, run_name: str = BASE_RUN):
-    """The scenario's FMUs loaded and initialised in their CoupledSystem, its coupling outputs
-    committed at the start; freed on exit (for hosts of their own, e.g. the benchmark's bare loop)."""
+def _loaded(scenario: Scenario):
+    """The scenario's FMUs instantiated in their CoupledSystem; freed on exit."""
     slaves = {}
     try:
         for name, spec in scenario.fmus.items():
             slaves[name] = open_slave(spec.path, name, spec.model)
-        system = _system(scenario, slaves)
-        _initialize(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
-        system.commit(scenario.simulation.start, {n: system.read(n) for n in system.outputs})
-        yield system
+        yield _system(scenario, slaves)
     finally:
         for slave in slaves.values():
             slave.close()
 
 
+@contextmanager
+def initialized(scenario: Scenario, run_name: str = BASE_RUN):
+    """The scenario's FMUs loaded and initialised in their CoupledSystem, its coupling outputs
+    committed at the start; freed on exit (for hosts of their own, e.g. the benchmark's bare loop)."""
+    with _loaded(scenario) as system:
+        _initialize(system, scenario, system.slaves, scenario.parameters_for(run_name), lambda m: None)
+        system.commit(scenario.simulation.start, {n: system.read(n) for n in system.outputs})
+        yield system
+
+
 def coupled_initial_inputs(scenario: Scenario, run_name: str = BASE_RUN) -> dict:
     """{instance: {input: value}} of every connected input after the coupled initialisation
     (the fixed point an exported system starts from)."""
-    slaves = {}
-    try:
-        for name, spec in scenario.fmus.items():
-            slaves[name] = open_slave(spec.path, name, spec.model)
-        system = _system(scenario, slaves)
+    with _loaded(scenario) as system:
+        slaves = system.slaves
         _exchange_initial_values(system, scenario, slaves, scenario.parameters_for(run_name), lambda m: None)
         out = {name: {} for name in slaves}
         for c in scenario.connections:
@@ -210,9 +213,6 @@ def coupled_initial_inputs(scenario: Scenario, run_name: str = BASE_RUN) -> dict
         for name in system.order:            # fmi2Terminate is not allowed in initialisation mode
             slaves[name].exit_initialization(scenario.simulation.start)
         return out
-    finally:
-        for slave in slaves.values():
-            slave.close()
 
 
 def _check_shared(scenario, slaves):

@@ -1,9 +1,6 @@
 """The FMI 3.0 builds: the checkers, standalone runs, the paper's 12 m case under this master
 against the FMI 2.0 units, a mixed system (with rollback), fmi3Error for bad inputs, the
 trolley-point terminals, and the exported SSP in other hosts."""
-import os
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -15,7 +12,8 @@ import pytest
 from cosim_master import load_scenario, run_scenario
 from cosim_master.export import write_ssp
 from conftest import REPOSITORY
-from test_interop import _has_tbb, check_agreement
+from test_fmus import fmutool_check
+from test_interop import _has_tbb, _in_omsimulator, check_agreement
 
 SCENARIOS = REPOSITORY / "scenarios"
 VARIABLES = ["payload.theta", "payload.phi", "payload.x_T", "frame.cp_v"]
@@ -26,11 +24,7 @@ UNITS = ["FlexibleFrame", "TrolleyPayload", "MassSpringDamper", "Pendulum"]
 def test_fmi3_units_pass_fmpy_and_the_fmu_manipulation_toolbox(fmus3, name):
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(fmus3[name])) == []
-    fmutool = Path(sys.executable).with_name("fmutool")
-    out = subprocess.run([str(fmutool), "-input", str(fmus3[name]), "-check"], capture_output=True, text=True)
-    text = out.stdout + out.stderr
-    assert "compliant with FMI-3.0" in text and "No semantic error" in text, text
-    assert "ERROR" not in text, text
+    fmutool_check(fmus3[name], "3.0")
 
 
 @pytest.mark.parametrize("name", UNITS)
@@ -165,11 +159,4 @@ def test_ecos_runs_the_mixed_ssp_as_this_master_does(exported_mixed):
 
 
 def test_omsimulator_runs_the_mixed_ssp_as_this_master_does(exported_mixed):
-    executable = os.environ.get("OMSIMULATOR")
-    if not executable or not Path(executable).exists():
-        pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
-    from cosim_master.engines import run_omsimulator
-    from gantry_cosim.fmus import host_environment
-    stop = exported_mixed["steps"] * exported_mixed["step"]
-    data, _ = run_omsimulator(exported_mixed["ssp"], VARIABLES, stop, executable, host_environment())
-    check_agreement(data, exported_mixed)
+    _in_omsimulator(exported_mixed, VARIABLES)

@@ -23,13 +23,18 @@ def test_fmu_passes_fmpy_validation(fmus, name):
     assert validate_fmu(str(fmus[name])) == []
 
 
+def fmutool_check(path, version="2.0"):
+    """fmu-manipulation-toolbox's check of the FMU at ``path``: compliant, no semantic error."""
+    fmutool = Path(sys.executable).with_name("fmutool")
+    out = subprocess.run([str(fmutool), "-input", str(path), "-check"], capture_output=True, text=True)
+    text = out.stdout + out.stderr
+    assert f"compliant with FMI-{version}" in text and "No semantic error" in text, text
+    assert "ERROR" not in text, text
+
+
 @pytest.mark.parametrize("name", ALL)
 def test_fmu_passes_fmu_manipulation_toolbox_check(fmus, name):
-    fmutool = Path(sys.executable).with_name("fmutool")
-    out = subprocess.run([str(fmutool), "-input", str(fmus[name]), "-check"], capture_output=True, text=True)
-    text = out.stdout + out.stderr
-    assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
-    assert "ERROR" not in text, text
+    fmutool_check(fmus[name])
 
 
 @pytest.mark.parametrize("name", ALL)
