@@ -9,6 +9,7 @@ System description (scenario), algorithm (algorithms, adaptive), execution and r
 (execution, results, plotting) are separate modules.
 """
 from pathlib import Path
+from typing import Callable
 
 from .errors import CosimError, Interrupted, ScenarioError, SlaveError
 from .execution import RunResult, run
@@ -16,8 +17,8 @@ from .results import ResultFolder, begin_results, output_folder, read_csv, write
 from .scenario import BASE_RUN, Scenario, load_scenario, parse_scenario
 
 
-def run_scenario(scenario: Scenario, runs: list = None, progress=None, log=None,
-                 folder: Path = None) -> dict:
+def run_scenario(scenario: Scenario, runs: list | None = None, progress: Callable | None = None,
+                 log: Callable | None = None, folder: Path | None = None) -> dict:
     """Run the base run and every variant (or the named ``runs``); returns {run: RunResult}.
     A failed run stops the rest; its partial result is included. With a ``folder``, rows
     stream to disk as the runs go (see ``run``)."""

@@ -12,6 +12,7 @@ step taken); the step loop advances time by it and ends the last step exactly at
 import numpy as np
 
 from .algorithms import GaussSeidel, StepInfo
+from .system import CoupledSystem
 
 
 class AdaptiveStepping:
@@ -36,7 +37,7 @@ class AdaptiveStepping:
     def _values(self, system, refs):
         return np.concatenate([np.asarray(system.slaves[i].get_real(r), float) for i, r in refs.items()])
 
-    def step(self, system, t, h):
+    def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         """One accepted step from t, trying h first (halved by the controller until the error
         meets the tolerance or h reaches min_step); StepInfo.step is the step taken, its
         next_step the controller's proposal."""
@@ -71,7 +72,7 @@ class AdaptiveStepping:
             rejected += 1
             h = proposal
 
-    def prepare(self, system):
+    def prepare(self, system: CoupledSystem) -> None:
         """Called once before the first step: the controlled outputs."""
         self._refs = self._controlled(system)
 

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .system import CoupledSystem
+
 
 
 @dataclass
@@ -30,7 +32,7 @@ class Jacobi:
     needs_state = False
     fixed_step = True
 
-    def step(self, system, t, h):
+    def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         for name in system.order:
             system.set_inputs(name, t, h)
         for name in system.order:
@@ -45,7 +47,7 @@ class GaussSeidel:
     needs_state = False
     fixed_step = True
 
-    def step(self, system, t, h):
+    def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         pending = {}
         for name in system.order:
             system.set_inputs(name, t, h, pending)
@@ -74,7 +76,7 @@ class Iterative:
         self.warn = warn or (lambda message: None)
         self.history = []            # (ΔR, ΔX̃) column blocks of past steps, newest last
 
-    def step(self, system, t, h):
+    def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         opts = self.options
         states = {n: s.get_state() for n, s in system.slaves.items()}
         quasi_newton = opts.relaxation == "iqn-ils"

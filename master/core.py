@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .slave import FmuSlave
+from .system import CoupledSystem
 
 SOURCE = Path(__file__).with_name("core.c")
 CHUNK = 256                     # steps per call: about 20 ms of the crane, so Ctrl-C answers at once
@@ -32,7 +33,7 @@ class _Unit(ctypes.Structure):
                 ("src_unit", POINTER(c_int)), ("src_index", POINTER(c_int)), ("src_latest", POINTER(c_int))]
 
 
-def library():
+def library() -> ctypes.CDLL | None:
     """The compiled core, or None (no C compiler, or it failed): compiled once per source."""
     if _LIBRARY:
         return _LIBRARY[0]
@@ -76,7 +77,7 @@ def _ints(values):
 class Core:
     """The system's fixed-step loop in C; ``eligible`` says whether it can take a run."""
 
-    def __init__(self, system, algorithm, recorded: list, lib):
+    def __init__(self, system: CoupledSystem, algorithm: object, recorded: list, lib: ctypes.CDLL):
         self.system, self.lib = system, lib
         names = list(system.slaves)
         self.names = names
@@ -113,7 +114,7 @@ class Core:
         self._status = (c_int(), c_int(), c_int())
 
     @staticmethod
-    def eligible(system, algorithm, recorded: list) -> bool:
+    def eligible(system: CoupledSystem, algorithm: object, recorded: list) -> bool:
         """Fixed-step Jacobi or Gauss–Seidel, every input held, every slave an FMU with raw
         FMI functions, every recorded variable read with its FMU's coupling outputs."""
         if algorithm.name not in ("jacobi", "gauss-seidel") or system.extrapolation != 0:
@@ -124,7 +125,7 @@ class Core:
             return False
         return all(r.split(".", 1)[0] in system.recorded for r in recorded)
 
-    def run(self, start: float, step: float, k0: int, n: int):
+    def run(self, start: float, step: float, k0: int, n: int) -> tuple:
         """Steps k0 … k0 + n − 1: (rows (n', width) of the steps done, None or the failure as
         (slave name, FMI call, status))."""
         failed, call, status = self._status

@@ -12,7 +12,7 @@ def _unit(variable) -> str:
     return variable.unit or (variable.declaredType.unit if variable.declaredType else "") or ""
 
 
-def tables(path) -> str:
+def tables(path: Path | str) -> str:
     """Markdown tables of the FMU at ``path``: parameters, inputs, outputs."""
     model = read_model(path)
     out = [f"{model.modelName} (FMI {model.fmiVersion}): {model.description or ''}".rstrip(": "), ""]
@@ -36,7 +36,7 @@ def has_block(readme: Path, name: str) -> bool:
     return MARK.format(name=name) in text and END.format(name=name) in text
 
 
-def update_readme(readme: Path, name: str, path) -> bool:
+def update_readme(readme: Path, name: str, path: Path | str) -> bool:
     """Replace the generated block of FMU ``name`` in ``readme`` with the tables of ``path``;
     True if it changed."""
     text = Path(readme).read_text(encoding="utf-8")

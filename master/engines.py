@@ -19,7 +19,7 @@ def _table(times, rows, variables):
     return np.rec.fromarrays(data.T, names=["time"] + list(variables))
 
 
-def run_libcosim(path, variables, steps, step=None):
+def run_libcosim(path: Path | str, variables: list, steps: int, step: float | None = None) -> np.recarray:
     """An OspSystemStructure.xml or .ssp file in libcosim, ``steps`` steps."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
@@ -46,7 +46,8 @@ def run_libcosim(path, variables, steps, step=None):
     return _table(times, rows, variables)
 
 
-def run_ecos(path, variables, steps, step, parameter_set="scenario"):
+def run_ecos(path: Path | str, variables: list, steps: int, step: float,
+             parameter_set: str = "scenario") -> np.recarray:
     """An .ssp file in ecos, ``steps`` steps of ``step`` seconds, with its parameter set."""
     from ecospy.EcosSimulation import EcosSimulation
 
@@ -62,7 +63,7 @@ def run_ecos(path, variables, steps, step, parameter_set="scenario"):
     return _table(times, rows, variables)
 
 
-def agreement(data, reference, variables):
+def agreement(data: np.ndarray, reference: np.ndarray, variables: list) -> dict:
     """max |a − b| / max |b| per variable over the times both hold (max |a − b| over the run ÷ max |b|)."""
     ta = np.round(np.asarray(data["time"]) * 1e9).astype(np.int64)
     tb = np.round(np.asarray(reference["time"]) * 1e9).astype(np.int64)
@@ -71,7 +72,8 @@ def agreement(data, reference, variables):
             for v in variables}
 
 
-def run_omsimulator(path, variables, stop, executable, env=None, timeout=600):
+def run_omsimulator(path: Path | str, variables: list, stop: float, executable: Path | str,
+                    env: dict | None = None, timeout: float = 600) -> tuple:
     """An .ssp file through OMSimulator's command line to ``stop``: the step is the one in the
     file's annotation. ``env`` adds to the environment (host_environment() for these FMUs).
     The result file has a row before and after each step; the last row of each time is kept."""

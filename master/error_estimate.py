@@ -4,15 +4,19 @@ first-order schemes of this master (p = 1) the factor is 2, and it is at most 2 
 p ≥ 1, so 2 |y_h − y_{h/2}| is the estimate reported.
 """
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .results import chunks
 
+if TYPE_CHECKING:
+    from .execution import RunResult
+
 FACTOR = 2.0            # 2^p / (2^p − 1) for p = 1; an upper value for p ≥ 1
 
 
-def estimate(result, half, variables: list, rows: int = 8192) -> tuple:
+def estimate(result: "RunResult", half: "RunResult", variables: list, rows: int = 8192) -> tuple:
     """{variable: {max, relative, at_time, scale}} of the estimated error of ``result`` (step
     h) from ``half`` (the same run at h/2), compared at the points of ``result``; and the
     thinned time series of the estimate (time, one column per variable) for a figure."""
@@ -43,7 +47,7 @@ def estimate(result, half, variables: list, rows: int = 8192) -> tuple:
     return table, (np.concatenate(series) if series else np.zeros((0, len(variables) + 1)))
 
 
-def plot(series, variables, table, step, path: Path) -> Path:
+def plot(series: dict, variables: list, table: dict, step: float, path: Path) -> Path:
     """error_estimate.png: each variable's estimated error relative to its largest magnitude."""
     import matplotlib
     matplotlib.use("Agg")

@@ -8,6 +8,7 @@ import os
 import signal
 import time as clock
 from contextlib import contextmanager
+from typing import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,15 +49,15 @@ class RunResult:
     stride: int = 1         # data holds every stride-th row (1: all)
 
     @property
-    def simulated_time(self):
+    def simulated_time(self) -> float:
         """Simulated time covered [s]: to the last recorded point (a failed run stops early)."""
         return float(self.data["time"][-1] - self.data["time"][0]) if len(self.data) else 0.0
 
     @property
-    def real_time_factor(self):
+    def real_time_factor(self) -> float:
         return self.simulated_time / self.stepping_time if self.stepping_time > 0 else float("nan")
 
-    def summary(self):
+    def summary(self) -> dict:
         return {"scenario": self.scenario, "run": self.run, "algorithm": self.algorithm, "step": self.step,
                 "extrapolation": self.extrapolation, "completed": self.completed, "error": self.error,
                 "steps": self.steps, "iterations": self.iterations, "rejected_steps": self.rejected,
@@ -65,7 +66,7 @@ class RunResult:
                 "warnings": self.warnings, "columns": self.units}
 
 
-def recorded_reader(slaves: dict, names: list, system: CoupledSystem = None):
+def recorded_reader(slaves: dict, names: list, system: CoupledSystem | None = None) -> Callable:
     """A function t -> values of ``names`` ("instance.variable"). With a ``system``, slaves
     whose coupling outputs the algorithm reads give their values from that same read."""
     groups = {}
@@ -192,7 +193,7 @@ def _loaded(scenario: Scenario):
 
 
 @contextmanager
-def initialized(scenario: Scenario, run_name: str = BASE_RUN):
+def initialized(scenario: Scenario, run_name: str = BASE_RUN) -> Iterator[CoupledSystem]:
     """The scenario's FMUs loaded and initialised in their CoupledSystem, its coupling outputs
     committed at the start; freed on exit (for hosts of their own, e.g. the benchmark's bare loop)."""
     with _loaded(scenario) as system:
@@ -233,8 +234,9 @@ def _check_interrupt(interrupt, when):
         raise Interrupted(f"interrupted by the user {when}")
 
 
-def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim: Simulation, interrupt=None,
-              progress=None, tally: list = None, compiled: bool = True) -> tuple:
+def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, sim: Simulation,
+              interrupt: "_InterruptFlag | None" = None, progress: Callable | None = None, tally: list | None = None,
+              compiled: bool = True) -> tuple:
     """Advance an initialised ``system`` from sim.start to sim.stop with ``algorithm``, recording
     every communication point; returns (iterations, rejected steps). The loop alone owns time,
     interrupts, progress and recording: a fixed-step algorithm's points are start + k·h, an
@@ -310,8 +312,8 @@ def variable_units(scenario: Scenario) -> dict:
     return units
 
 
-def run(scenario: Scenario, run_name: str = BASE_RUN, progress=None, log=None, folder: Path = None,
-        compiled: bool = True) -> RunResult:
+def run(scenario: Scenario, run_name: str = BASE_RUN, progress: Callable | None = None, log: Callable | None = None,
+        folder: Path | None = None, compiled: bool = True) -> RunResult:
     """Run one run (base or a variant) of ``scenario``; always returns a RunResult.
 
     progress(fraction, t) is called about a hundred times; log(instance, status, message)

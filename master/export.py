@@ -18,7 +18,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from .execution import coupled_initial_inputs
-from .scenario import BASE_RUN
+from .scenario import BASE_RUN, Scenario
 from .slave import kind
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -30,13 +30,13 @@ PARAMETER_SET = "scenario"
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
-def identifier(name):
+def identifier(name: str) -> str:
     """``name`` as an identifier (letters, digits, _; not starting with a digit)."""
     text = re.sub(r"\W", "_", name)
     return text if re.match(r"[A-Za-z_]", text) else f"_{text}"
 
 
-def start_values(scenario, run=BASE_RUN):
+def start_values(scenario: Scenario, run: str = BASE_RUN) -> dict:
     """{instance: {variable: value}}: the run's parameters for Jacobi (the algorithm of the
     engines these files are for) plus the coupled initial inputs."""
     values = scenario.parameters_for(run)
@@ -56,7 +56,7 @@ def _fmu_file(spec):
     return f"{spec.model.modelName}.fmu"
 
 
-def write_ssp(scenario, path, run: str = BASE_RUN) -> Path:
+def write_ssp(scenario: Scenario, path: Path | str, run: str = BASE_RUN) -> Path:
     """Write an SSP archive (SystemStructure.ssd + resources/*.fmu) to ``path``."""
     values = start_values(scenario, run)
     sim = scenario.simulation
@@ -121,7 +121,7 @@ def _units(root, scenario):
         SubElement(SubElement(units, "ssc:Unit", name=unit), "ssc:BaseUnit", exponents)
 
 
-def write_osp(scenario, folder, run: str = BASE_RUN) -> Path:
+def write_osp(scenario: Scenario, folder: Path | str, run: str = BASE_RUN) -> Path:
     """Write OspSystemStructure.xml and copies of the FMUs into ``folder``."""
     values = start_values(scenario, run)
     sim = scenario.simulation

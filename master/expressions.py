@@ -7,6 +7,7 @@ evaluated (no attribute access, no calls outside the list).
 """
 import ast
 import re
+from typing import Callable
 
 import numpy as np
 
@@ -28,12 +29,12 @@ class Expression:
     def __init__(self, text, tree, columns):
         self.text, self._tree, self.columns = text, tree, columns
 
-    def evaluate(self, lookup):
+    def evaluate(self, lookup: Callable) -> np.ndarray:
         names = {f"_c{i}": lookup(c) for i, c in enumerate(self.columns)}
         return _eval(self._tree.body, names)
 
 
-def parse_expression(text, known, condition=False):
+def parse_expression(text: str, known: set, condition: bool = False) -> "Expression":
     """Parse ``text``; every column it names must be in ``known`` (raises ValueError). A
     ``condition`` may also use comparisons and and/or/not, e.g. "payload.k > 5e5"."""
     if not isinstance(text, str):

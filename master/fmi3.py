@@ -7,7 +7,11 @@ from ctypes import byref, c_bool, c_double
 import fmpy
 from fmpy.fmi3 import FMU3Slave
 
-from .slave import FmuSlave, kind
+from typing import Sequence
+
+import numpy as np
+
+from .slave import FmuSlave, Refs, kind
 
 _SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
             "Boolean": "setBoolean", "String": "setString"}
@@ -29,14 +33,14 @@ class Fmu3Slave(FmuSlave):
         self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())
         self._experiment = (0.0, None)
 
-    def set_start_values(self, values, time=None):
+    def set_start_values(self, values: dict, time: float | None = None) -> None:
         for name, value in values.items():
             v = self.variables[name]
             setter = getattr(self._fmu, _SETTERS[v.type])
             value = _CONVERT[kind(v)](value)
             self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
 
-    def get_values(self, names):
+    def get_values(self, names: Sequence[str]) -> dict:
         out = {}
         for name in names:
             v = self.variables[name]
@@ -44,7 +48,7 @@ class Fmu3Slave(FmuSlave):
             out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
         return out
 
-    def set_real(self, refs, values, time=None):
+    def set_real(self, refs: Refs, values: Sequence[float], time: float | None = None) -> None:
         if self.dead:
             self._alive("fmi3SetFloat64", time)
         if values is not refs.view:
@@ -53,7 +57,7 @@ class Fmu3Slave(FmuSlave):
         if status > 1:
             self._fail("fmi3SetFloat64", time, status)
 
-    def get_real(self, refs, time=None):
+    def get_real(self, refs: Refs, time: float | None = None) -> np.ndarray:
         if self.dead:
             self._alive("fmi3GetFloat64", time)
         status = self._raw[0](self._component, refs.vr, refs.n, refs.buffer, refs.n)
@@ -61,16 +65,16 @@ class Fmu3Slave(FmuSlave):
             self._fail("fmi3GetFloat64", time, status)
         return refs.view.copy()
 
-    def setup(self, start, stop=None):
+    def setup(self, start: float, stop: float | None = None) -> None:
         self._experiment = (start, stop)
 
-    def enter_initialization(self, time):
+    def enter_initialization(self, time: float) -> None:
         start, stop = self._experiment
         self._call("fmi3EnterInitializationMode", time, self._fmu.enterInitializationMode, startTime=start,
                    stopTime=stop)
         self._mode = "initialization"
 
-    def do_step(self, t, h):
+    def do_step(self, t: float, h: float) -> None:
         if self.dead:
             self._alive("fmi3DoStep", t)
         event, terminate, early, last = self._step_flags
@@ -81,17 +85,17 @@ class Fmu3Slave(FmuSlave):
         if terminate.value:
             self._fail("fmi3DoStep", t, 3, "the FMU asked to terminate the simulation")
 
-    def get_state(self):
+    def get_state(self) -> object:
         return self._call("fmi3GetFMUState", None, self._fmu.getFMUState)
 
-    def set_state(self, state):
+    def set_state(self, state: object) -> None:
         self._call("fmi3SetFMUState", None, self._fmu.setFMUState, state)
 
-    def free_state(self, state):
+    def free_state(self, state: object) -> None:
         self._call("fmi3FreeFMUState", None, self._fmu.freeFMUState, state)
 
-    def serialize_state(self, state):
+    def serialize_state(self, state: object) -> bytes:
         return bytes(self._call("fmi3SerializeFMUState", None, self._fmu.serializeFMUState, state))
 
-    def deserialize_state(self, data):
+    def deserialize_state(self, data: bytes) -> object:
         return self._call("fmi3DeserializeFMUState", None, self._fmu.deserializeFMUState, data)

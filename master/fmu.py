@@ -1,10 +1,13 @@
 """FMUs of either FMI version behind one interface: ``open_slave`` picks the FMI 2.0
 (``slave.FmuSlave``) or FMI 3.0 (``fmi3.Fmu3Slave``) implementation by the model description."""
+from pathlib import Path
+from typing import Callable
+
 from .fmi3 import Fmu3Slave
 from .slave import FmuSlave, read_model
 
 
-def open_slave(path, name: str, model=None, log=None) -> FmuSlave:
+def open_slave(path: Path | str, name: str, model: object = None, log: Callable | None = None) -> FmuSlave:
     """An instance of the FMU at ``path``, named ``name``; ``log`` as for FmuSlave."""
     model = model or read_model(path)
     kind = Fmu3Slave if model.fmiVersion.startswith("3") else FmuSlave

@@ -14,8 +14,12 @@ step was found stable, ``unstable_down_to`` (the smallest step measured) replace
 ``max_step``, and every step is refused.
 """
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .expressions import parse_expression
+
+if TYPE_CHECKING:                 # scenario.py imports this module
+    from .scenario import Scenario
 
 
 @dataclass
@@ -28,7 +32,7 @@ class Limit:
     source: str = ""
 
 
-def parse_limits(problems, raw, scenario, algorithms):
+def parse_limits(problems: list, raw: dict, scenario: "Scenario", algorithms: tuple) -> None:
     """The [[limits]] of ``raw`` (scenario.fmus must be parsed); problems name key and value."""
     items = raw.get("limits", [])
     if not isinstance(items, list):
@@ -68,7 +72,7 @@ def parse_limits(problems, raw, scenario, algorithms):
     return limits
 
 
-def exceeded_limits(scenario):
+def exceeded_limits(scenario: "Scenario") -> list:
     """Messages for every declared limit the scenario's run would exceed."""
     sim = scenario.simulation
     out = []

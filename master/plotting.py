@@ -7,8 +7,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .scenario import Scenario  # noqa: E402
 
-def plot_recorded(scenario, results, folder):
+
+def plot_recorded(scenario: Scenario, results: dict, folder: Path) -> list:
     """One PNG with a panel per recorded variable; returns [path]."""
     names = scenario.outputs
     if not names:
@@ -37,7 +39,7 @@ def plot_recorded(scenario, results, folder):
     return [path]
 
 
-def plot_figures(scenario, results, derived, folder):
+def plot_figures(scenario: Scenario, results: dict, derived: dict, folder: Path) -> list:
     """The scenario's [[figures]]: each a PNG of the listed series; returns the paths."""
     paths = []
     for figure in scenario.figures:

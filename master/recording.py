@@ -11,6 +11,7 @@ import itertools
 import os
 import time
 from pathlib import Path
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -183,7 +184,7 @@ class Recorder:
             raise errors[0]
 
 
-def memory_recorder(names: list, read) -> "Recorder":
+def memory_recorder(names: list, read: Callable) -> "Recorder":
     """A Recorder keeping every row in memory; ``result()`` gives them."""
     return Recorder(names, read, [Table(len(names) + 1)])
 
@@ -196,7 +197,7 @@ def structured(rows: np.ndarray, names: list) -> np.ndarray:
     return np.rec.fromarrays(np.asarray(rows).T.copy(), dtype=dtype)
 
 
-def read_chunks(path: Path, rows: int = 8192):
+def read_chunks(path: Path, rows: int = 8192) -> Iterator[np.ndarray]:
     """Yield a CSV written by this module in record-array chunks of ``rows`` rows (units
     dropped from the names), so a long run is processed in bounded memory."""
     with open(path, encoding="utf-8") as f:

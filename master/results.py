@@ -9,12 +9,16 @@ import fcntl
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
 from .errors import CosimError
 from .recording import CsvStream, Thinned, header, read_chunks
-from .scenario import BASE_RUN
+from .scenario import BASE_RUN, Metric, Scenario
+
+if TYPE_CHECKING:                 # execution.py imports this module
+    from .execution import RunResult
 
 
 RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp")
@@ -83,7 +87,8 @@ class ResultFolder:
         self.close()
 
 
-def output_folder(name: str, out=None, overwrite: bool = False, root="results") -> ResultFolder:
+def output_folder(name: str, out: Path | str | None = None, overwrite: bool = False,
+                  root: Path | str = "results") -> ResultFolder:
     """A locked folder for results: ``out`` (refused if it holds files or is in use, unless
     ``overwrite``, which removes the earlier result files), else results/NAME,
     results/NAME-2, ..., whichever is free first. Created and checked writable here, before
@@ -100,7 +105,7 @@ def output_folder(name: str, out=None, overwrite: bool = False, root="results") 
         candidate = base.with_name(f"{base.name}-{n}")
 
 
-def begin_results(scenario, folder) -> None:
+def begin_results(scenario: Scenario, folder: Path) -> None:
     """A provisional summary.json (``completed: false``), replaced when the run ends, so a
     killed run's folder says what happened."""
     summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
@@ -111,7 +116,7 @@ def begin_results(scenario, folder) -> None:
     atomic_write(Path(folder) / "summary.json", strict_json(summary, indent=2))
 
 
-def strict_json(value, indent: int = 1) -> str:
+def strict_json(value: object, indent: int = 1) -> str:
     """JSON text of ``value`` with every non-finite number as null (strict JSON has no NaN);
     numpy scalars and arrays become numbers and lists."""
     def clean(v):
@@ -147,7 +152,7 @@ def to_csv(data: np.ndarray, units: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def read_csv(path) -> np.ndarray:
+def read_csv(path: Path | str) -> np.ndarray:
     """Read a CSV written by ``to_csv`` into a structured array (units dropped)."""
     with open(path, encoding="utf-8") as f:
         names = [h.split(" [")[0] for h in f.readline().strip().split(",")]
@@ -159,7 +164,7 @@ def _runs_of(expression):
     return {column.rpartition(":")[0] or BASE_RUN for column in expression.columns}
 
 
-def chunks(result, rows: int = 8192):
+def chunks(result: "RunResult", rows: int = 8192) -> Iterator[np.ndarray]:
     """A run's rows in record-array chunks: read from its CSV when it streamed to disk (every
     row, in bounded memory), else sliced from ``data``."""
     if result.file is not None and Path(result.file).exists():
@@ -169,7 +174,7 @@ def chunks(result, rows: int = 8192):
             yield result.data[i:i + rows]
 
 
-def metric_value(metric, result) -> float:
+def metric_value(metric: Metric, result: "RunResult") -> float:
     """A [[metrics]] entry's value for one run, over every row (read in chunks from disk when
     the run streamed there); NaN for a run without rows after ``metric.after``."""
     low, high, total, count, last, peak = np.inf, -np.inf, 0.0, 0, np.nan, 0.0
@@ -222,7 +227,7 @@ def _derived_rows(scenario, results):
     return usable, generate()
 
 
-def write_derived(scenario, results: dict, folder) -> dict:
+def write_derived(scenario: Scenario, results: dict, folder: Path) -> dict:
     """derived.csv (every row) and a thinned copy {name: array} for plots; {} without any."""
     usable, blocks = _derived_rows(scenario, results)
     if not usable or BASE_RUN not in results:
@@ -247,7 +252,8 @@ def write_derived(scenario, results: dict, folder) -> dict:
     return {name: rows[:, j] for j, name in enumerate(names)}
 
 
-def write_results(scenario, results: dict, folder, plots: bool = True, extra: dict = None) -> dict:
+def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool = True,
+                  extra: dict | None = None) -> dict:
     """Write every run's CSV (unless it streamed there), derived.csv, summary.json (with the
     ``extra`` entries) and (optionally) the PNG plots."""
     folder = Path(folder)

@@ -9,6 +9,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Callable
 
 # one BLAS thread per worker: the jobs are the parallelism, extra threads only contend
 _SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -24,8 +25,8 @@ class JobFailed:
         return f"JobFailed({self.error!r})"
 
 
-def run_jobs(jobs: list, processes: int = 2, dask: str = None, progress=None, heartbeat=None,
-             every: float = 15.0) -> dict:
+def run_jobs(jobs: list, processes: int = 2, dask: str | None = None, progress: Callable | None = None,
+             heartbeat: Callable | None = None, every: float = 15.0) -> dict:
     """Run ``jobs`` = [(key, fn, args), ...]; progress(done, total, key) after each, and
     heartbeat(done, total, elapsed [s]) when ``every`` seconds pass without one finishing
     (local processes only)."""

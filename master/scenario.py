@@ -115,7 +115,7 @@ class Simulation:
     adaptive: Adaptive = option(factory=Adaptive, kind=object)
 
     @property
-    def steps(self):
+    def steps(self) -> int:
         return int(round((self.stop - self.start) / self.step))
 
 
@@ -195,11 +195,11 @@ class Scenario:
     limits: list = field(default_factory=list)        # measured stability limits (limits.py)
     raw: dict = field(default=None, repr=False)
 
-    def runs(self):
+    def runs(self) -> list:
         """Run names: the base run, then every variant."""
         return [BASE_RUN] + list(self.variants)
 
-    def parameters_for(self, run):
+    def parameters_for(self, run: str) -> dict:
         """{instance: {variable: value}} for one run: shared values, FMU parameters (which --set
         changes), then the variant's."""
         values = {name: dict(spec.parameters) for name, spec in self.fmus.items()}
@@ -212,7 +212,7 @@ class Scenario:
                 values[inst][var] = value
         return values
 
-    def instance_values(self, instance, run=BASE_RUN):
+    def instance_values(self, instance: str, run: str = BASE_RUN) -> dict:
         """{parameter: value} of one FMU instance in a run: its model's start values, the
         run's values on top."""
         convert = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1"),
@@ -222,8 +222,9 @@ class Scenario:
         values.update(self.parameters_for(run)[instance])
         return values
 
-    def with_overrides(self, step=None, algorithm=None, settings=None, stop=None, extrapolation=None,
-                       check_limits=True):
+    def with_overrides(self, step: float | None = None, algorithm: str | None = None, settings: dict | None = None,
+                       stop: float | None = None, extrapolation: int | None = None,
+                       check_limits: bool = True) -> "Scenario":
         """A validated copy with CLI/API overrides; ``settings`` maps "instance.variable" or
         "simulation.key" to values."""
         raw = copy.deepcopy(self.raw)
@@ -246,7 +247,7 @@ class Scenario:
         return parse_scenario(raw, self.source, check_limits)
 
 
-def load_scenario(path, check_limits: bool = True, **overrides) -> "Scenario":
+def load_scenario(path: Path | str, check_limits: bool = True, **overrides) -> "Scenario":
     """Read and validate a scenario file; raises ScenarioError listing every problem.
 
     A file may start from another with ``extends = "base.toml"``: tables are merged key by key,
@@ -317,7 +318,7 @@ def _unit(model, name):
     return unit, (None if base is None else (tuple(getattr(base, k) for k in BASE_UNITS), base.factor, base.offset))
 
 
-def unit_mismatch(source_model, source: str, target_model, target: str) -> str:
+def unit_mismatch(source_model: object, source: str, target_model: object, target: str) -> str:
     """Why a value of ``source`` cannot feed ``target`` unconverted, or None. Accepted: a side
     without a unit, equal unit names, or units whose FMI definitions are the same (SI
     exponents, factor and offset). The master converts no values."""
@@ -486,7 +487,7 @@ def _check_start_value(problems, where, variables, key, value):
             problems.append(f"{where} = {value!r}: must be finite")
 
 
-def parse_scenario(raw: dict, source, check_limits: bool = True) -> "Scenario":
+def parse_scenario(raw: dict, source: Path | str, check_limits: bool = True) -> "Scenario":
     """Validate a parsed TOML document; returns a Scenario or raises ScenarioError."""
     source = Path(source)
     problems = _Problems()

@@ -2,11 +2,13 @@
 (``option``), and one function (``read_table``) checks a TOML table against them, naming the
 key and the value of every problem, and builds the dataclass."""
 import math
-from dataclasses import MISSING, field, fields
+from dataclasses import MISSING, Field, field, fields
+from typing import Callable
 
 
-def option(default=MISSING, *, factory=None, kind=float, positive=False, minimum=None, choices=None, check=None,
-           optional=False, internal=False):
+def option(default: object = MISSING, *, factory: Callable | None = None, kind: object = float, positive: bool = False,
+           minimum: float | None = None, choices: tuple | None = None, check: Callable | None = None,
+           optional: bool = False, internal: bool = False) -> Field:
     """A dataclass field with its specification: ``kind`` float, int, str, "names" (a list of
     "instance.variable") or object (``check`` alone); ``positive`` (> 0), ``minimum`` (≥),
     ``choices``, ``check`` (value → a message, or None), ``optional`` (None allowed, the
@@ -40,7 +42,7 @@ def _problem(spec, key, value):
     return spec["check"](value) if spec["check"] is not None else None
 
 
-def read_table(problems: list, table, cls, where: str, skip: tuple = ()):
+def read_table(problems: list, table: object, cls: type, where: str, skip: tuple = ()) -> object:
     """``cls`` (a dataclass made of ``option`` fields) from the TOML ``table``: unknown keys and
     bad values are appended to ``problems`` as "where.key = value: what is wrong" (the field
     keeps its default); ``skip``: keys read elsewhere (nested tables)."""

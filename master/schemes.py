@@ -1,15 +1,20 @@
 """The one registry of coupling schemes: the names a scenario, the CLI and the studies accept,
 the input extrapolation orders, and the algorithm object of a [simulation] table."""
+from typing import TYPE_CHECKING, Callable
+
 from .adaptive import AdaptiveStepping
 from .algorithms import GaussSeidel, Iterative, Jacobi
 from .errors import CosimError
 from .protocols import Algorithm
 
+if TYPE_CHECKING:                 # scenario.py imports this module
+    from .scenario import Simulation
+
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 EXTRAPOLATION_ORDERS = (0, 1, 2)
 
 
-def make_algorithm(simulation, warn=None) -> Algorithm:
+def make_algorithm(simulation: "Simulation", warn: Callable | None = None) -> Algorithm:
     """The algorithm named in a scenario's [simulation] table."""
     if simulation.algorithm == "jacobi":
         return Jacobi()

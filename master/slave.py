@@ -10,6 +10,7 @@ import ctypes
 import os
 import shutil
 from pathlib import Path
+from typing import Sequence
 from ctypes import byref, c_double, c_uint
 
 import fmpy
@@ -85,12 +86,12 @@ def _release_pythonfmu_libraries():
             library.finalizePythonInterpreter()
 
 
-def read_model(path) -> "fmpy.model_description.ModelDescription":
+def read_model(path: Path | str) -> "fmpy.model_description.ModelDescription":
     """fmpy's model description of an FMU (FMI 2.0 or 3.0)."""
     return fmpy.read_model_description(str(path))
 
 
-def kind(variable) -> str:
+def kind(variable: object) -> str:
     """A variable's type as one of the master's four kinds, FMI 2.0's names: Real, Integer,
     Boolean, String (FMI 3.0's Float64 is Real, its integer types are Integer)."""
     return _KINDS.get(variable.type, variable.type)
@@ -172,7 +173,7 @@ class FmuSlave:
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
         self._raw = tuple(functions.get(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
 
-    def receive(self, status, text):
+    def receive(self, status: int, text: str) -> None:
         self.messages.append((status, text))
         if self._log is not None:
             self._log(self.name, _STATUS[status] if status < len(_STATUS) else str(status), text)
@@ -210,7 +211,7 @@ class FmuSlave:
                          fatal=fatal) from None
 
     # --- variables --------------------------------------------------------------------------
-    def refs(self, names):
+    def refs(self, names: Sequence[str]) -> Refs:
         """A handle for the Real variables ``names`` (cached per tuple of names)."""
         key = tuple(names)
         refs = self._refs.get(key)
@@ -218,7 +219,7 @@ class FmuSlave:
             refs = self._refs[key] = Refs([self.variables[n].valueReference for n in names])
         return refs
 
-    def set_start_values(self, values, time=None):
+    def set_start_values(self, values: dict, time: float | None = None) -> None:
         """Set parameters or inputs of any type by name (before or during initialisation)."""
         for name, value in values.items():
             v = self.variables[name]
@@ -227,7 +228,7 @@ class FmuSlave:
             value = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[v.type](value)
             self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
 
-    def get_values(self, names):
+    def get_values(self, names: Sequence[str]) -> dict:
         """Values of any type by name, as a dict."""
         out = {}
         for name in names:
@@ -237,7 +238,7 @@ class FmuSlave:
             out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
         return out
 
-    def set_real(self, refs, values, time=None):
+    def set_real(self, refs: Refs, values: Sequence[float], time: float | None = None) -> None:
         """Set the Real variables of a ``refs`` handle (``values`` may be its ``view``, filled)."""
         if self.dead:
             self._alive("fmi2SetReal", time)
@@ -251,7 +252,7 @@ class FmuSlave:
         if status > 1:
             self._fail("fmi2SetReal", time, status)
 
-    def get_real(self, refs, time=None):
+    def get_real(self, refs: Refs, time: float | None = None) -> np.ndarray:
         """Values (a new array) of the Real variables of a ``refs`` handle."""
         if self.dead:
             self._alive("fmi2GetReal", time)
@@ -265,14 +266,14 @@ class FmuSlave:
         return refs.view.copy()
 
     # --- life cycle ---------------------------------------------------------------------------
-    def setup(self, start, stop=None):
+    def setup(self, start: float, stop: float | None = None) -> None:
         self._call("fmi2SetupExperiment", start, self._fmu.setupExperiment, startTime=start, stopTime=stop)
 
-    def enter_initialization(self, time):
+    def enter_initialization(self, time: float) -> None:
         self._call("fmi2EnterInitializationMode", time, self._fmu.enterInitializationMode)
         self._mode = "initialization"
 
-    def exit_initialization(self, time):
+    def exit_initialization(self, time: float) -> None:
         try:
             self._call("fmi2ExitInitializationMode", time, self._fmu.exitInitializationMode)
         except SlaveError as error:
@@ -281,7 +282,7 @@ class FmuSlave:
             raise
         self._mode = "step"
 
-    def do_step(self, t, h):
+    def do_step(self, t: float, h: float) -> None:
         """Advance from t by h; raises SlaveError on discard (the caller may retry) or worse."""
         if self.dead:
             self._alive("fmi2DoStep", t)
@@ -293,25 +294,25 @@ class FmuSlave:
             self._fail("fmi2DoStep", t, status)
 
     @property
-    def can_get_state(self):
+    def can_get_state(self) -> bool:
         return bool(self.capabilities.canGetAndSetFMUstate)
 
-    def get_state(self):
+    def get_state(self) -> object:
         return self._call("fmi2GetFMUstate", None, self._fmu.getFMUState)
 
-    def set_state(self, state):
+    def set_state(self, state: object) -> None:
         self._call("fmi2SetFMUstate", None, self._fmu.setFMUState, state)
 
-    def free_state(self, state):
+    def free_state(self, state: object) -> None:
         self._call("fmi2FreeFMUstate", None, self._fmu.freeFMUState, state)
 
-    def serialize_state(self, state):
+    def serialize_state(self, state: object) -> bytes:
         return bytes(self._call("fmi2SerializeFMUstate", None, self._fmu.serializeFMUstate, state))
 
-    def deserialize_state(self, data):
+    def deserialize_state(self, data: bytes) -> object:
         return self._call("fmi2DeSerializeFMUstate", None, self._fmu.deSerializeFMUstate, data)
 
-    def close(self):
+    def close(self) -> None:
         """Terminate (from step mode only, as FMI allows) and free the instance, both skipped
         after a fatal error (its unpacked files stay for the next instance)."""
         if self._instantiated and not self.dead:

@@ -16,6 +16,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from .validation import Variant
 LINEAR_LIMIT = 2.5
 
 
-def scheme_label(scheme):
+def scheme_label(scheme: Variant) -> str:
     """A scheme (a validation Variant: algorithm and extrapolation) as the report names it."""
     return f"{scheme.algorithm} p={scheme.extrapolation}"
 
@@ -43,7 +44,7 @@ class Study:
     cases: dict = field(default_factory=dict)      # name → {"instance.variable": value}
 
 
-def load_study(path):
+def load_study(path: Path | str) -> "Study":
     """Read a study file; raises ScenarioError naming the file, key and value of every problem."""
     path = Path(path)
     try:
@@ -94,7 +95,7 @@ def load_study(path):
     return study
 
 
-def classify(times, error, horizon: float, completed: bool) -> tuple:
+def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> tuple:
     """(verdict, e at T/2, e at the end, growth rate [1/s] of an unstable run or None) of an
     energy error series."""
     times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
@@ -111,7 +112,7 @@ def classify(times, error, horizon: float, completed: bool) -> tuple:
     return verdict, float(half), float(last), growth
 
 
-def long_run(scenario, settings, scheme, step, horizon):
+def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float, horizon: float) -> dict:
     """Worker: one run of ``scenario`` (a path) to ``horizon`` with ``scheme`` at ``step``; returns
     its verdict (``classify``) and the energy balance error every 0.1 % of the horizon."""
     from .execution import run
@@ -131,7 +132,7 @@ def long_run(scenario, settings, scheme, step, horizon):
             "series": [times[::stride].tolist(), error[::stride].tolist()]}
 
 
-def run_study(study, processes=2, progress=None):
+def run_study(study: "Study", processes: int = 2, progress: Callable | None = None) -> list:
     """Every (case, scheme, step) of ``study``; returns the rows, in study order."""
     keys = [(case, scheme_label(scheme), step) for case in study.cases for scheme in study.schemes for step in study.steps]
     schemes = {scheme_label(s): s for s in study.schemes}
@@ -147,7 +148,7 @@ def run_study(study, processes=2, progress=None):
     return rows
 
 
-def largest_stable_steps(rows):
+def largest_stable_steps(rows: list) -> dict:
     """{(case, scheme): largest step whose run, and every smaller step's, is stable (or None)}."""
     out = {}
     for case, scheme in dict.fromkeys((r["case"], r["scheme"]) for r in rows):
@@ -161,7 +162,7 @@ def largest_stable_steps(rows):
     return out
 
 
-def write_report(study, rows, out):
+def write_report(study: "Study", rows: list, out: Path) -> Path:
     """stability.json (strict JSON), stability.md and energy.png into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,7 @@ tabulated in sweep.csv / sweep.md / sweep.json. A failed run is a row marked fai
 import itertools
 import math
 from pathlib import Path
+from typing import Callable
 
 from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
@@ -37,7 +38,8 @@ def _sweep_job(path, settings, folder, plots, overwrite):
     return row
 
 
-def sweep(path, grid, out, processes=2, dask=None, plots=False, progress=None, overwrite=False):
+def sweep(path: Path | str, grid: dict, out: Path | str, processes: int = 2, dask: str | None = None,
+          plots: bool = False, progress: Callable | None = None, overwrite: bool = False) -> list:
     """Run every combination of ``grid`` ({"instance.variable": [values]}) into folders below
     ``out`` (which the caller has checked and locked; ``overwrite`` lets a run replace an earlier
     run's folder); returns the rows."""

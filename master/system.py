@@ -9,10 +9,12 @@ Newmark-β load). Values a source already produced for t + h in the same step (G
 iterations) count as the newest point, except for an FMU that takes its inputs as the values
 at the start of the step (input point 0): it always gets the values at t.
 """
+from typing import Sequence
+
 import numpy as np
 
 
-def lagrange(times, values, t):
+def lagrange(times: Sequence[float], values: Sequence[np.ndarray], t: float) -> np.ndarray:
     """Value at t of the polynomial through (times[i], values[i]) (values: (k, n))."""
     if len(times) == 1:
         return values[0]
@@ -32,7 +34,8 @@ class CoupledSystem:
     ``input_points``: name → fraction of the step where that slave applies its inputs (0.5;
     0: the values at the step's start, 1: at its end)."""
 
-    def __init__(self, slaves, connections, order, extrapolation=0, input_points=None):
+    def __init__(self, slaves: dict, connections: list, order: Sequence[str], extrapolation: int = 0,
+                 input_points: dict | None = None):
         self.slaves = slaves
         self.input_points = {n: (input_points or {}).get(n, 0.5) for n in slaves}
         self.order = list(order)
@@ -65,7 +68,7 @@ class CoupledSystem:
         self.history = {n: [] for n in self.outputs}   # source → [(t, values)], newest last, ≤ 3 kept
         self.recorded = {}                             # name → (names, latest values) read with the coupling
 
-    def also_read(self, name, variables):
+    def also_read(self, name: str, variables: Sequence[str]) -> bool:
         """Read ``variables`` of ``name`` in the same call as its coupling outputs (outputs change
         only in doStep, so one read per step serves the algorithm and the recorder)."""
         if name not in self.outputs:
@@ -75,11 +78,11 @@ class CoupledSystem:
         self.recorded[name] = (list(variables), None)
         return True
 
-    def coupling_names(self):
+    def coupling_names(self) -> list:
         """Every connected output as "instance.variable", in the order of ``vector``."""
         return [f"{n}.{v}" for n in self.outputs for v in self.outputs[n]]
 
-    def read(self, name, t=None):
+    def read(self, name: str, t: float | None = None) -> np.ndarray:
         """Current values of ``name``'s connected outputs."""
         values = self.slaves[name].get_real(self.output_refs[name], t)
         if type(values) is not np.ndarray:
@@ -91,7 +94,7 @@ class CoupledSystem:
             values = values[:n]
         return values
 
-    def commit(self, t, values):
+    def commit(self, t: float, values: dict) -> None:
         """Accept the coupling outputs ``values`` (name → array) at communication point t."""
         for name, v in values.items():
             history = self.history[name]
@@ -99,7 +102,8 @@ class CoupledSystem:
             if len(history) > 3:
                 del history[0]
 
-    def source_value(self, source, t_eval, pending=None, order=None):
+    def source_value(self, source: str, t_eval: float, pending: dict | None = None,
+                     order: int | None = None) -> np.ndarray:
         """Coupling outputs of ``source`` to hold over a step, evaluated at t_eval with the
         polynomial of ``order`` (default: the system's extrapolation order)."""
         order = self.extrapolation if order is None else order
@@ -112,7 +116,7 @@ class CoupledSystem:
         points = points[-(order + 1):]
         return lagrange([p[0] for p in points], [p[1] for p in points], t_eval)
 
-    def set_inputs(self, name, t, h, pending=None):
+    def set_inputs(self, name: str, t: float, h: float, pending: dict | None = None) -> None:
         """Set every connected input of ``name`` for the step [t, t + h]."""
         feeds = self.feeds[name]
         if not feeds:
@@ -127,11 +131,11 @@ class CoupledSystem:
             np.take(self.source_value(src, t_eval, pending, order), index, out=part)
         self.slaves[name].set_real(refs, buffer, t)
 
-    def vector(self, values):
+    def vector(self, values: dict) -> np.ndarray:
         """Concatenate per-source values (name → array) in ``coupling_names`` order."""
         return np.concatenate([values[n] for n in self.outputs]) if self.outputs else np.zeros(0)
 
-    def split(self, vector):
+    def split(self, vector: np.ndarray) -> dict:
         """Inverse of ``vector``."""
         out, start = {}, 0
         for n, names in self.outputs.items():

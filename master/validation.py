@@ -11,6 +11,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from .errors import ScenarioError
 from .execution import run
 from .results import atomic_write, strict_json
 from .runner import JobFailed, run_jobs
-from .scenario import load_scenario
+from .scenario import Scenario, load_scenario
 from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 # An estimate must be this far within the tolerance: the Richardson estimate assumes the order
@@ -34,7 +35,7 @@ class Variant:
     extrapolation: int = 0
 
     @property
-    def label(self):
+    def label(self) -> str:
         return f"{self.algorithm} (p={self.extrapolation})" if self.algorithm != "adaptive" else "adaptive"
 
 
@@ -57,7 +58,7 @@ class LadderRun:
     asymptotic: bool = True                        # reference-free: the observed order is settled here
 
 
-def check_study(steps, variants, tolerance, scenario):
+def check_study(steps: Sequence[float], variants: list, tolerance: float, scenario: Scenario) -> None:
     """Problems with a study's request, all at once (raises ScenarioError before anything runs)."""
     problems = []
     if len(steps) < 3:
@@ -95,8 +96,9 @@ def _one_run(path, step, variant, stop, settings):
                      rejected=result.rejected, data=result.data)
 
 
-def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, extra_jobs=(), progress=None,
-               dask=None, heartbeat=None):
+def run_ladder(path: Path | str, steps: Sequence[float], variants: list, stop: float | None = None,
+               settings: dict | None = None, processes: int = 2, extra_jobs: tuple = (),
+               progress: Callable | None = None, dask: str | None = None, heartbeat: Callable | None = None) -> tuple:
     """Run every (variant, step); ``extra_jobs`` are (key, callable, args) run by the same runner
     (e.g. a reference solver). Returns (ladder runs, {key: extra result}, wall time [s])."""
     jobs = [(("extra", key), fn, args) for key, fn, args in extra_jobs]
@@ -119,7 +121,7 @@ def run_ladder(path, steps, variants, stop=None, settings=None, processes=2, ext
     return runs, extras, time.perf_counter() - started
 
 
-def read_reference(path, variables, units, scenario):
+def read_reference(path: Path | str, variables: list, units: dict, scenario: Scenario) -> np.ndarray:
     """A reference solution from a CSV file: a first column ``time`` and columns named
     ``instance.variable``, each optionally followed by `` [unit]``. Returns a record array with
     ``time`` and the compared ``variables`` (interpolated onto any run's points by the study).
@@ -163,7 +165,7 @@ def read_reference(path, variables, units, scenario):
     return data
 
 
-def estimate_errors(runs, variables, until=None):
+def estimate_errors(runs: dict, variables: list, until: float | None = None) -> dict:
     """Reference-free: each run's error estimated by Richardson extrapolation from its coarser
     neighbour (``richardson``), filled into ``metrics`` (marked ``estimated``) relative to the
     run's largest magnitude. A run is ``asymptotic`` when the orders observed around it lie in
@@ -211,7 +213,8 @@ def _on_grid(data, times, column):
     return np.interp(times, data["time"], data[column])
 
 
-def evaluate(runs, reference, variables, energy_tree=None, blowup=10.0, until=None, energy_scale_tree=None):
+def evaluate(runs: list, reference: np.ndarray, variables: list, energy_tree: object = None, blowup: float = 10.0,
+             until: float | None = None, energy_scale_tree: object = None) -> None:
     """Fill each run's metrics against ``reference`` (structured array with ``time``) over
     t ≤ ``until``, its energy drift (absolute, and relative to max |energy_scale|) and its
     stability flag. A run is unstable if it failed, produced non-finite values or an error
@@ -242,7 +245,7 @@ def evaluate(runs, reference, variables, energy_tree=None, blowup=10.0, until=No
         r.unstable = (not r.completed) or (not finite) or diverged
 
 
-def observed_orders(runs, variables):
+def observed_orders(runs: dict, variables: list) -> dict:
     """{label: {step: {variable: order}}}: log(e(h)/e(h')) / log(h/h') between neighbours."""
     out = {}
     for label, items in _by_variant(runs).items():
@@ -261,7 +264,7 @@ def _order(e1, e2, h1, h2):
     return math.log(e1 / e2) / math.log(h1 / h2)
 
 
-def richardson(runs, variables, until=None):
+def richardson(runs: dict, variables: list, until: float | None = None) -> dict:
     """{label: {step: {variable: estimated max error}}} from neighbouring steps only: the
     difference of the runs at 2h and h, divided by 2^p − 1 with p the order observed between
     the nearest pair of such differences (1 when it cannot be observed)."""
@@ -294,7 +297,7 @@ def _by_variant(runs):
     return groups
 
 
-def recommend(runs, variables, tolerance):
+def recommend(runs: dict, variables: list, tolerance: float) -> tuple:
     """For each variant the largest step whose every compared variable has a max error at most
     ``tolerance`` × its reference magnitude, whose relative energy drift (when known) is within
     the tolerance too, stable and completed, and below which no step of the ladder is unstable
@@ -312,7 +315,8 @@ def recommend(runs, variables, tolerance):
     return per_variant, cheapest
 
 
-def study_report(scenario, runs, variables, tolerance, reference_info, wall_time, serial_time, folder, until=None):
+def study_report(scenario: Scenario, runs: list, variables: list, tolerance: float, reference_info: dict,
+                 wall_time: float, serial_time: float, folder: Path, until: float | None = None) -> dict:
     """Write study.json, study.md and study.png into ``folder``; returns the JSON dict."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
