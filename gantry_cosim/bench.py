@@ -7,11 +7,13 @@ frame's step against mesh size (full, compiled, reduced), the reduced frame's ac
 memory against stop time for a run streaming to disk, and a validation ladder serially and
 on two processes. Writes bench.json, bench.md and bench.png.
 """
+import argparse
 import json
 import multiprocessing
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Callable
 
 from . import bench_cases as cases
 from .bench_report import figure, markdown
@@ -55,8 +57,8 @@ def _engines(ssp, stop, step):
     return out
 
 
-def benchmark(stop=20.0, repeats=3, meshes=MESHES, reduced=REDUCED, memory_stops=(25.0, 100.0, 400.0), ladder=True,
-              log=print):
+def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, reduced: tuple = REDUCED,
+              memory_stops: tuple = (25.0, 100.0, 400.0), ladder: bool = True, log: Callable = print) -> dict:
     """Run every case; returns the report dict."""
     from cosim_master import load_scenario
     from cosim_master.export import write_ssp
@@ -138,7 +140,7 @@ def _ladder():
     return out
 
 
-def main_bench(args):
+def main_bench(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.quick:

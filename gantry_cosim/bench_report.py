@@ -36,7 +36,7 @@ def _targets(report):
     return rows
 
 
-def markdown(report):
+def markdown(report: dict) -> str:
     stop, h = report["simulated_s"], report["step_s"]
     lines = [f"# Benchmark: {Path(report['scenario']).stem}, {stop:g} s at {h * 1e3:g} ms",
              "", f"Every case in a fresh process pinned to core {report['core']}, interleaved, fastest of "
@@ -78,7 +78,7 @@ def markdown(report):
     return "\n".join(lines) + "\n"
 
 
-def figure(report, path):
+def figure(report: dict, path: Path) -> None:
     """Per-step cost of each case, and the frame's step against mesh size."""
     import matplotlib
     matplotlib.use("Agg")

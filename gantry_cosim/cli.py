@@ -40,13 +40,13 @@ def _log(instance, status, message):
         sys.stderr.write(f"\n  {instance} [{status}] {message}\n")
 
 
-def cmd_build_fmus(args):
+def cmd_build_fmus(args: argparse.Namespace) -> int:
     from .fmus import build_all
     build_all(args.out)
     return 0
 
 
-def cmd_frame_info(args):
+def cmd_frame_info(args: argparse.Namespace) -> int:
     import numpy as np
     from crane_frame import FrameModel, GantryGeometry
 
@@ -76,7 +76,7 @@ def cmd_frame_info(args):
     return 0 if np.isfinite(freqs).all() else 1
 
 
-def cmd_list(args):
+def cmd_list(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError, load_scenario
     from cosim_master.stability import load_study
     for path in sorted(SCENARIOS.rglob("*.toml")):
@@ -95,7 +95,7 @@ def cmd_list(args):
     return 0
 
 
-def cmd_run(args):
+def cmd_run(args: argparse.Namespace) -> int:
     from cosim_master import (CosimError, ScenarioError, begin_results, load_scenario, output_folder, run_scenario,
                               write_results)
     status = 0
@@ -181,7 +181,7 @@ def _estimate_error(args, path, scenario, results, folder):
                                "variables": table}}
 
 
-def cmd_sweep(args):
+def cmd_sweep(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError
     from cosim_master.sweep import sweep
     grid = {}
@@ -217,7 +217,7 @@ def cmd_sweep(args):
     return 0 if all(r.get("completed") for r in rows) else 1
 
 
-def cmd_export(args):
+def cmd_export(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError, load_scenario
     from cosim_master.export import write_osp, write_ssp
     if not args.ssp and not args.osp:
@@ -235,7 +235,7 @@ def cmd_export(args):
     return 0
 
 
-def cmd_stability(args):
+def cmd_stability(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError
     from cosim_master.stability import load_study, run_study, write_report
     if not processes_ok(args):
@@ -260,7 +260,7 @@ def cmd_stability(args):
     return 0
 
 
-def cmd_describe(args):
+def cmd_describe(args: argparse.Namespace) -> int:
     from cosim_master.describe import has_block, tables, update_readme
     from .fmus import FMUS, SOURCE
     if args.update_readmes:
@@ -285,14 +285,14 @@ def cmd_describe(args):
     return 0
 
 
-def cmd_host_env(args):
+def cmd_host_env(args: argparse.Namespace) -> int:
     from .fmus import host_environment
     for name, value in host_environment().items():
         print(f"export {name}={value}")
     return 0
 
 
-def cmd_paper_figures(args):
+def cmd_paper_figures(args: argparse.Namespace) -> int:
     from .paper import paper_figures
     paths = paper_figures(args.results, args.out)
     if not paths:
@@ -301,7 +301,7 @@ def cmd_paper_figures(args):
     return 0
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gantry-cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -399,7 +399,7 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv: list | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

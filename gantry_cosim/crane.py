@@ -4,11 +4,11 @@ and the coupled initial state (the fixed point of that exchange at t0). docs/mod
 "Interface", gives the meaning of each value."""
 import numpy as np
 
-from crane_frame import riding_load
-from crane_payload import GirderPoint, girder_load
+from crane_frame import FrameModel, ModalState, TrolleyPoint, riding_load
+from crane_payload import GirderPoint, TrolleyPayload, girder_load
 
 
-def girder_of(point):
+def girder_of(point: TrolleyPoint) -> GirderPoint:
     """The payload's girder input from the frame's TrolleyPoint, as Python floats (what an FMU
     receives; numpy scalars would slow the payload's arithmetic)."""
     return GirderPoint(tuple(point.s.tolist()), tuple(point.sd.tolist()), tuple(point.a0.tolist()),
@@ -25,15 +25,16 @@ class TrolleyValues:
         self.load = girder_load(payload.p, payload.y, self.xdd, payload.girder)
         self.stiffness, self.reference = riding_load(*payload.stiffness, *payload.anchor[0][1:])
 
-    def step(self, frame, state, h):
+    def step(self, frame: FrameModel, state: ModalState, h: float) -> tuple:
         """The frame's step with these values: (state, trolley point)."""
         return frame.step(state, h, self.x, self.xd, self.xdd, self.load, self.stiffness, self.reference)
 
-    def vector(self):
+    def vector(self) -> np.ndarray:
         return np.concatenate([[self.x, self.xd, self.xdd], self.load, self.stiffness.ravel(), self.reference])
 
 
-def coupled_start(frame, payload, static=True, tolerance=1e-12, sweeps=60):
+def coupled_start(frame: FrameModel, payload: TrolleyPayload, static: bool = True, tolerance: float = 1e-12,
+                  sweeps: int = 60) -> tuple:
     """Exchange at t0 until the values agree; starts the payload on the frame's girder point
     and returns the frame's (state, trolley point)."""
     previous = None

@@ -23,7 +23,7 @@ class DirectCrane:
         self.initial_energy = 0.0
         self.initial_energy = self.energy_error()
 
-    def step(self, t, h):
+    def step(self, t: float, h: float) -> None:
         p = self.payload
         held = self.values                    # Jacobi: the frame steps with the values at t
         t0 = time.perf_counter()
@@ -36,13 +36,13 @@ class DirectCrane:
         self.payload_time += t1 - t0
         self.frame_time += t2 - t1
 
-    def energy_error(self):
+    def energy_error(self) -> float:
         """E − E0 − W_drive − W_buffer [J] of frame + payload (heights from the initial state;
         the payload's trolley point at its anchor)."""
         p = self.payload
         return p.energy + self.frame.energy(self.state) - p.y[8] - p.y[9] - self.initial_energy
 
-    def run(self, h, t_end):
+    def run(self, h: float, t_end: float) -> tuple:
         """Step to t_end; returns (stepping wall time [s], steps)."""
         n = int(round(t_end / h))
         started = time.perf_counter()

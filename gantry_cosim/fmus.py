@@ -6,6 +6,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import Callable
 
 from pythonfmu.builder import FmuBuilder
 
@@ -82,7 +83,7 @@ def _with_kernel(package: Path, tmp: Path, log) -> Path:
     return copy
 
 
-def build_fmu(name, out=DEFAULT_OUT, log=print, fmi_version=2):
+def build_fmu(name: str, out: Path | str = DEFAULT_OUT, log: Callable = print, fmi_version: int = 2) -> Path:
     """Build one FMU (FMI 2.0 or 3.0) into ``out`` and return its path."""
     adapter, packages = FMUS[name]
     if not (SOURCE / adapter).exists():
@@ -131,7 +132,8 @@ def _terminals(name):
     return "\n".join(lines) + "\n"
 
 
-def build_all(out=DEFAULT_OUT, names=None, log=print, fmi_versions=(2, 3)):
+def build_all(out: Path | str = DEFAULT_OUT, names: list | None = None, log: Callable = print,
+              fmi_versions: tuple = (2, 3)) -> list:
     """Every FMU: FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3."""
     paths = []
     for version in fmi_versions:
@@ -142,7 +144,7 @@ def build_all(out=DEFAULT_OUT, names=None, log=print, fmi_versions=(2, 3)):
     return paths
 
 
-def host_environment():
+def host_environment() -> dict:
     """What a non-Python host (OMSimulator, libcosim's or ecos's C++ tools) needs to run these
     pythonfmu FMUs with this Python: LD_PRELOAD with its libpython, PYTHONPATH with the folders
     that hold numpy and scipy. Returns {name: value}."""

@@ -11,6 +11,8 @@ assembled 668-state system would be the alternative; its axial and torsional mod
 
 Verification system: RK45 at rtol 1e-11 (``coupled_oscillators.monolithic``).
 """
+from typing import Callable
+
 import numpy as np
 
 from crane_frame import frame_from_parameters
@@ -42,7 +44,7 @@ class MonolithicCrane:
         self.state, self.point = coupled_start(self.frame, self.payload, self.static_start, tolerance,
                                                max_iterations)
 
-    def step(self, t, h):
+    def step(self, t: float, h: float) -> None:
         """Advance by h [s] from t, iterating the exchange to a fixed point."""
         p = self.payload
         p.take_girder(girder_of(self.point))
@@ -74,7 +76,7 @@ class MonolithicCrane:
         p.take_girder(girder_of(end_point))
         self.state, self.point = state, end_point
 
-    def outputs(self):
+    def outputs(self) -> dict:
         """Values under the FMU output names ("payload.theta", "frame.cp_v", ...)."""
         p = self.payload
         y = p.y
@@ -88,7 +90,8 @@ class MonolithicCrane:
         return out
 
 
-def crane_run(frame_values, payload_values, h, t_end, every=1, columns=None, progress=None):
+def crane_run(frame_values: dict, payload_values: dict, h: float, t_end: float, every: int = 1,
+              columns: list | None = None, progress: Callable | None = None) -> np.ndarray:
     """Run the monolithic crane at step h to t_end, recording every ``every`` steps.
 
     Returns a structured array with ``time`` and the requested output columns.

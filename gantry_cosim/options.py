@@ -1,11 +1,12 @@
 """Command-line values shared by the commands: --set overrides and study report folders."""
+import argparse
 import sys
 from pathlib import Path
 
 from cosim_master import CosimError, output_folder
 
 
-def parse_value(text: str):
+def parse_value(text: str) -> object:
     """A --set value: a number, true/false, else the string itself."""
     lowered = text.strip().lower()
     if lowered in ("true", "false"):
@@ -18,7 +19,7 @@ def parse_value(text: str):
     return text
 
 
-def parse_settings(items) -> dict:
+def parse_settings(items: list | None) -> dict:
     """{"instance.variable": value} of the --set items; SystemExit naming a malformed one."""
     out = {}
     for item in items or []:
@@ -29,7 +30,7 @@ def parse_settings(items) -> dict:
     return out
 
 
-def processes_ok(args) -> bool:
+def processes_ok(args: argparse.Namespace) -> bool:
     """False, after saying so, when --processes asks for fewer than one."""
     if args.processes < 1:
         print(f"error: --processes {args.processes}: give at least 1", file=sys.stderr)
@@ -37,7 +38,7 @@ def processes_ok(args) -> bool:
     return True
 
 
-def report_folder(args, kind: str, source=None):
+def report_folder(args: argparse.Namespace, kind: str, source: Path | str | None = None) -> Path:
     """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
     None after printing why it cannot be used."""
     try:
@@ -48,7 +49,7 @@ def report_folder(args, kind: str, source=None):
         return None
 
 
-def report(error) -> None:
+def report(error: Exception) -> None:
     """Print a master error for the user, with this project's hint where an FMU is missing
     from the build folder (the master itself knows no build tool)."""
     text = str(error)

@@ -5,6 +5,7 @@ written by ``gantry-cosim run scenarios/paper/*.toml --out DIR``) and draws the 
 the paper's panels. Crane-specific on purpose: the generic master knows nothing of it.
 """
 from pathlib import Path
+from typing import Callable
 
 import matplotlib
 
@@ -126,7 +127,7 @@ def _figure6(folder, out):
     return path
 
 
-def paper_figures(folder, out=None, log=print):
+def paper_figures(folder: Path | str, out: Path | str | None = None, log: Callable = print) -> list:
     """Draw every figure whose scenarios have results in ``folder``; returns the paths."""
     folder = Path(folder)
     out = Path(out) if out else folder / "figures"

@@ -7,16 +7,17 @@ their model name, so a scenario may call them anything.
 import numpy as np
 from scipy.linalg import expm
 
+from cosim_master import Scenario
 from coupled_oscillators import OscillatorParameters, PendulumParameters, monolithic
 
 from .monolithic import crane_run
 
 
-def instances_of(scenario, model_name):
+def instances_of(scenario: Scenario, model_name: str) -> list:
     return [n for n, spec in scenario.fmus.items() if spec.model.modelName == model_name]
 
 
-def parameter_values(scenario, model_name):
+def parameter_values(scenario: Scenario, model_name: str) -> tuple:
     """(instance, values) of the scenario's (first) instance of ``model_name``."""
     names = instances_of(scenario, model_name)
     if not names:
@@ -29,7 +30,7 @@ def _rename(data, mapping):
     return np.rec.fromarrays([data[n] for n in data.dtype.names], names=names)
 
 
-def crane(scenario, step, stop):
+def crane(scenario: Scenario, step: float, stop: float) -> np.ndarray:
     """Monolithic crane (gantry_cosim.monolithic) at ``step``."""
     frame, fv = parameter_values(scenario, "FlexibleFrame")
     payload, pv = parameter_values(scenario, "TrolleyPayload")
@@ -38,7 +39,7 @@ def crane(scenario, step, stop):
                           for n in data.dtype.names})
 
 
-def msd_pendulum(scenario, step, stop):
+def msd_pendulum(scenario: Scenario, step: float, stop: float) -> np.ndarray:
     """RK45 at rtol 1e-11 on the verification system's monolithic equations."""
     cart, cv = parameter_values(scenario, "MassSpringDamper")
     pend, pv = parameter_values(scenario, "Pendulum")
@@ -50,7 +51,7 @@ def msd_pendulum(scenario, step, stop):
                              names=["time", f"{cart}.x", f"{cart}.v", f"{pend}.theta", f"{pend}.omega"])
 
 
-def two_mass(scenario, step, stop):
+def two_mass(scenario: Scenario, step: float, stop: float) -> np.ndarray:
     """Exact solution (matrix exponential) of two MassSpringDamper FMUs tied by their coupling."""
     names = instances_of(scenario, "MassSpringDamper")
     if len(names) != 2:

@@ -1,13 +1,16 @@
 """gantry-cosim validate-steps: which communication step is safe, with evidence."""
+import argparse
 import itertools
 import math
 import time
 from pathlib import Path
+from typing import Callable, Sequence
 
 import numpy as np
 
 from cosim_master import ScenarioError, load_scenario
 from cosim_master.execution import variable_units
+from cosim_master.scenario import Validation
 from cosim_master.stability import long_run
 from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                      read_reference, run_ladder, study_report)
@@ -22,7 +25,8 @@ def _reference_job(name, path, step, stop, settings=None):
     return REFERENCES[name][0](scenario, step, stop)
 
 
-def own_horizon_check(runs, variables, validation, tolerance, stop):
+def own_horizon_check(runs: list, variables: list, validation: Validation, tolerance: float,
+                      stop: float) -> dict:
     """Without [validation] horizon each run is checked over its own length for growth faster
     than linear (stability.classify): of its energy balance when an energy is declared, else of
     its largest difference to the next finer run, counted only once that difference exceeds the
@@ -57,7 +61,7 @@ def _duration(seconds):
     return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
-def variants_of(algorithms, extrapolations):
+def variants_of(algorithms: Sequence[str], extrapolations: Sequence[int]) -> list:
     out = []
     for algorithm, p in itertools.product(algorithms, extrapolations):
         if algorithm == "adaptive":
@@ -68,9 +72,11 @@ def variants_of(algorithms, extrapolations):
     return out
 
 
-def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seidel"), extrapolations=(0,),
-                   tolerance=1e-2, stop=None, processes=2, reference_step=None, out="results/validation",
-                   settings=None, log=print):
+def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
+                   algorithms: Sequence[str] = ("jacobi", "gauss-seidel"), extrapolations: Sequence[int] = (0,),
+                   tolerance: float = 1e-2, stop: float | None = None, processes: int = 2,
+                   reference_step: float | None = None, out: Path | str = "results/validation",
+                   settings: dict | None = None, log: Callable = print) -> dict:
     """Run the study and write its report into ``out``; returns the report dict."""
     out = Path(out)
     scenario = load_scenario(path, stop=stop, settings=settings, check_limits=False)   # it measures them
@@ -172,7 +178,7 @@ def validate_steps(path, steps=DEFAULT_LADDER, algorithms=("jacobi", "gauss-seid
     return report
 
 
-def main_validate(args):
+def main_validate(args: argparse.Namespace) -> int:
     try:
         steps = [float(s) for s in args.steps.split(",")] if args.steps else list(DEFAULT_LADDER)
         extrapolations = [int(p) for p in args.extrapolation.split(",")]

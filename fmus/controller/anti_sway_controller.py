@@ -7,6 +7,7 @@ step, a sampled controller with a zero-order hold and no delay. Equations and th
 crane_control/__init__.py; README.md beside this file.
 """
 from dataclasses import fields
+from typing import Sequence
 
 from fmu_support import DefaultExperiment, ModelSlave, Var, missing
 
@@ -59,7 +60,7 @@ class AntiSwayController(ModelSlave):
                Var("f_wanted", "N", description="drive force before saturation", depends=_INPUTS),
                Var("x_ref", "m", description="reference position (shaped)", depends=()))
 
-    def build(self):
+    def build(self) -> None:
         params = self.checked(ControllerParameters)
         self.model = AntiSwayLaw(params)
 
@@ -69,22 +70,22 @@ class AntiSwayController(ModelSlave):
         v = self.values
         self.force = self.model.force(t, h, *(v[n] for n in _INPUTS))
 
-    def initialize(self):
+    def initialize(self) -> None:
         self._control(self._time, _INITIAL_STEP)
 
-    def advance(self, t, h):
+    def advance(self, t: float, h: float) -> None:
         if h > self.model.p.design_step * (1 + 1e-9) and not self._warned:
             self._warned = True
             self.warn(f"step h = {h:g} s exceeds design_step = {self.model.p.design_step:g} s: "
                      "the gains were designed for the smaller step and the loop may be unstable")
         self._control(t, h)
 
-    def outputs(self):
+    def outputs(self) -> Sequence[float]:
         r, wanted = self.model.last
         return self.force, wanted, r
 
-    def model_state(self):
+    def model_state(self) -> object:
         return self.force, self.model.last
 
-    def restore_model_state(self, state):
+    def restore_model_state(self, state: object) -> None:
         self.force, self.model.last = state

@@ -4,6 +4,7 @@ slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 Equations, conventions and the interface: fmus/frame/README.md and docs/model.md.
 """
 import math
+from typing import Sequence
 
 from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missing
 
@@ -106,7 +107,7 @@ class FlexibleFrame(ModelSlave):
     ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
     TERMINALS = TERMINALS
 
-    def build(self):
+    def build(self) -> None:
         key = self._snapshot(self.PARAMETERS)
         library = kernel.load() if kernel is not None and self.values["compiled"] else None
         if kernel is not None and self.values["compiled"] and library is None:
@@ -131,7 +132,7 @@ class FlexibleFrame(ModelSlave):
         reference[1], reference[2] = sv, sw
         return x, xd, xdd, (lx, ly, lz), stiffness, reference
 
-    def initialize(self):
+    def initialize(self) -> None:
         try:
             x, xd, xdd, load, _, _ = self._read_inputs(0.0)
         except StepRejected as error:
@@ -141,7 +142,7 @@ class FlexibleFrame(ModelSlave):
         self.point = self.model.trolley_point(self.state, x, xd)
         self.energy = self.model.energy(self.state)
 
-    def advance(self, t, h):
+    def advance(self, t: float, h: float) -> None:
         x, xd, xdd, load, stiffness, reference = self._read_inputs(t)
         state, point = self.model.step(self.state, h, x, xd, xdd, load, stiffness, reference)
         energy = self.model.energy(state)
@@ -149,18 +150,18 @@ class FlexibleFrame(ModelSlave):
             raise StepRejected(f"frame state not finite at t = {t + h:.9g} s (energy = {energy!r})")
         self.state, self.point, self.energy, self.x = state, point, energy, x
 
-    def outputs(self):
+    def outputs(self) -> Sequence[float]:
         p = self.point
         return np.concatenate([p.s, p.sd, p.a0, p.slope, self.model.midpoint(self.state),
                                (self.energy, self.state.dissipated)]).tolist()
 
-    def outputs_on_demand(self):
+    def outputs_on_demand(self) -> Sequence[float]:
         return [*self.model.bending_moments(self.state, self.point, self.x),
                 *self.model.foot_forces(self.state).ravel().tolist()]
 
-    def model_state(self):
+    def model_state(self) -> object:
         return self.state.copy(), self.point, self.energy, self.x
 
-    def restore_model_state(self, state):
+    def restore_model_state(self, state: object) -> None:
         self.state, self.point, self.energy, self.x = state
         self.state = self.state.copy()

@@ -4,6 +4,7 @@ slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 Equations, conventions and the interface: fmus/payload/README.md and docs/model.md.
 """
 from dataclasses import fields
+from typing import Sequence
 
 from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, unit_from_parameters
 from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
@@ -101,7 +102,7 @@ class TrolleyPayload(ModelSlave):
         _state_output("buffer_work", "J", "work of the end-buffer forces"),
     )
 
-    def build(self):
+    def build(self) -> None:
         library = kernel.load() if kernel is not None and self.values["compiled"] else None
         if kernel is not None and self.values["compiled"] and library is None:
             self.warn(f"the compiled step ({kernel.LIBRARY.name}) is not in this FMU or does "
@@ -115,13 +116,13 @@ class TrolleyPayload(ModelSlave):
         s_u, s_v, s_w, sd_u, sd_v, sd_w, a_u, a_v, a_w, sl_u, sl_v, sl_w = self.flat[self._girder_slice]
         return GirderPoint((s_u, s_v, s_w), (sd_u, sd_v, sd_w), (a_u, a_v, a_w), (sl_u, sl_v, sl_w))
 
-    def initialize(self):
+    def initialize(self) -> None:
         m = self.model
         m.f_input = self.values["f_x"]
         m.f_drive = m.initial_force(0.0)
         m.start(self._girder())
 
-    def advance(self, t, h):
+    def advance(self, t: float, h: float) -> None:
         m = self.model
         m.take_girder(self._girder())
         m.f_input = self.values["f_x"]
@@ -140,16 +141,16 @@ class TrolleyPayload(ModelSlave):
                      f"peak compression {contact.peak * 1e3:.3g} mm")
             self.reported += 1
 
-    def outputs(self):
+    def outputs(self) -> Sequence[float]:
         m = self.model
         y, point = m.y, m.anchor[0]
         xdd, lx, ly, lz, kyy, kyz, kzz, fx, fy, fz, tension, buffer, px, py, pz, energy = m.observables()
         return (y[0], y[4], xdd, lx, ly, lz, kyy, kyz, kzz, point[1], point[2], fx, fy, fz, y[1], y[2], y[3], y[5],
                 y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9])
 
-    def model_state(self):
+    def model_state(self) -> object:
         return self.model.state(), self.reported
 
-    def restore_model_state(self, state):
+    def restore_model_state(self, state: object) -> None:
         model, self.reported = state
         self.model.set_state(model)

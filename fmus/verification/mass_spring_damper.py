@@ -4,6 +4,7 @@ slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 Equations: coupled_oscillators/__init__.py and docs/model.md §6.
 """
 from dataclasses import fields
+from typing import Sequence
 
 from coupled_oscillators import CartNewmark, OscillatorParameters
 from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
@@ -34,29 +35,29 @@ class MassSpringDamper(ModelSlave):
                Var("energy", "J", description="kinetic + own spring energy", depends=()),
                Var("dissipated", "J", description="energy dissipated by the damper", depends=()))
 
-    def build(self):
+    def build(self) -> None:
         params = self.checked(OscillatorParameters)
         self.model = CartNewmark(params)
 
-    def initialize(self):
+    def initialize(self) -> None:
         self.model.x, self.model.v, self.model.dissipated = self.model.p.x0, self.model.p.v0, 0.0
         v = self.values
         self.model.initialize(v["F_ext"], x_c=v["x_c"], v_c=v["v_c"])
 
-    def advance(self, t, h):
+    def advance(self, t: float, h: float) -> None:
         v = self.values
         self.model.step(t, h, v["F_ext"], x_c=v["x_c"], v_c=v["v_c"])
         if abs(self.model.x) > 1e6:
             raise StepRejected(f"x = {self.model.x:.6g} m at t = {t + h:.9g} s: the cart diverged")
 
-    def outputs(self):
+    def outputs(self) -> Sequence[float]:
         m = self.model
         return m.x, m.v, m.a, m.energy, m.dissipated
 
-    def model_state(self):
+    def model_state(self) -> object:
         m = self.model
         return m.x, m.v, m.a, m.dissipated
 
-    def restore_model_state(self, state):
+    def restore_model_state(self, state: object) -> None:
         m = self.model
         m.x, m.v, m.a, m.dissipated = state

@@ -19,6 +19,7 @@ import sys
 import traceback
 from dataclasses import dataclass, fields
 from operator import itemgetter
+from typing import Callable, Sequence
 
 
 # SI base-unit exponents of every unit used by the project's FMUs
@@ -78,7 +79,7 @@ class MissingDependency(ValueError):
     initialisation ends, like a bad parameter)."""
 
 
-def missing(unit, error):
+def missing(unit: str, error: Exception) -> Callable:
     """A stand-in for what ``unit`` could not import: it raises MissingDependency naming the
     module and the fix. The message also goes to standard error at once, for hosts that show
     no FMU log before instantiation succeeds."""
@@ -155,33 +156,33 @@ class ModelSlave:
         self._reads, self._writes = {}, {}          # value references asked for → prepared access
 
     # --- to be provided by the model's slave ------------------------------------------
-    def build(self):
+    def build(self) -> None:
         """Create ``self.model`` from the parameters in ``self.values``; raise ValueError."""
         raise NotImplementedError
 
-    def initialize(self):
+    def initialize(self) -> None:
         """Set the initial state from the current inputs; raise ValueError."""
         raise NotImplementedError
 
-    def advance(self, t, h):
+    def advance(self, t: float, h: float) -> None:
         """One communication step; raise StepRejected to refuse it (state unchanged)."""
         raise NotImplementedError
 
-    def outputs(self):
+    def outputs(self) -> Sequence[float]:
         """The values of OUTPUTS but those in ON_DEMAND, in their declared order, from the
         model's state alone: they are computed when first read, perhaps after the host has
         set the next step's inputs, so they must not read ``self.values`` of an input."""
         raise NotImplementedError
 
-    def outputs_on_demand(self):
+    def outputs_on_demand(self) -> Sequence[float]:
         """The values of the ON_DEMAND outputs, in their declared order."""
         return ()
 
-    def model_state(self):
+    def model_state(self) -> object:
         """The model's complete internal state as a picklable, independent copy."""
         raise NotImplementedError
 
-    def restore_model_state(self, state):
+    def restore_model_state(self, state: object) -> None:
         raise NotImplementedError
 
     # --- registration -----------------------------------------------------------------
@@ -230,7 +231,7 @@ class ModelSlave:
                 self._reported = message
             raise
 
-    def checked(self, kind):
+    def checked(self, kind: type) -> object:
         """``kind`` (a parameter dataclass with ``problems()``) from the parameter values of the
         same names; ValueError naming every problem."""
         params = kind(**{f.name: self.values[f.name] for f in fields(kind)})
@@ -263,7 +264,7 @@ class ModelSlave:
     def _misuse(self, message):
         self.log(f"{self.instance_name}: {message}", self._status("error"))
 
-    def warn(self, message):
+    def warn(self, message: str) -> None:
         """Log a warning naming this instance."""
         self.log(f"{self.instance_name}: {message}", self._status("warning"))
 
@@ -279,13 +280,14 @@ class ModelSlave:
             return None
         return entry
 
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
         if self._phase != "instantiated":
             self._misuse(f"setupExperiment called in {self._phase} mode; it belongs before initialisation")
             return
         self._time = float(start_time)
 
-    def enter_initialization_mode(self):
+    def enter_initialization_mode(self) -> None:
         if self._phase != "instantiated":
             self._misuse(f"enterInitializationMode called in {self._phase} mode")
             return
@@ -324,7 +326,7 @@ class ModelSlave:
         getter = (lambda flat: [pick(flat)]) if len(key) == 1 else (lambda flat: list(pick(flat)))
         return getter, not (self._eager_set.isdisjoint(key) and self._demand_set.isdisjoint(key))
 
-    def get_real(self, vrs):
+    def get_real(self, vrs: Sequence[int]) -> list:
         if self._phase in ("instantiated", "initialization"):
             try:
                 self._prepare()
@@ -348,7 +350,7 @@ class ModelSlave:
             result.append(math.nan if entry is None else self.flat[vr])
         return result
 
-    def set_real(self, vrs, values):
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         key = tuple(vrs)
         plan = self._writes.get(key)
         if plan is None:
@@ -392,25 +394,25 @@ class ModelSlave:
                 result.append(var.getter())
         return result
 
-    def get_integer(self, vrs):
+    def get_integer(self, vrs: Sequence[int]) -> list:
         return [int(v) for v in self._other(vrs, "Integer")]
 
-    def get_boolean(self, vrs):
+    def get_boolean(self, vrs: Sequence[int]) -> list:
         return [bool(v) for v in self._other(vrs, "Boolean")]
 
-    def get_string(self, vrs):
+    def get_string(self, vrs: Sequence[int]) -> list:
         return [str(v) for v in self._other(vrs, "String")]
 
-    def set_integer(self, vrs, values):
+    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
         self._other(vrs, "Integer", values)
 
-    def set_boolean(self, vrs, values):
+    def set_boolean(self, vrs: Sequence[int], values: Sequence[bool]) -> None:
         self._other(vrs, "Boolean", values)
 
-    def set_string(self, vrs, values):
+    def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> None:
         self._other(vrs, "String", values)
 
-    def exit_initialization_mode(self):
+    def exit_initialization_mode(self) -> None:
         if self._phase != "initialization":
             self._misuse(f"exitInitializationMode called in {self._phase} mode, not in initialisation")
             return
@@ -421,7 +423,7 @@ class ModelSlave:
         self._initialized = True
         self._phase = "step"
 
-    def terminate(self):
+    def terminate(self) -> None:
         self._phase = "terminated"
 
     def _step_refused(self, t, h):
@@ -436,7 +438,7 @@ class ModelSlave:
                     "point must be where the previous step ended); step refused")
         return None
 
-    def do_step(self, current_time, step_size):
+    def do_step(self, current_time: float, step_size: float) -> object:
         refused = self._step_refused(current_time, step_size)
         if refused:
             self._misuse(refused)

@@ -44,7 +44,7 @@ class Binding(ModelSlave, Fmi2Slave):
     def _kind(var):
         return _KINDS.get(type(var), type(var).__name__)
 
-    def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
+    def to_xml(self, model_options: dict = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         root = super().to_xml(model_options)
         specs = {v.name: v for v in self.PARAMETERS + self.INPUTS + self.OUTPUTS}
         units = sorted({specs[v.name].unit for v in self.vars.values() if isinstance(v, Real)})

@@ -2,6 +2,8 @@
 units, the independent variable ``time``, fmi3Error from doStep for bad inputs and misuse
 (FMI 2.0 can only discard). An FMU class is ``class Name(Slave, Fmi3Slave)`` with this
 module's ``Binding`` imported as Fmi3Slave: pythonfmu3 finds the class by that pattern."""
+from typing import Sequence
+
 from pythonfmu3 import Fmi3Slave
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
 from pythonfmu3.fmi3slave import Fmi3StepResult
@@ -63,30 +65,31 @@ class Binding(ModelSlave, Fmi3Slave):
     def _kind(var):
         return _KINDS.get(type(var), type(var).__name__)
 
-    def do_step(self, current_time, step_size):
+    def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
         result = super().do_step(current_time, step_size)
         self.flat[self._time_reference] = self._time
         return result
 
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
         super().setup_experiment(start_time, stop_time, tolerance)
         self.flat[self._time_reference] = self._time
 
     # FMI 3.0's names for the FMI 2.0 calls the base implements
-    def get_float64(self, vrs):
+    def get_float64(self, vrs: Sequence[int]) -> list:
         return self.get_real(vrs)
 
-    def set_float64(self, vrs, values):
+    def set_float64(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         self.set_real(vrs, values)
 
-    def get_int32(self, vrs):
+    def get_int32(self, vrs: Sequence[int]) -> list:
         return self.get_integer(vrs)
 
-    def set_int32(self, vrs, values):
+    def set_int32(self, vrs: Sequence[int], values: Sequence[int]) -> None:
         self.set_integer(vrs, values)
 
-    def get_int64(self, vrs):
+    def get_int64(self, vrs: Sequence[int]) -> list:
         return self.get_integer(vrs)
 
-    def set_int64(self, vrs, values):
+    def set_int64(self, vrs: Sequence[int], values: Sequence[int]) -> None:
         self.set_integer(vrs, values)

@@ -7,7 +7,7 @@ from scipy.linalg import expm, solve_discrete_are
 from .parameters import ControllerParameters
 
 
-def linear_model(p: ControllerParameters):
+def linear_model(p: ControllerParameters) -> tuple:
     """(A, B) of the linearised rigid trolley-pendulum, state [x, ẋ, θ, θ̇], input f [N]."""
     A = np.array([[0.0, 1.0, 0.0, 0.0],
                   [0.0, 0.0, p.m_p * p.g / p.m_T, 0.0],
@@ -17,7 +17,7 @@ def linear_model(p: ControllerParameters):
     return A, B
 
 
-def sampled(A, B, h):
+def sampled(A: np.ndarray, B: np.ndarray, h: float) -> tuple:
     """(A_d, B_d) of ẋ = A x + B u with u held over h (zero-order hold, exact)."""
     n, m = B.shape
     block = np.zeros((n + m, n + m))
@@ -41,7 +41,7 @@ def lqr_gain(p: ControllerParameters, h: float) -> np.ndarray:
     return K if p.sway_feedback else np.concatenate([K, [0.0, 0.0]])
 
 
-def shaper(kind: int, period: float):
+def shaper(kind: int, period: float) -> tuple:
     """Impulse times [s] and amplitudes of a ZV (kind 1) or ZVD (2) shaper for an undamped
     mode of ``period``; kind 0 is the identity."""
     if kind == 1:
@@ -97,7 +97,7 @@ class AntiSwayLaw:
         self.reference = Reference(p)
         self.last = (p.x_start, 0.0)
 
-    def force(self, t, h, x, xd, theta, theta_d):
+    def force(self, t: float, h: float, x: float, xd: float, theta: float, theta_d: float) -> float:
         r, v, _ = self.reference(t)
         acc = (self.reference(t + h)[1] - v) / h      # the mean over the held step: no jump at a switch
         error = np.array([x - r, xd - v, theta, theta_d])

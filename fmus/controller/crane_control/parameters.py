@@ -23,7 +23,7 @@ class ControllerParameters:
     f_max: float = 5000.0        # force limit [N]
     design_step: float = 0.005   # the sampling step the gains are designed for [s]; run at it or below
 
-    def problems(self):
+    def problems(self) -> list:
         out = [f"{n} = {getattr(self, n)!r} must be > 0" for n in
                ("m_T", "m_p", "l", "g", "move_time", "f_max", "design_step", "max_position_error", "max_speed_error",
                 "max_swing", "max_swing_rate") if not getattr(self, n) > 0]

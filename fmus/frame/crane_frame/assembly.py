@@ -6,6 +6,7 @@ import scipy.linalg
 import scipy.sparse
 
 from .beam import local_axes, local_matrices, transformation
+from .mesh import Mesh
 
 
 @dataclass
@@ -25,14 +26,14 @@ class FrameMatrices:
     K_cf: scipy.sparse.csr_matrix = None
     M_cf: scipy.sparse.csr_matrix = None
 
-    def reduced_index(self, n_dof):
+    def reduced_index(self, n_dof: int) -> np.ndarray:
         """Map global DOF → free DOF index (−1 where fixed)."""
         index = -np.ones(n_dof, int)
         index[self.free] = np.arange(self.free.size)
         return index
 
 
-def assemble(mesh):
+def assemble(mesh: Mesh) -> FrameMatrices:
     """Assemble M and K of ``mesh`` (vectorised over elements) and remove the supports."""
     xi, xj = mesh.nodes[mesh.elements[:, 0]], mesh.nodes[mesh.elements[:, 1]]
     lam, length = local_axes(xi, xj, mesh.vecxz)
@@ -54,7 +55,7 @@ def assemble(mesh):
                          K_cf=K[fixed][:, free], M_cf=M[fixed][:, free])
 
 
-def modes(matrices, count=None):
+def modes(matrices: FrameMatrices, count: int | None = None) -> tuple:
     """Natural frequencies ω [rad/s] (ascending) and M-orthonormal mode shapes (n_free, count).
 
     Dense generalised eigenproblem K φ = ω² M φ: exact, and used as the full modal basis
@@ -68,7 +69,7 @@ def modes(matrices, count=None):
     return np.sqrt(w2), phi
 
 
-def rayleigh(zeta, omega1, omega2):
+def rayleigh(zeta: float, omega1: float, omega2: float) -> tuple:
     """Rayleigh coefficients (a, b) with C = a M + b K, paper Eq. 16: ζ at ω1 and ω2."""
     factor = 2.0 * zeta / (omega1 + omega2)
     return factor * omega1 * omega2, factor

@@ -9,7 +9,7 @@ of bending.
 import numpy as np
 
 
-def local_axes(xi, xj, vecxz):
+def local_axes(xi: np.ndarray, xj: np.ndarray, vecxz: np.ndarray) -> tuple:
     """Rotation matrices Λ (n, 3, 3), rows = local x, y, z in global coordinates.
 
     xi, xj: (n, 3) end coordinates [m]; vecxz: (n, 3) a vector in the local x–z plane.
@@ -28,7 +28,7 @@ def local_axes(xi, xj, vecxz):
     return np.stack([ex, ey, ez], axis=1), length
 
 
-def transformation(lam):
+def transformation(lam: np.ndarray) -> np.ndarray:
     """12×12 transformation T (n, 12, 12) with d_local = T d_global."""
     n = lam.shape[0]
     t = np.zeros((n, 12, 12))
@@ -62,7 +62,8 @@ _XZ = [2, 4, 8, 10]    # w1, θy1, w2, θy2
 _XZ_SIGN = np.array([1.0, -1.0, 1.0, -1.0])   # θy = −dw/dx flips the coupling terms
 
 
-def local_matrices(length, E, G, A, Iy, Iz, J, rho):
+def local_matrices(length: np.ndarray, E: np.ndarray, G: np.ndarray, A: np.ndarray, Iy: np.ndarray,
+                   Iz: np.ndarray, J: np.ndarray, rho: np.ndarray) -> tuple:
     """Local stiffness and consistent mass (n, 12, 12) of n elements (SI units)."""
     length = np.asarray(length, float)
     n = length.size
@@ -87,7 +88,7 @@ def local_matrices(length, E, G, A, Iy, Iz, J, rho):
     return k, m
 
 
-def shape_functions(xi, length):
+def shape_functions(xi: float, length: float) -> tuple:
     """Displacement interpolation at ξ ∈ [0, 1] and its x-derivatives, local axes.
 
     Returns H, H1, H2, each (3, 12): local displacement (u, v, w) = H d_local,

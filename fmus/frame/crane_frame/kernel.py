@@ -5,7 +5,11 @@ import ctypes
 import sys
 from pathlib import Path
 
+from typing import Sequence
+
 import numpy as np
+
+from .newmark import ModalState
 
 LIBRARY = Path(__file__).with_name("_kernel.so")
 
@@ -80,7 +84,8 @@ class CompiledStep:
             known = self._by_step[h] = (d_inv, m_e, d_inv.ctypes.data, m_e.ctypes.data)
         return known
 
-    def step(self, state, e, xi, h, xd, xdd, f, stiffness, reference):
+    def step(self, state: ModalState, e: int, xi: float, h: float, xd: float, xdd: float, f: Sequence[float],
+             stiffness: np.ndarray | None, reference: np.ndarray | None) -> tuple:
         """(x_new, balance_new, point, the block they are views of, its address) after ``state``
         (a ModalState) with the trolley in girder element e at ξ."""
         _, _, d_inv, m_e = self._step_matrices(h)

@@ -1,5 +1,6 @@
 """Frame meshes: nodes, elements, sections, supports; the default gantry of docs/model.md §2."""
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -15,7 +16,7 @@ class Section:
     G: float = 2.1e11 / 2.6
     rho: float = 7860.0
 
-    def check(self, name):
+    def check(self, name: str) -> list:
         """Problems of a non-physical section, as messages naming the value."""
         return [f"{name}.{key} = {getattr(self, key)!r} must be > 0"
                 for key in ("A", "Iy", "Iz", "J", "E", "G", "rho")
@@ -47,15 +48,15 @@ class Mesh:
         self.fixed = np.asarray(self.fixed, bool).reshape(-1, 6)
 
     @property
-    def n_dof(self):
+    def n_dof(self) -> int:
         return 6 * len(self.nodes)
 
-    def element_dofs(self):
+    def element_dofs(self) -> np.ndarray:
         """Global DOF indices (e, 12) of every element."""
         base = 6 * self.elements
         return np.concatenate([base[:, :1] + np.arange(6), base[:, 1:] + np.arange(6)], axis=1)
 
-    def to_json(self, frequencies_hz=()):
+    def to_json(self, frequencies_hz: Sequence[float] = ()) -> dict:
         """The exchange format of ``gantry-cosim frame-info --json`` (OpenSees conventions)."""
         sections = {name: {"A": s.A, "Iy": s.Iy, "Iz": s.Iz, "J": s.J, "E": s.E, "G": s.G,
                            "rho": s.rho, "torsional_mass": "rho*(Iy+Iz)"}
@@ -86,7 +87,7 @@ class GantryGeometry:
     leg: Section = Section(A=3.45e-2, Iy=1.915e-4, Iz=1.619e-3, J=1.539e-5)     # HEM 500
     clamped_feet: bool = False
 
-    def check(self):
+    def check(self) -> list:
         """Every problem of the geometry, as messages naming the value."""
         problems = []
         for key in ("span", "height", "base"):
@@ -99,7 +100,7 @@ class GantryGeometry:
                 problems.append(f"{key} = {value!r} must be an integer ≥ 1")
         return problems + self.girder.check("girder") + self.leg.check("leg")
 
-    def mesh(self):
+    def mesh(self) -> Mesh:
         problems = self.check()
         if problems:
             raise ValueError("; ".join(problems))
@@ -134,7 +135,8 @@ class GantryGeometry:
                     girder_elements=list(range(ng)))
 
 
-def beam_mesh(length, n, section, supports="simply-supported", planar=False):
+def beam_mesh(length: float, n: int, section: Section, supports: str = "simply-supported",
+              planar: bool = False) -> Mesh:
     """A straight beam along +x from the origin (vecxz = ẑ, local axes = global axes).
 
     supports: "cantilever" (x = 0 clamped) or "simply-supported" (translations fixed at both

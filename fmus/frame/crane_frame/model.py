@@ -3,7 +3,9 @@
 Trolley-point kinematics (docs/model.md, "Frame"), with s = Nᵀq the girder displacement at x_T:
     ṡ = Nᵀq̇ + ẋ_T N'ᵀq,   a⁰ = Nᵀq̈ + 2ẋ_T N'ᵀq̇ + ẋ_T² N''ᵀq,   s' = N'ᵀq.
 """
+import ctypes
 from bisect import bisect_right
+from typing import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,7 +85,7 @@ class FrameModel:
             library, self._girder_phi, self._girder_poly, self._cp_rows, self.integrator, self.residual)
 
     @property
-    def n_modes(self):
+    def n_modes(self) -> int:
         return self.omega.size
 
     def _element_at(self, x):
@@ -96,17 +98,17 @@ class FrameModel:
         e = self._element_at(x)
         return e, float((x - self._girder_x0[e]) / self._girder_L[e])
 
-    def shapes(self, x):
+    def shapes(self, x: float) -> np.ndarray:
         """Modal point shapes (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ (u, v, w) at girder coordinate x (clamped)."""
         e, xi = self._local(x)
         point = (np.array([1.0, xi, xi * xi, xi * xi * xi]) @ self._girder_poly[e]).reshape(9, 12)
         return point @ self._girder_phi[e]
 
-    def point_rows(self, x):
+    def point_rows(self, x: float) -> np.ndarray:
         """(3, n) rows mapping η to the girder displacement (u, v, w) at x."""
         return self.shapes(x)[0:3]
 
-    def initial_state(self, x, xd, xdd, load, static=True):
+    def initial_state(self, x: float, xd: float, xdd: float, load: Sequence[float], static: bool = True) -> ModalState:
         """Static equilibrium under the trolley's load (default) or undeformed; q̇ = 0, q̈ from EOM.
         ``load``: the trolley unit's load on the girder point (global 3-vector [N], see ``step``)."""
         state = ModalState.zeros(self.n_modes)
@@ -144,7 +146,8 @@ class FrameModel:
         k_eff = stiffness @ np.linalg.inv(_I3 + g @ stiffness)
         return f0 - k_eff @ (g @ f0), k_eff, _ZERO3
 
-    def step(self, state, h, x, xd, xdd, load, stiffness=None, reference=None):
+    def step(self, state: ModalState, h: float, x: float, xd: float, xdd: float, load: Sequence[float],
+             stiffness: np.ndarray | None = None, reference: np.ndarray | None = None) -> tuple:
         """Advance by h [s] with the trolley at x [m], speed xd, acceleration xdd along the girder.
 
         ``load``: what the trolley unit puts on the girder point, global (x, y, z) [N], apart
@@ -182,7 +185,7 @@ class FrameModel:
         return TrolleyPoint(point.s + response[0:3], point.sd, point.a0, point.slope + response[3:6],
                             point.curvature + response[6:9])
 
-    def trolley_point(self, state, x, xd):
+    def trolley_point(self, state: ModalState, x: float, xd: float) -> TrolleyPoint:
         """s, ṡ, a⁰, s' at girder coordinate x for trolley speed xd."""
         if self.rigid:
             z = np.zeros(3)
@@ -200,18 +203,18 @@ class FrameModel:
         return TrolleyPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope),
                             curvature=np.array([g[i + 6][0] for i in range(3)]))
 
-    def reactions(self, state):
+    def reactions(self, state: ModalState) -> np.ndarray:
         """Forces and moments of the supports on the frame at their fixed DOFs [N, N m]:
         R = K_cf q + C_cf q̇ + M_cf q̈ (the trolley's load acts on the girder only)."""
         if self.rigid:
             return np.zeros(self.support_dofs.size)
         return self._reactions @ state.x.reshape(-1)
 
-    def foot_forces(self, state):
+    def foot_forces(self, state: ModalState) -> np.ndarray:
         """(feet, 3) forces of the supports on the frame (x, y, z) [N], feet in mesh order."""
         return self.reactions(state)[self._foot_force_index].reshape(-1, 3)
 
-    def bending_moment(self, state, x):
+    def bending_moment(self, state: ModalState, x: float) -> float:
         """Girder bending moment in its vertical plane, M = E I_z d²v/dx² [N m] at girder
         coordinate x: positive in sagging (concave up, as under a downward load)."""
         if self.rigid:
@@ -219,7 +222,7 @@ class FrameModel:
         x = min(max(x, 0.0), self.span)
         return float(self._girder_EIz[self._element_at(x)] * (self.shapes(x)[7] @ state.eta))
 
-    def bending_moments(self, state, point, x):
+    def bending_moments(self, state: ModalState, point: TrolleyPoint, x: float) -> tuple:
         """(M at c_p, M under the trolley) [N m] from the step's trolley point (no shape evaluation)."""
         if self.rigid:
             return 0.0, 0.0
@@ -229,30 +232,30 @@ class FrameModel:
             cp_curvature += float(self.residual.at(*self._local(state.load[0]))[1][3] @ state.load[1])
         return (self._cp_EIz * cp_curvature, float(self._girder_EIz[self._element_at(x)] * point.curvature[1]))
 
-    def midpoint(self, state):
+    def midpoint(self, state: ModalState) -> np.ndarray:
         """Displacement (u, v, w) of the girder midpoint c_p [m]."""
         return self._cp_rows @ state.eta if state.midpoint is None else state.midpoint
 
-    def energy(self, state):
+    def energy(self, state: ModalState) -> float:
         """½q̇ᵀMq̇ + ½qᵀKq [J] (0 when rigid)."""
         return 0.0 if self.rigid else self.integrator.energy(state)
 
-    def frequencies_hz(self, count=10):
+    def frequencies_hz(self, count: int = 10) -> np.ndarray:
         return self.omega[:count] / (2 * np.pi)
 
-    def static_state(self, x, load):
+    def static_state(self, x: float, load: Sequence[float]) -> ModalState:
         """Static equilibrium under a point load (global 3-vector [N]) at girder coordinate x."""
         state = ModalState.zeros(self.n_modes)
         f = np.asarray(load, float)
         state.x[0] = self.integrator.static(self.shapes(x), f)
         return self._with_residual(state, x, f)
 
-    def static_deflection(self, x, load):
+    def static_deflection(self, x: float, load: Sequence[float]) -> np.ndarray:
         """Static girder displacement at x under a point load (global 3-vector [N]) at x."""
         return self.trolley_point(self.static_state(x, load), x, 0.0).s
 
 
-def riding_load(k_yy, k_yz, k_zz, s_v, s_w):
+def riding_load(k_yy: float, k_yz: float, k_zz: float, s_v: float, s_w: float) -> tuple:
     """(3×3 stiffness [N/m], 3 reference [m]) of ``FrameModel.step`` from the load's stiffness
     against the girder's vertical and lateral displacement and the (v, w) it holds at (along x
     the load does not depend on the girder's displacement)."""
@@ -273,7 +276,7 @@ def _point_polynomial(t, length):
     return np.linalg.solve(vandermonde, values.reshape(4, -1)).reshape(4, 9, 12)
 
 
-def frame_from_parameters(v, library=None):
+def frame_from_parameters(v: dict, library: ctypes.PyDLL | None = None) -> "FrameModel":
     """FrameModel from the FlexibleFrame FMU's parameter values (a dict keyed by FMU names);
     ``library``: the compiled step (None: numpy)."""
     from .mesh import GantryGeometry, Section

@@ -22,6 +22,8 @@ enforced at t + Δt with the matrices there. ρ∞ < 1 damps the modes the step 
 terms are a rank-3 change of the effective matrix, solved with the Woodbury identity, so
 nothing is refactored.
 """
+from typing import Sequence
+
 import numpy as np
 
 GRAVITY = 9.81
@@ -29,7 +31,7 @@ _I3 = np.eye(3)
 _RIDING = np.array([0.0, 1.0, 1.0])              # the trolley's mass moves with the girder in v, w
 
 
-def generalized_alpha(rho_inf):
+def generalized_alpha(rho_inf: float) -> tuple:
     """(α_m, α_f, β, γ) of the generalized-α method for spectral radius ρ∞ ∈ [0, 1]."""
     alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
     alpha_f = rho_inf / (rho_inf + 1.0)
@@ -54,28 +56,28 @@ class ModalState:
         self.energy = self.midpoint = self.address = self.load = None
 
     @classmethod
-    def zeros(cls, n):
+    def zeros(cls, n: int) -> "ModalState":
         return cls(np.zeros((3, n)))
 
     @property
-    def eta(self):
+    def eta(self) -> np.ndarray:
         return self.x[0]
 
     @property
-    def eta_d(self):
+    def eta_d(self) -> np.ndarray:
         return self.x[1]
 
     @property
-    def eta_dd(self):
+    def eta_dd(self) -> np.ndarray:
         return self.x[2]
 
-    def copy(self):
+    def copy(self) -> "ModalState":
         new = ModalState(self.x.copy(), self.balance.copy(), self.dissipated)
         new.energy, new.midpoint, new.load = self.energy, self.midpoint, self.load   # address: None, new arrays
         return new
 
 
-def solve3(a, r):
+def solve3(a: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Solve the 3×3 system a x = r (Cramer's rule on floats; a is well conditioned here)."""
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
     r0, r1, r2 = r.tolist()
@@ -106,11 +108,11 @@ class MovingMassIntegrator:
         self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho_inf)
         self._diagonal = {}                       # step h → 1 / diag of the effective matrix
 
-    def load(self, load):
+    def load(self, load: Sequence[float]) -> np.ndarray:
         """The total load f = L − m_T g ŷ at the trolley point [N] (global axes)."""
         return np.array([load[0], load[1] - self.m_T * self.g, load[2]], float)
 
-    def static(self, shapes, f):
+    def static(self, shapes: np.ndarray, f: np.ndarray) -> np.ndarray:
         """Static equilibrium η with K q = N f (pure stiffness)."""
         return f @ shapes[0:3] / self.omega2
 
@@ -119,7 +121,7 @@ class MovingMassIntegrator:
         N = shapes[0:3]
         return a + (self.m_T * _RIDING * (N @ a)) @ N
 
-    def start(self, state, shapes, xd, xdd, f):
+    def start(self, state: ModalState, shapes: np.ndarray, xd: float, xdd: float, f: np.ndarray) -> ModalState:
         """Complete ``state`` (η, η̇ set) with η̈ from the equation of motion and its balance."""
         N, N1, N2 = shapes[0:3], shapes[3:6], shapes[6:9]
         m = self.m_T * _RIDING
@@ -129,7 +131,8 @@ class MovingMassIntegrator:
         state.balance = (self.alpha_m - self.alpha_f) * self._mass(shapes, state.eta_dd)   # [C η̇ + K η − F] = −[M η̈]
         return state
 
-    def step(self, state, h, shapes, xd, xdd, f, stiffness=None, reference=None):
+    def step(self, state: ModalState, h: float, shapes: np.ndarray, xd: float, xdd: float, f: np.ndarray,
+             stiffness: np.ndarray | None = None, reference: np.ndarray | None = None) -> ModalState:
         """Advance ``state`` by h [s]; shapes, xd [m/s], xdd [m/s²], f [N] taken at t + h.
 
         ``stiffness`` K_L (3×3 [N/m]) and ``reference`` s_L (3 [m]): the load f holds at the
@@ -171,7 +174,7 @@ class MovingMassIntegrator:
             dissipated += h * float(v_mid @ (self.c * v_mid))
         return ModalState(x_new, balance, dissipated)
 
-    def energy(self, state):
+    def energy(self, state: ModalState) -> float:
         """Strain plus kinetic energy of the bare frame ½η̇ᵀη̇ + ½ηᵀΩ²η [J]."""
         if state.energy is not None:
             return state.energy

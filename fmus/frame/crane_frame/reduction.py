@@ -15,8 +15,10 @@ support reactions come from the N modes alone.
 import numpy as np
 import scipy.sparse.linalg
 
+from .assembly import FrameMatrices
 
-def truncated_modes(matrices, count: int):
+
+def truncated_modes(matrices: FrameMatrices, count: int) -> tuple:
     """The ``count`` lowest natural frequencies ω [rad/s] and M-orthonormal mode shapes
     (n_free, count), from a sparse shift-invert eigensolver (no dense matrices). The same
     mesh gives the same modes every time: a fixed start vector, and each shape's largest
@@ -72,7 +74,7 @@ class ResidualFlexibility:
         """P(ξ) of element e: (9, 12), rows N, N', N'' (u, v, w) against its global DOFs."""
         return (np.array([1.0, xi, xi * xi, xi * xi * xi]) @ self._poly[e]).reshape(9, 12)
 
-    def at(self, e: int, xi: float):
+    def at(self, e: int, xi: float) -> tuple:
         """(the trolley point's (9, 3) response [s; s'; s''], the midpoint's (4, 3) [u, v, w, v''])
         to a load at element e, ξ: each maps the load f [N] to metres (and 1/m); G is the
         first three rows of the first."""

@@ -27,6 +27,7 @@ payload, which is how the unit takes the girder motion the frame reports.
 from dataclasses import dataclass, fields
 from enum import IntEnum
 from math import asin, atan2, cos, isfinite, sin, sqrt
+from typing import Sequence
 
 GRAVITY = 9.81
 
@@ -68,7 +69,7 @@ class PayloadParameters:
     c_b: float = 1e4
     max_step: float = 0.0                    # ≤ 0: the communication step
 
-    def problems(self):
+    def problems(self) -> list:
         """Every invalid value, as messages naming the parameter and its value."""
         out = [f"{f.name} = {getattr(self, f.name)!r} is not finite" for f in fields(self)
                if not isfinite(getattr(self, f.name))]
@@ -100,11 +101,11 @@ class PayloadParameters:
         return out
 
     @property
-    def static_stretch(self):
+    def static_stretch(self) -> float:
         return self.m_p * self.g * cos(self.theta0) * cos(self.phi0) / self.k
 
     @property
-    def omega_n(self):
+    def omega_n(self) -> float:
         """Pendulum frequency √(g/l_p) [rad/s] the harmonic ratio refers to (paper)."""
         return sqrt(self.g / self.l_p)
 
@@ -118,7 +119,7 @@ class GirderPoint:
     slope: tuple = (0.0, 0.0, 0.0)
 
 
-def buffer_mode(p, x, xd):
+def buffer_mode(p: PayloadParameters, x: float, xd: float) -> int:
     """+1 / −1 while the upper / lower end buffer pushes, else 0."""
     if x > p.x_max and p.k_b * (x - p.x_max) + p.c_b * xd > 0.0:
         return 1
@@ -127,7 +128,7 @@ def buffer_mode(p, x, xd):
     return 0
 
 
-def buffer_force(p, x, xd, mode=None):
+def buffer_force(p: PayloadParameters, x: float, xd: float, mode: int | None = None) -> float:
     """End-buffer force on the trolley [N] (docs/model.md §3): beyond x_max (x_min) a spring–damper
     −k_b(x − x_max) − c_b ẋ that only pushes. With ``mode`` given (see buffer_mode) the force
     of that mode is returned unclamped, smooth in the state, for use inside an RK4 step."""
@@ -140,7 +141,8 @@ def buffer_force(p, x, xd, mode=None):
     return 0.0
 
 
-def derivatives(p, y, f_drive, girder, mode=None):
+def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder: GirderPoint,
+                mode: int | None = None) -> list:
     """Time derivative of the state y = [x, θ, φ, δ, ẋ, θ̇, φ̇, δ̇, W_drive, W_buffer].
 
     f_drive [N] is the drive force, ``girder`` a GirderPoint (a⁰ and s' are used), ``mode``
@@ -170,14 +172,14 @@ def derivatives(p, y, f_drive, girder, mode=None):
     return [xd, thd, phd, ded, xdd, thdd, phdd, dedd, f_drive * xd, fb * xd]
 
 
-def cable_force(p, y):
+def cable_force(p: PayloadParameters, y: Sequence[float]) -> tuple:
     """Force of the cable on the trolley F_c = kδ e [N] (state only)."""
     th, ph = y[1], y[2]
     kd = p.k * y[3]
     return (kd * sin(th) * cos(ph), -kd * cos(th) * cos(ph), -kd * sin(ph))
 
 
-def positions(p, y, girder, height):
+def positions(p: PayloadParameters, y: Sequence[float], girder: GirderPoint, height: float) -> tuple:
     """Trolley and payload positions and velocities (r_T, ṙ_T, r_p, ṙ_p), each a 3-tuple [m, m/s]."""
     x, th, ph, de, xd, thd, phd, ded = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
     st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
@@ -193,7 +195,8 @@ def positions(p, y, girder, height):
     return r_t, v_t, r_p, v_p
 
 
-def energy(p, y, girder, height, datum, kinematics=None):
+def energy(p: PayloadParameters, y: Sequence[float], girder: GirderPoint, height: float, datum: tuple,
+           kinematics: tuple | None = None) -> float:
     """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½kδ² [J],
     heights measured from ``datum`` = (y_T, y_p) of the initial configuration (docs/model.md §5).
     ``kinematics``: the result of ``positions`` when already computed."""
@@ -204,7 +207,7 @@ def energy(p, y, girder, height, datum, kinematics=None):
     return kinetic + potential + 0.5 * p.k * y[3] ** 2
 
 
-def girder_load(p, y, xdd, girder):
+def girder_load(p: PayloadParameters, y: Sequence[float], xdd: float, girder: GirderPoint) -> tuple:
     """The load of the trolley unit on the girder point, global (x, y, z) [N], apart from the
     trolley's weight and vertical and lateral inertia (which ride with the girder):
     the cable's pull F_c and, along x, the trolley's inertia −m_T r̈_T,x with
@@ -215,7 +218,7 @@ def girder_load(p, y, xdd, girder):
     return (f_c[0] - inertia_x, f_c[1], f_c[2])
 
 
-def cable_stiffness(p, y):
+def cable_stiffness(p: PayloadParameters, y: Sequence[float]) -> tuple:
     """(K_yy, K_yz, K_zz) [N/m]: the cable's pull on the trolley changes by −K d when the girder
     point moves by d = (d_v, d_w) and the payload does not, K the v–w block of
     k e eᵀ + (T/l)(I − e eᵀ) (axial and geometric stiffness). Along x the load is the drive's
@@ -228,7 +231,7 @@ def cable_stiffness(p, y):
     return geometric + d * e_y * e_y, d * e_y * e_z, geometric + d * e_z * e_z
 
 
-def reanchor(p, y, old, new):
+def reanchor(p: PayloadParameters, y: Sequence[float], old: tuple, new: tuple) -> list:
     """The state y measured from the girder point ``new`` = (s, ṡ) instead of ``old``, with the
     payload's position and velocity unchanged; the trolley keeps its place x_T on the girder
     and goes with it. Returns a new list; entries past the eighth are kept. (Keeping the

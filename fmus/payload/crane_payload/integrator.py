@@ -13,12 +13,12 @@ from dataclasses import dataclass, field, replace
 from math import ceil, pi, sin, sqrt
 from typing import NamedTuple
 
-from .dynamics import Drive, buffer_mode, derivatives
+from .dynamics import Drive, GirderPoint, PayloadParameters, buffer_mode, derivatives
 
 SWITCH_TOLERANCE = 1e-9   # s
 
 
-def bang_bang(p, t):
+def bang_bang(p: PayloadParameters, t: float) -> float:
     """Bang-bang drive: +F for bb_pulse from bb_start, −F for another bb_pulse, then 0;
     F = bb_distance (m_T + m_p) / bb_pulse² (rigid-body travel bb_distance) [N]."""
     force = p.bb_distance * (p.m_T + p.m_p) / p.bb_pulse**2
@@ -31,7 +31,7 @@ def bang_bang(p, t):
     return 0.0
 
 
-def breakpoints(p):
+def breakpoints(p: PayloadParameters) -> tuple:
     return (p.bb_start, p.bb_start + p.bb_pulse, p.bb_start + 2 * p.bb_pulse) if p.profile == Drive.BANG_BANG else ()
 
 
@@ -44,7 +44,7 @@ class Force(NamedTuple):
         return self.value if self.omega == 0.0 else self.value * sin(self.omega * t)
 
 
-def drive(p, f_input, t_mid):
+def drive(p: PayloadParameters, f_input: float, t_mid: float) -> Force:
     """The drive force f(t) on a piece of the step whose midpoint is t_mid (a Force)."""
     if p.profile == Drive.BANG_BANG:
         return Force(bang_bang(p, t_mid))
@@ -53,7 +53,8 @@ def drive(p, f_input, t_mid):
     return Force(f_input)
 
 
-def rk4(p, y, t, h, force, girder, mode=None):
+def rk4(p: PayloadParameters, y: list, t: float, h: float, force: Force, girder: GirderPoint,
+        mode: int | None = None) -> list:
     """One classical fourth-order Runge–Kutta step of the 10-entry state (a list); kernel.c
     computes the same (``CompiledPayload``)."""
     n = len(y)
@@ -80,7 +81,7 @@ class Contacts:
     """End-buffer contacts met so far, oldest first."""
     events: list = field(default_factory=list)
 
-    def track(self, p, t, x, side):
+    def track(self, p: PayloadParameters, t: float, x: float, side: int) -> None:
         compression = x - p.x_max if side > 0 else p.x_min - x
         if side and (not self.events or self.events[-1].released):
             self.events.append(Contact(t, side, max(compression, 0.0)))
@@ -109,7 +110,8 @@ def _switch_fraction(p, y, t, h, force, girder, mode, rk4):
     return hi
 
 
-def advance(p, y, t, H, f_input, girder, contacts, kernel=None):
+def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, girder: GirderPoint,
+            contacts: "Contacts", kernel: object = None) -> tuple:
     """Integrate the state y from t over H [s]; returns (y, force at the end of the step).
     ``kernel``: a ``CompiledPayload`` to compute the same (None: this module's Python)."""
     step = rk4 if kernel is None else kernel

@@ -6,6 +6,9 @@ import ctypes
 import sys
 from pathlib import Path
 
+from .dynamics import GirderPoint, PayloadParameters
+from .integrator import Force
+
 LIBRARY = Path(__file__).with_name("_kernel.so")
 
 
@@ -55,7 +58,7 @@ class CompiledPayload:
     (``free_steps``), ``dynamics.reanchor`` (``reanchor``) and ``TrolleyPayload.observables``
     (``observables``)."""
 
-    def __init__(self, library: ctypes.PyDLL, p):
+    def __init__(self, library: ctypes.PyDLL, p: PayloadParameters):
         self._call = library.payload_rk4
         self._free = library.payload_free_steps
         self._reanchor = library.payload_reanchor
@@ -75,13 +78,14 @@ class CompiledPayload:
         if force is not None:
             self._force[0], self._force[1] = force.value, force.omega
 
-    def __call__(self, p, y, t, h, force, girder, mode):
+    def __call__(self, p: PayloadParameters, y: list, t: float, h: float, force: Force, girder: GirderPoint,
+                 mode: int) -> list:
         self._hold(girder, force)
         self._y[:] = y
         self._call(self._p, self._y, t, h, self._force, self._girder, mode, self._out)
         return self._out[:]
 
-    def free_steps(self, y, a, b, n, force, girder):
+    def free_steps(self, y: list, a: float, b: float, n: int, force: Force, girder: GirderPoint) -> list | None:
         """The state after [a, b] in n RK4 steps, or None if an end buffer starts to push."""
         self._hold(girder, force)
         self._y[:] = y
@@ -89,14 +93,15 @@ class CompiledPayload:
             return None
         return self._out[:]
 
-    def reanchor(self, p, y, old, new):
+    def reanchor(self, p: PayloadParameters, y: list, old: tuple, new: tuple) -> list:
         self._old[0:3], self._old[3:6] = old
         self._new[0:3], self._new[3:6] = new
         self._y[:] = y
         self._reanchor(self._p, self._y, self._old, self._new, self._out)
         return self._out[:]
 
-    def observables(self, y, f_drive, girder, anchor, height, datum):
+    def observables(self, y: list, f_drive: float, girder: GirderPoint, anchor: tuple, height: float,
+                    datum: tuple) -> list:
         """``TrolleyPayload.observables`` of that state (a list of 16)."""
         self._hold(girder)
         self._old[0:3], self._old[3:6] = anchor

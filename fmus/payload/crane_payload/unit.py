@@ -1,4 +1,5 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
+import ctypes
 from dataclasses import dataclass
 from math import isfinite, sin
 
@@ -57,7 +58,7 @@ class TrolleyPayload:
         self.datum = (0.0, 0.0)
         self.start(self.girder)
 
-    def initial_force(self, t):
+    def initial_force(self, t: float) -> float:
         p = self.p
         if p.profile == Drive.BANG_BANG:
             return bang_bang(p, t)
@@ -65,7 +66,7 @@ class TrolleyPayload:
             return p.hm_amplitude * sin(p.hm_ratio * p.omega_n * t)
         return self.f_input
 
-    def start(self, girder):
+    def start(self, girder: GirderPoint) -> None:
         """Take the initial girder point as it is: θ0, φ0, δ0 are measured from it; heights
         are measured from this configuration. Until the first step, a newer girder point
         replaces it the same way (a host may set the inputs only after initialisation)."""
@@ -75,7 +76,7 @@ class TrolleyPayload:
         self.datum = (r_t[1], r_p[1])
         self.started = False
 
-    def take_girder(self, girder):
+    def take_girder(self, girder: GirderPoint) -> None:
         """Hold ``girder`` over the next step, the state moved onto its point (payload unmoved)."""
         if not self.started:
             self.start(girder)
@@ -88,7 +89,7 @@ class TrolleyPayload:
             self.anchor = anchor
         self.girder = girder
 
-    def step(self, t, h):
+    def step(self, t: float, h: float) -> None:
         """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged)."""
         new = step_state(self.p, self.state(copy=False), t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
@@ -107,34 +108,34 @@ class TrolleyPayload:
 
     # --- outputs -------------------------------------------------------------------------
     @property
-    def acceleration(self):
+    def acceleration(self) -> float:
         """ẍ_T [m/s²] at the current state with the held girder inputs and the applied force."""
         return derivatives(self.p, self.y, self.f_drive, self.girder)[4]
 
     @property
-    def cable_force(self):
+    def cable_force(self) -> tuple:
         return cable_force(self.p, self.y)
 
     @property
-    def stiffness(self):
+    def stiffness(self) -> tuple:
         """(K_yy, K_yz, K_zz) [N/m] of the load against the girder's v, w displacement."""
         return cable_stiffness(self.p, self.y)
 
     @property
-    def point(self):
+    def point(self) -> GirderPoint:
         """The girder point the state refers to: the anchor with the held a⁰ and s'."""
         return GirderPoint(self.anchor[0], self.anchor[1], self.girder.a0, self.girder.slope)
 
     @property
-    def tension(self):
+    def tension(self) -> float:
         return self.p.k * self.y[3]
 
     @property
-    def buffer_force(self):
+    def buffer_force(self) -> float:
         return buffer_force(self.p, self.y[0], self.y[4])
 
     @property
-    def energy(self):
+    def energy(self) -> float:
         return energy(self.p, self.y, self.point, self.height, self.datum)
 
     def observables(self) -> list:
@@ -150,7 +151,7 @@ class TrolleyPayload:
                 self.buffer_force, *kinematics[2], energy(p, y, point, self.height, self.datum, kinematics)]
 
     @property
-    def momentum_x(self):
+    def momentum_x(self) -> float:
         """Trolley-plus-payload momentum along x [kg m/s]."""
         _, v_t, _, v_p = positions(self.p, self.y, self.point, self.height)
         return self.p.m_T * v_t[0] + self.p.m_p * v_p[0]
@@ -191,7 +192,7 @@ def check(p: PayloadParameters, y: list, t: float) -> None:
                           f"[{p.x_min}, {p.x_max}] by more than 0.1 m")
 
 
-def unit_from_parameters(values, library=None):
+def unit_from_parameters(values: dict, library: ctypes.PyDLL | None = None) -> "TrolleyPayload":
     """TrolleyPayload from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names);
     ``library``: the compiled RK4 step (None: Python)."""
     from dataclasses import fields

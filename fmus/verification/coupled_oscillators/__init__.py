@@ -14,6 +14,10 @@ pendulum's √(g/l) = 5.7 rad/s, so the two exchange energy visibly).
 """
 from dataclasses import dataclass
 from math import ceil, cos, sin
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:           # numpy only for the monolithic reference: the FMUs need the standard library
+    import numpy as np
 
 GRAVITY = 9.81
 
@@ -30,7 +34,7 @@ class OscillatorParameters:
     k_c: float = 0.0        # coupling spring to another body at x_c [N/m]
     d_c: float = 0.0        # coupling damper to another body moving at v_c [N s/m]
 
-    def problems(self):
+    def problems(self) -> list:
         return [f"{n} = {getattr(self, n)!r} must be > 0" for n in ("M", "k") if not getattr(self, n) > 0] + \
                [f"{n} = {getattr(self, n)!r} must be ≥ 0" for n in ("c", "k_c", "d_c") if not getattr(self, n) >= 0]
 
@@ -43,7 +47,7 @@ class PendulumParameters:
     theta0: float = 0.1     # [rad]
     omega0: float = 0.0     # [rad/s]
 
-    def problems(self):
+    def problems(self) -> list:
         return [f"{n} = {getattr(self, n)!r} must be > 0" for n in ("m", "l", "g") if not getattr(self, n) > 0]
 
 
@@ -61,15 +65,15 @@ class CartNewmark:
         self.a = 0.0
         self.dissipated = 0.0
 
-    def drive(self, t):
+    def drive(self, t: float) -> float:
         return self.p.F0 * sin(self.p.Omega * t)
 
-    def initialize(self, f_ext, x_c=0.0, v_c=0.0, t=0.0):
+    def initialize(self, f_ext: float, x_c: float = 0.0, v_c: float = 0.0, t: float = 0.0) -> None:
         p = self.p
         self.a = (self.drive(t) + f_ext + p.k_c * x_c + p.d_c * v_c - (p.c + p.d_c) * self.v
                   - (p.k + p.k_c) * self.x) / p.M
 
-    def step(self, t, h, f_ext, x_c=0.0, v_c=0.0):
+    def step(self, t: float, h: float, f_ext: float, x_c: float = 0.0, v_c: float = 0.0) -> None:
         p = self.p
         k, c = p.k + p.k_c, p.c + p.d_c
         a0, a1 = 4.0 / (h * h), 2.0 / h
@@ -82,7 +86,7 @@ class CartNewmark:
         self.x, self.v, self.a = x, v, a
 
     @property
-    def energy(self):
+    def energy(self) -> float:
         """Kinetic plus own-spring energy [J] (the coupling spring is shared, not included)."""
         return 0.5 * self.p.M * self.v**2 + 0.5 * self.p.k * self.x**2
 
@@ -98,7 +102,7 @@ class PendulumRK4:
     def _rate(self, theta, omega, a):
         return omega, -(a * cos(theta) + self.p.g * sin(theta)) / self.p.l
 
-    def step(self, h, a):
+    def step(self, h: float, a: float) -> None:
         n = max(1, int(ceil(h / self.max_step - 1e-9))) if self.max_step > 0 else 1
         dt = h / n
         th, om = self.theta, self.omega
@@ -111,14 +115,15 @@ class PendulumRK4:
             om += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
         self.theta, self.omega = th, om
 
-    def pull(self, a):
+    def pull(self, a: float) -> float:
         """Horizontal force of the rod on the pivot T sinθ [N] for pivot acceleration a."""
         p = self.p
         tension = p.m * (p.g * cos(self.theta) + p.l * self.omega**2 - a * sin(self.theta))
         return tension * sin(self.theta)
 
 
-def monolithic(cart, pendulum, times, rtol=1e-11, atol=1e-12):
+def monolithic(cart: "OscillatorParameters", pendulum: "PendulumParameters", times: "np.ndarray",
+               rtol: float = 1e-11, atol: float = 1e-12) -> "np.ndarray":
     """Reference solution of the coupled equations (RK45, the paper's ODE45 check) at ``times``.
 
     Returns an array (len(times), 4): x, ẋ, θ, θ̇. (numpy and scipy are needed here only: the
