@@ -153,28 +153,31 @@ class SharedParameter:
 
 @dataclass
 class Derived:
-    name: str
-    expression: str
-    unit: str = ""
-    tree: object = None
+    """A column computed from recorded ones (``expression``) after the runs, in ``unit``."""
+    name: str = option(kind=str)
+    expression: str = option(kind=str)
+    unit: str = option("", kind=str)
+    tree: object = option(None, internal=True)
 
 
 @dataclass
 class Series:
-    y: str
-    x: str = "time"
-    run: str = BASE_RUN
-    label: str = ""
-    style: str = "-"
+    """One line of a figure: column ``y`` against ``x`` of run ``run``."""
+    y: str = option(kind=str)
+    x: str = option("time", kind=str)
+    run: str = option(BASE_RUN, kind=str)
+    label: str = option("", kind=str)
+    style: str = option("-", kind=str)
 
 
 @dataclass
 class Figure:
-    file: str
-    title: str = ""
-    ylabel: str = ""
-    xlabel: str = "time [s]"
-    series: list = field(default_factory=list)
+    """A PNG of its ``series``."""
+    file: str = option(kind=str)
+    title: str = option("", kind=str)
+    ylabel: str = option("", kind=str)
+    xlabel: str = option("time [s]", kind=str)
+    series: list = option(factory=list, kind=object)
 
 
 @dataclass
@@ -622,37 +625,39 @@ def _parse_output(problems, raw, scenario):
         if not isinstance(d, dict) or not isinstance(d.get("name"), str) or "expression" not in d:
             problems.append(f"{where} = {d!r}: expected {{ name = ..., expression = ..., unit = ... }}")
             continue
-        try:
-            tree = parse_expression(d["expression"], columns)
-        except ValueError as error:
-            problems.append(f"{where}.expression = {d['expression']!r}: {error}")
+        count = len(problems)
+        derived = read_table(problems, d, Derived, where + ".")
+        if len(problems) > count:
             continue
-        scenario.derived.append(Derived(name=d["name"], expression=d["expression"], unit=d.get("unit", ""),
-                                        tree=tree))
+        try:
+            derived.tree = parse_expression(derived.expression, columns)
+        except ValueError as error:
+            problems.append(f"{where}.expression = {derived.expression!r}: {error}")
+            continue
+        scenario.derived.append(derived)
     known = columns | {d.name for d in scenario.derived} | {"time"}
     for i, f in enumerate(problems.array(raw, "figures")):
         where = f"figures[{i}]"
         if not isinstance(f, dict) or not isinstance(f.get("file"), str):
             problems.append(f"{where} = {f!r}: expected a table with at least 'file' and [[figures.series]]")
             continue
-        series = []
+        figure = read_table(problems, f, Figure, where + ".", skip=("series",))
         raw_series = f.get("series", [])
         for j, s in enumerate(raw_series if isinstance(raw_series, list) else [raw_series]):
-            try:
-                item = Series(**s) if isinstance(s, dict) else None
-                if item is None or not all(isinstance(getattr(item, k), str) for k in ("x", "y", "run")):
-                    raise TypeError
-            except TypeError:
+            if not isinstance(s, dict) or not isinstance(s.get("y"), str):
                 problems.append(f"{where}.series[{j}] = {s!r}: keys are y, x, run, label, style")
+                continue
+            count = len(problems)
+            item = read_table(problems, s, Series, f"{where}.series[{j}].")
+            if len(problems) > count:
                 continue
             for axis in (item.x, item.y):
                 if axis not in known and f"{item.run}:{axis}" not in known:
                     problems.append(f"{where}.series[{j}]: '{axis}' is not a recorded or derived column")
             if item.run not in scenario.runs():
                 problems.append(f"{where}.series[{j}].run = {item.run!r}: no such run ({', '.join(scenario.runs())})")
-            series.append(item)
-        scenario.figures.append(Figure(file=f["file"], title=f.get("title", ""), ylabel=f.get("ylabel", ""),
-                                       xlabel=f.get("xlabel", "time [s]"), series=series))
+            figure.series.append(item)
+        scenario.figures.append(figure)
 
 
 def _parse_validation(problems, raw, scenario):
