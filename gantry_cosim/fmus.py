@@ -94,6 +94,8 @@ def build_fmu(name: str, out: Path | str = DEFAULT_OUT, log: Callable = print, f
     with tempfile.TemporaryDirectory() as tmp:
         files = ([SOURCE / adapter] + [_with_kernel(SOURCE / p, Path(tmp), log) for p in packages]
                  + [SOURCE / "common" / "fmu_support"])
+        if name == "FlexibleFrame":
+            files.append(_mesh_resource(Path(tmp)))
         entry = Path(tmp) / (f"{name}.py" if fmi_version == 2 else f"{name}_fmi3.py")
         template = ENTRY if fmi_version == 2 else ENTRY3
         entry.write_text(template.format(name=name, module=(SOURCE / adapter).stem), encoding="utf-8")
@@ -113,6 +115,22 @@ def build_fmu(name: str, out: Path | str = DEFAULT_OUT, log: Callable = print, f
         finally:
             for folder in folders:
                 sys.path.remove(folder)
+
+
+def _mesh_resource(folder: Path) -> Path:
+    """resources/mesh.json of the frame FMU: the default mesh (nodes, elements, sections,
+    supports), its first ten natural frequencies and their mode shapes at the nodes."""
+    import json
+
+    from crane_frame import FrameModel, GantryGeometry
+    mesh = GantryGeometry().mesh()
+    model = FrameModel(mesh)
+    data = mesh.to_json(frequencies_hz=model.frequencies_hz(10))
+    data["mode_shapes"] = {"dofs": ["u", "v", "w", "rx", "ry", "rz"], "normalisation": "M-orthonormal",
+                           "shapes": model.mode_shapes(10).tolist()}
+    path = folder / "mesh.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
 
 
 def _terminals(name):

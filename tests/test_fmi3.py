@@ -160,3 +160,22 @@ def test_ecos_runs_the_mixed_ssp_as_this_master_does(exported_mixed):
 
 def test_omsimulator_runs_the_mixed_ssp_as_this_master_does(exported_mixed):
     _in_omsimulator(exported_mixed, VARIABLES)
+
+
+def test_the_frame_fmu_ships_its_mesh_with_frequencies_and_mode_shapes(fmus, fmus3):
+    """resources/mesh.json (both versions): each shipped mode satisfies K φ = ω² M φ of the
+    mesh assembled here (relative residual measured 1.2e-8, the dense eigensolver's round-off on
+    a stiffness matrix spanning twelve decades; a wrong shape or frequency gives order 1), and
+    is M-orthonormal."""
+    import json
+
+    from crane_frame import GantryGeometry, assemble
+    matrices = assemble(GantryGeometry().mesh())
+    for path in (fmus["FlexibleFrame"], fmus3["FlexibleFrame"]):
+        data = json.loads(zipfile.ZipFile(path).read("resources/mesh.json"))
+        assert len(data["nodes"]) == 57 and len(data["mode_shapes"]["shapes"]) == 10
+        for f, shape in zip(data["frequencies_hz"], data["mode_shapes"]["shapes"]):
+            q = np.asarray(shape).ravel()[matrices.free]
+            stiffness, mass = matrices.K @ q, matrices.M @ q
+            assert np.linalg.norm(stiffness - (2 * np.pi * f) ** 2 * mass) <= 1e-6 * np.linalg.norm(stiffness)
+            assert q @ mass == pytest.approx(1.0, rel=1e-10)

@@ -240,6 +240,12 @@ class FrameModel:
         """½q̇ᵀMq̇ + ½qᵀKq [J] (0 when rigid)."""
         return 0.0 if self.rigid else self.integrator.energy(state)
 
+    def mode_shapes(self, count: int = 10) -> np.ndarray:
+        """(count, nodes, 6) M-orthonormal mode shapes at the mesh's nodes (u, v, w, θx, θy, θz)."""
+        shapes = np.zeros((count, self.mesh.n_dof))
+        shapes[:, self.matrices.free] = self.phi[:, :count].T
+        return shapes.reshape(count, -1, 6)
+
     def frequencies_hz(self, count: int = 10) -> np.ndarray:
         return self.omega[:count] / (2 * np.pi)
 
