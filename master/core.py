@@ -3,7 +3,7 @@ the step loop's inner steps in C, calling the FMUs' FMI functions directly and w
 a block, back in Python every ``CHUNK`` steps for the recorder's sinks, progress and Ctrl-C.
 
 It is compiled on first use with the machine's C compiler into a cache folder
-(``$XDG_CACHE_HOME/gantry-cosim``, else ``~/.cache/gantry-cosim``); without a compiler, or for
+(``$XDG_CACHE_HOME/cosim_master``, else ``~/.cache/cosim_master``); without a compiler, or for
 any other algorithm, input extrapolation, or a slave that is not an FMU, the Python loop runs.
 Both give the same numbers (tests/test_core.py).
 """
@@ -21,7 +21,7 @@ from .slave import FmuSlave
 from .system import CoupledSystem
 
 SOURCE = Path(__file__).with_name("core.c")
-CHUNK = 256                     # steps per call: about 20 ms of the crane, so Ctrl-C answers at once
+CHUNK = 256                     # steps per call: Ctrl-C and progress answer within a fraction of a second
 _CALLS = {False: ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"), True: ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
 _LIBRARY = []
 
@@ -43,7 +43,7 @@ def library() -> ctypes.CDLL | None:
 
 def _compiled():
     digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "gantry-cosim"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cosim_master"
     target = cache / f"core-{digest}.so"
     if not target.exists():
         compiler = shutil.which("cc")
