@@ -126,18 +126,21 @@ class FmuSpec:
     implicit Newmark-β load) or "start" (taken as the state at t and moved on by the FMU
     itself: it gets the values at t, never ones from later in the step): extrapolated inputs
     are evaluated there."""
-    name: str
-    path: Path
-    parameters: dict = field(default_factory=dict)
-    inputs_at: str = "middle"
-    model: object = None                 # fmpy ModelDescription, read during validation
+    name: str = option(kind=str, internal=True)
+    path: Path = option(kind=str)        # the file's text in the table, its resolved Path once read
+    parameters: dict = option(factory=dict, kind=dict)
+    inputs_at: str = option("middle", kind=str, choices=tuple(INPUT_POINTS))
+    model: object = option(None, internal=True)      # fmpy ModelDescription, read during validation
 
 
 @dataclass
 class Connection:
-    source: tuple                        # (instance, variable)
-    target: tuple
-    extrapolation: int = None            # this connection's order; None: [simulation] extrapolation
+    """An output driving an input: ``source`` and ``target`` are "instance.variable" in the
+    file and (instance, variable) once resolved; ``extrapolation`` this connection's order
+    (None: [simulation] extrapolation)."""
+    source: tuple = option(kind=str, key="from")
+    target: tuple = option(kind=str, key="to")
+    extrapolation: int = option(None, kind=int, optional=True, choices=EXTRAPOLATION_ORDERS)
 
     def __str__(self):
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
@@ -145,10 +148,11 @@ class Connection:
 
 @dataclass
 class SharedParameter:
-    """One value set once for several FMU parameters (e.g. a mass both FMUs need)."""
-    name: str
-    value: object
-    targets: list
+    """One value set once for several FMU parameters (e.g. a mass both FMUs need); ``targets``
+    "instance.variable" in the file, (instance, variable) once resolved."""
+    name: str = option(kind=str, internal=True)
+    value: object = option(kind=object)
+    targets: list = option(kind="names", key="to")
 
 
 @dataclass
@@ -445,19 +449,13 @@ def _parse_fmus(problems, raw, base):
         if not isinstance(spec, dict):
             problems.append(f"fmus.{name} = {spec!r}: expected a table")
             continue
-        problems.unknown(spec, {"path", "parameters", "inputs_at"}, where)
-        inputs_at = spec.get("inputs_at", "middle")
-        if not isinstance(inputs_at, str) or inputs_at not in INPUT_POINTS:
-            problems.append(f"{where}inputs_at = {inputs_at!r}: expected one of {', '.join(map(repr, INPUT_POINTS))}")
         if "path" not in spec or not isinstance(spec["path"], str):
+            problems.unknown(spec, {"path", "parameters", "inputs_at"}, where)
             problems.append(f"{where}path: required, the FMU file relative to the scenario file")
             continue
-        path = (base / spec["path"]).resolve()
-        params = spec.get("parameters", {})
-        if not isinstance(params, dict):
-            problems.append(f"{where}parameters = {params!r}: expected a table")
-            params = {}
-        fmu = FmuSpec(name=name, path=path, parameters=dict(params), inputs_at=inputs_at)
+        fmu = read_table(problems, spec, FmuSpec, where, name=name)
+        path = fmu.path = (base / fmu.path).resolve()
+        fmu.parameters = dict(fmu.parameters)
         if not path.is_file():
             problems.append(f"{where}path = {spec['path']!r}: no such file {path}")
         else:
@@ -530,9 +528,11 @@ def _parse_shared(problems, raw, scenario):
         if not isinstance(spec, dict) or "value" not in spec or not isinstance(spec.get("to"), list):
             problems.append(f"{where} = {spec!r}: expected {{ value = ..., to = [\"instance.variable\", ...] }}")
             continue
-        problems.unknown(spec, {"value", "to"}, where + ".")
-        targets = [_reference(problems, t, f"{where}.to", scenario.fmus) for t in spec["to"]]
-        targets = [t for t in targets if t is not None]
+        shared = read_table(problems, spec, SharedParameter, where + ".", name=name)
+        if shared.targets is None:
+            continue
+        targets = [_reference(problems, t, f"{where}.to", scenario.fmus) for t in shared.targets]
+        shared.targets = targets = [t for t in targets if t is not None]
         for inst, var in targets:
             fmu = scenario.fmus[inst]
             if fmu.model is not None:
@@ -541,7 +541,7 @@ def _parse_shared(problems, raw, scenario):
             if var in fmu.parameters and fmu.parameters[var] != spec["value"]:
                 problems.append(f"fmus.{inst}.parameters.{var} = {fmu.parameters[var]!r} disagrees with the "
                                 f"shared {where} = {spec['value']!r}: set it once, in [parameters]")
-        scenario.shared.append(SharedParameter(name=name, value=spec["value"], targets=targets))
+        scenario.shared.append(shared)
 
 
 def _parse_connections(problems, raw, scenario):
@@ -552,15 +552,15 @@ def _parse_connections(problems, raw, scenario):
         return
     for i, c in enumerate(connections):
         where = f"connections[{i}]"
-        if not isinstance(c, dict) or not {"from", "to"} <= set(c) or set(c) - {"from", "to", "extrapolation"}:
+        if not isinstance(c, dict) or not {"from", "to"} <= set(c):
             problems.append(f"{where} = {c!r}: expected the keys 'from', 'to' and optionally 'extrapolation'")
             continue
-        order = c.get("extrapolation")
-        if order is not None and (isinstance(order, bool) or order not in EXTRAPOLATION_ORDERS):
-            problems.append(f"{where}.extrapolation = {order!r}: expected 0, 1 or 2")
+        count = len(problems)
+        connection = read_table(problems, c, Connection, where + ".")
+        if len(problems) > count:
             continue
-        src = _reference(problems, c["from"], f"{where}.from", scenario.fmus, ("output",))
-        dst = _reference(problems, c["to"], f"{where}.to", scenario.fmus, ("input",))
+        src = _reference(problems, connection.source, f"{where}.from", scenario.fmus, ("output",))
+        dst = _reference(problems, connection.target, f"{where}.to", scenario.fmus, ("input",))
         if src is None or dst is None:
             continue
         if src[0] == dst[0]:
@@ -578,7 +578,8 @@ def _parse_connections(problems, raw, scenario):
         if dst in seen:
             problems.append(f"{where}.to = {c['to']!r}: already driven by connections[{seen[dst]}]")
         seen[dst] = i
-        scenario.connections.append(Connection(source=src, target=dst, extrapolation=order))
+        connection.source, connection.target = src, dst
+        scenario.connections.append(connection)
 
 
 def _parse_output(problems, raw, scenario):

@@ -47,3 +47,10 @@ def test_optional_fields_accept_nothing_and_internal_ones_are_not_keys():
 def test_a_value_that_is_not_a_table_is_refused_by_name():
     sim, problems = read(Simulation, [1, 2], where="simulation.")
     assert problems == ["simulation = [1, 2]: expected a table"] and sim == Simulation()
+
+
+def test_a_required_key_missing_or_refused_is_named_and_the_table_still_builds():
+    from cosim_master.scenario import Connection
+    c, problems = read(Connection, {"from": [], "extrapolation": 7})
+    assert c.source is None and c.target is None
+    assert problems == ["t.from = []: expected a string", "t.extrapolation = 7: expected one of 0, 1, 2", "t.to: required"]
