@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from .expressions import parse_expression
+from .schema import option, read_table
+from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 if TYPE_CHECKING:                 # scenario.py imports this module
     from .scenario import Scenario
@@ -24,15 +26,18 @@ if TYPE_CHECKING:                 # scenario.py imports this module
 
 @dataclass
 class Limit:
-    algorithm: str
-    max_step: float = None              # None: no step measured stable
-    unstable_down_to: float = None      # the smallest step measured, all unstable
-    extrapolation: int = None
-    when: object = None                 # a parsed condition, or None: always
-    source: str = ""
+    """One [[limits]] table: ``max_step`` the largest step measured stable [s] (None: none was),
+    ``unstable_down_to`` the smallest step measured, all unstable; ``when`` the condition on
+    parameter values (parsed; None: always); ``source`` where the measurement is."""
+    algorithm: str = option(kind=str, choices=ALGORITHMS)
+    max_step: float = option(None, optional=True, positive=True)
+    unstable_down_to: float = option(None, optional=True, positive=True)
+    extrapolation: int = option(None, kind=int, optional=True, choices=EXTRAPOLATION_ORDERS)
+    when: object = option(None, kind=str, optional=True)
+    source: str = option("", kind=str)
 
 
-def parse_limits(problems: list, raw: dict, scenario: "Scenario", algorithms: tuple) -> None:
+def parse_limits(problems: list, raw: dict, scenario: "Scenario") -> list:
     """The [[limits]] of ``raw`` (scenario.fmus must be parsed); problems name key and value."""
     items = raw.get("limits", [])
     if not isinstance(items, list):
@@ -46,29 +51,17 @@ def parse_limits(problems: list, raw: dict, scenario: "Scenario", algorithms: tu
         if not isinstance(item, dict):
             problems.append(f"limits[{i}] = {item!r}: expected a table")
             continue
-        problems.unknown(item, {"algorithm", "extrapolation", "when", "max_step", "unstable_down_to", "source"},
-                         where)
-        algorithm, order = item.get("algorithm"), item.get("extrapolation")
-        if algorithm not in algorithms:
-            problems.append(f"{where}algorithm = {algorithm!r}: expected one of {', '.join(algorithms)}")
+        limit = read_table(problems, item, Limit, where)
         if ("max_step" in item) == ("unstable_down_to" in item):
             problems.append(f"{where}: give max_step (the largest step measured stable) or unstable_down_to "
                             "(the smallest step measured, where none was stable)")
-        steps = {k: item[k] for k in ("max_step", "unstable_down_to") if k in item}
-        for key, step in steps.items():
-            if not isinstance(step, (int, float)) or isinstance(step, bool) or not step > 0:
-                problems.append(f"{where}{key} = {step!r}: expected a step > 0 [s]")
-                steps[key] = None
-        if order is not None and order not in (0, 1, 2):
-            problems.append(f"{where}extrapolation = {order!r}: expected 0, 1 or 2")
-        condition = None
-        if "when" in item:
+        if limit.when is not None:
             try:
-                condition = parse_expression(item["when"], known, condition=True)
+                limit.when = parse_expression(limit.when, known, condition=True)
             except ValueError as error:
                 problems.append(f"{where}when = {item['when']!r}: {error} (parameters are instance.variable)")
-        limits.append(Limit(algorithm, steps.get("max_step"), steps.get("unstable_down_to"), order, condition,
-                            str(item.get("source", ""))))
+                limit.when = None
+        limits.append(limit)
     return limits
 
 

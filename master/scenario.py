@@ -156,6 +156,18 @@ class SharedParameter:
 
 
 @dataclass
+class Output:
+    """[output]: the recorded variables, "instance.variable" (None: every Real output)."""
+    variables: list = option(None, kind="names", optional=True)
+
+
+@dataclass
+class RunParameters:
+    """[variants.NAME]: the parameter values of a run beside the base run."""
+    parameters: dict = option(factory=dict, kind=dict)
+
+
+@dataclass
 class Derived:
     """A column computed from recorded ones (``expression``) after the runs, in ``unit``."""
     name: str = option(kind=str)
@@ -371,26 +383,6 @@ class _Problems(list):
             return []
         return value
 
-    def names(self, value, where):
-        """A list of strings, else a problem and []."""
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            self.append(f"{where} = {value!r}: expected a list of \"instance.variable\" strings")
-            return []
-        return value
-
-
-def _number(problems, table, key, where, default, kind=float, positive=False, minimum=None):
-    value = table.get(key, default)
-    ok_types = (int, float) if kind is float else (int,)
-    if isinstance(value, bool) or not isinstance(value, ok_types) or (kind is float and not math.isfinite(value)):
-        problems.append(f"{where}{key} = {value!r}: expected a {'number' if kind is float else 'integer'}")
-        return default
-    if positive and not value > 0:
-        problems.append(f"{where}{key} = {value!r}: must be > 0")
-    if minimum is not None and value < minimum:
-        problems.append(f"{where}{key} = {value!r}: must be ≥ {minimum}")
-    return kind(value)
-
 
 def _reference(problems, text, where, fmus, causalities=None):
     """Split "instance.variable" and check it exists (with one of ``causalities``)."""
@@ -509,7 +501,7 @@ def parse_scenario(raw: dict, source: Path | str, check_limits: bool = True) -> 
     _parse_validation(problems, raw, scenario)
     _parse_metrics(problems, raw, scenario)
     if not problems:
-        scenario.limits = parse_limits(problems, raw, scenario, ALGORITHMS)
+        scenario.limits = parse_limits(problems, raw, scenario)
         if check_limits:                       # measurements (stability, validate-steps) go beyond them
             problems.extend(exceeded_limits(scenario))
     if problems:
@@ -583,13 +575,9 @@ def _parse_connections(problems, raw, scenario):
 
 
 def _parse_output(problems, raw, scenario):
-    out = raw.get("output", {})
-    if not isinstance(out, dict):
-        problems.append(f"output = {out!r}: expected a table")
-        return
-    problems.unknown(out, {"variables"}, "output.")
-    if "variables" in out:
-        names = problems.names(out["variables"], "output.variables")
+    out = read_table(problems, raw.get("output", {}), Output, "output.")
+    if out.variables is not None:
+        names = out.variables
     else:                              # by default every Real output of every FMU is recorded
         names = [f"{n}.{v.name}" for n, spec in scenario.fmus.items() if spec.model is not None
                  for v in spec.model.modelVariables if v.causality == "output" and kind(v) == "Real"]
@@ -606,13 +594,13 @@ def _parse_output(problems, raw, scenario):
     variants = raw.get("variants", {})
     for vname, spec in (variants.items() if isinstance(variants, dict) else []):
         where = f"variants.{vname}"
-        if vname == BASE_RUN or not isinstance(spec, dict) or set(spec) - {"parameters"}:
+        if vname == BASE_RUN or not isinstance(spec, dict):
             problems.append(f"{where} = {spec!r}: expected {{ parameters = {{ \"instance.variable\" = value }} }}"
                             + (" ('base' is reserved)" if vname == BASE_RUN else ""))
             continue
-        values = spec.get("parameters", {})
-        if not isinstance(values, dict):
-            problems.append(f"{where}.parameters = {values!r}: expected a table")
+        count = len(problems)
+        values = read_table(problems, spec, RunParameters, where + ".").parameters
+        if len(problems) > count:
             continue
         for key, value in values.items():
             ref = _reference(problems, key, f"{where}.parameters", scenario.fmus)
