@@ -147,7 +147,7 @@ def mesh(n_girder: int, n_leg: int, variants: tuple, frame_library: str | None, 
         model = FrameModel(geometry_mesh, m_T=50.0, n_modes=n_modes, library=library if compiled else None)
         setup = time.perf_counter() - started
         state = model.initial_state(6.0, 0.0, 0.0, np.array([0.0, -1.2e4, 0.0]))
-        stiffness, reference = riding_load(2.5e5, 0.0, 1e4, model.trolley_point(state, 6.0, 0.0).s[1], 0.0)
+        stiffness, reference = riding_load(2.5e5, 0.0, 1e4, model.girder_point(state, 6.0, 0.0).s[1], 0.0)
         best = float("inf")
         for _ in range(3):                     # fastest of three blocks (a shared, noisy machine)
             started = time.perf_counter()

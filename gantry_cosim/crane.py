@@ -1,16 +1,18 @@
 """What the two crane models exchange, in-process (the monolithic reference and the direct
-benchmark loop): the frame's trolley point for the payload, the payload's values for the frame,
+benchmark loop): the frame's girder point for the payload, the payload's values for the frame,
 and the coupled initial state (the fixed point of that exchange at t0). docs/model.md,
 "Interface", gives the meaning of each value."""
 import numpy as np
 
-from crane_frame import FrameModel, ModalState, TrolleyPoint, riding_load
+import crane_frame
+from crane_frame import FrameModel, ModalState, riding_load
 from crane_payload import GirderPoint, TrolleyPayload, girder_load
 
 
-def girder_of(point: TrolleyPoint) -> GirderPoint:
-    """The payload's girder input from the frame's TrolleyPoint, as Python floats (what an FMU
-    receives; numpy scalars would slow the payload's arithmetic)."""
+def girder_of(point: crane_frame.GirderPoint) -> GirderPoint:
+    """The payload's girder point from the frame's (the same quantities; the frame's holds numpy
+    arrays and the curvature), as Python floats: what an FMU receives (numpy scalars would slow
+    the payload's arithmetic)."""
     return GirderPoint(tuple(point.s.tolist()), tuple(point.sd.tolist()), tuple(point.a0.tolist()),
                        tuple(point.slope.tolist()))
 
@@ -41,7 +43,7 @@ def coupled_start(frame: FrameModel, payload: TrolleyPayload, static: bool = Tru
     for _ in range(sweeps):
         v = TrolleyValues(payload)
         state = frame.initial_state(v.x, v.xd, v.xdd, v.load, static=static)
-        point = frame.trolley_point(state, v.x, v.xd)
+        point = frame.girder_point(state, v.x, v.xd)
         payload.start(girder_of(point))
         now = np.concatenate([v.vector(), point.a0, point.s])
         if previous is not None and np.all(np.abs(now - previous) <= tolerance * (1 + np.abs(now))):

@@ -192,7 +192,7 @@ def test_trolley_point_kinematics_match_finite_differences():
     eps = 1e-4
     for t in (0.3, 0.9, 2.0):
         x, xd, xdd = x_of(t)
-        point = model.trolley_point(ModalState(q_of(t)), x, xd)
+        point = model.girder_point(ModalState(q_of(t)), x, xd)
         sd_fd = (s_of(t + eps) - s_of(t - eps)) / (2 * eps)
         sdd_fd = (s_of(t + eps) - 2 * s_of(t) + s_of(t - eps)) / eps**2
         scale = np.abs(sdd_fd).max()

@@ -121,7 +121,7 @@ def test_gantry_feet_carry_the_load_symmetrically():
 def test_step_moments_equal_the_general_bending_moment():
     model = FrameModel(GantryGeometry().mesh())
     state = model.static_state(4.3, [0.0, -1.2e4, 0.0])
-    point = model.trolley_point(state, 4.3, 0.0)
+    point = model.girder_point(state, 4.3, 0.0)
     at_cp, at_trolley = model.bending_moments(state, point, 4.3)
     assert at_cp == pytest.approx(model.bending_moment(state, 6.0), rel=1e-12)
     assert at_trolley == pytest.approx(model.bending_moment(state, 4.3), rel=1e-12) and at_trolley > 0

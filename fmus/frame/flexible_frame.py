@@ -139,7 +139,7 @@ class FlexibleFrame(ModelSlave):
             raise ValueError(str(error)) from None
         self.state = self.model.initial_state(x, xd, xdd, load, static=not self.values["undeformed_start"])
         self.x = x
-        self.point = self.model.trolley_point(self.state, x, xd)
+        self.point = self.model.girder_point(self.state, x, xd)
         self.energy = self.model.energy(self.state)
 
     def advance(self, t: float, h: float) -> None:

@@ -20,9 +20,10 @@ _I3, _ZERO3 = np.eye(3), np.zeros(3)
 
 
 @dataclass
-class TrolleyPoint:
+class GirderPoint:
     """The girder point under the trolley: s, ṡ, a⁰, s' and the curvature s'' = N''ᵀq
-    (each a 3-vector u, v, w, SI)."""
+    (each a 3-vector u, v, w, SI); crane_payload.GirderPoint is the same point without the
+    curvature (the two packages are separate FMUs)."""
     s: np.ndarray
     sd: np.ndarray
     a0: np.ndarray
@@ -158,7 +159,7 @@ class FrameModel:
         Returns the new state and the trolley point at x.
         """
         if self.rigid:
-            return state, self.trolley_point(state, x, xd)
+            return state, self.girder_point(state, x, xd)
         e, xi = self._local(x)
         f = (load[0], load[1] - self.integrator.m_T * self.integrator.g, load[2])
         if self.compiled is not None:                  # the same arithmetic, the reduction included
@@ -167,7 +168,7 @@ class FrameModel:
             new.energy, new.midpoint, new.address = float(p[16]), p[17:20], address
             if self.residual is not None:
                 new.load = (x, p[20:23])
-            return new, TrolleyPoint(p[0:3], p[3:6], p[6:9], p[9:12], p[12:15])
+            return new, GirderPoint(p[0:3], p[3:6], p[6:9], p[9:12], p[12:15])
         if self.residual is not None:
             response = self.residual.at(e, xi)
             f, stiffness, reference = self._static_split(np.array(f), stiffness, reference, response[0][0:3])
@@ -182,14 +183,14 @@ class FrameModel:
     def _corrected(self, point, x, f, response=None):
         """The trolley point with the static response of the truncated modes to f added."""
         response = (response or self.residual.at(*self._local(x)))[0] @ f
-        return TrolleyPoint(point.s + response[0:3], point.sd, point.a0, point.slope + response[3:6],
+        return GirderPoint(point.s + response[0:3], point.sd, point.a0, point.slope + response[3:6],
                             point.curvature + response[6:9])
 
-    def trolley_point(self, state: ModalState, x: float, xd: float) -> TrolleyPoint:
+    def girder_point(self, state: ModalState, x: float, xd: float) -> GirderPoint:
         """s, ṡ, a⁰, s' at girder coordinate x for trolley speed xd."""
         if self.rigid:
             z = np.zeros(3)
-            return TrolleyPoint(z, z.copy(), z.copy(), z.copy(), z.copy())
+            return GirderPoint(z, z.copy(), z.copy(), z.copy(), z.copy())
         point = self._point(state, self.shapes(x), xd)
         return point if state.load is None else self._corrected(point, *state.load)
 
@@ -200,7 +201,7 @@ class FrameModel:
         slope = [g[i + 3][0] for i in range(3)]
         sd = [g[i][1] + xd * slope[i] for i in range(3)]
         a0 = [g[i][2] + 2 * xd * g[i + 3][1] + xd * xd * g[i + 6][0] for i in range(3)]
-        return TrolleyPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope),
+        return GirderPoint(s=np.array(s), sd=np.array(sd), a0=np.array(a0), slope=np.array(slope),
                             curvature=np.array([g[i + 6][0] for i in range(3)]))
 
     def reactions(self, state: ModalState) -> np.ndarray:
@@ -222,7 +223,7 @@ class FrameModel:
         x = min(max(x, 0.0), self.span)
         return float(self._girder_EIz[self._element_at(x)] * (self.shapes(x)[7] @ state.eta))
 
-    def bending_moments(self, state: ModalState, point: TrolleyPoint, x: float) -> tuple:
+    def bending_moments(self, state: ModalState, point: GirderPoint, x: float) -> tuple:
         """(M at c_p, M under the trolley) [N m] from the step's trolley point (no shape evaluation)."""
         if self.rigid:
             return 0.0, 0.0
@@ -258,7 +259,7 @@ class FrameModel:
 
     def static_deflection(self, x: float, load: Sequence[float]) -> np.ndarray:
         """Static girder displacement at x under a point load (global 3-vector [N]) at x."""
-        return self.trolley_point(self.static_state(x, load), x, 0.0).s
+        return self.girder_point(self.static_state(x, load), x, 0.0).s
 
 
 def riding_load(k_yy: float, k_yz: float, k_zz: float, s_v: float, s_w: float) -> tuple:
