@@ -1,9 +1,9 @@
-"""cosim_master: a generic FMI 2.0 co-simulation master on fmpy.
+"""cosim_master: a generic FMI 2.0 / 3.0 co-simulation master on fmpy.
 
     from cosim_master import load_scenario, run_scenario
-    scenario = load_scenario("scenarios/paper/bang-bang-12m.toml", step=0.0025)
-    results = run_scenario(scenario)            # {"base": RunResult, "rigid": RunResult, ...}
-    theta = results["base"].data["payload.theta"]
+    scenario = load_scenario("system.toml", step=0.0025)
+    results = run_scenario(scenario)            # {"base": RunResult, <variant>: RunResult, ...}
+    x = results["base"].data["unit.x"]          # a recorded "instance.variable" column
 
 System description (scenario), algorithm (algorithms, adaptive), execution and recording
 (execution, results, plotting) are separate modules.

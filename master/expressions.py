@@ -1,4 +1,4 @@
-"""Arithmetic on recorded columns for derived results, e.g. "payload.theta - rigid:payload.theta".
+"""Arithmetic on recorded columns for derived results, e.g. "unit.x - rigid:unit.x".
 
 A column is "instance.variable" (base run) or "run:instance.variable"; a derived column by its
 name. Allowed: numbers, + - * / **, unary minus, and the functions below (``initial(x)`` is
@@ -36,7 +36,7 @@ class Expression:
 
 def parse_expression(text: str, known: set, condition: bool = False) -> "Expression":
     """Parse ``text``; every column it names must be in ``known`` (raises ValueError). A
-    ``condition`` may also use comparisons and and/or/not, e.g. "payload.k > 5e5"."""
+    ``condition`` may also use comparisons and and/or/not, e.g. "unit.k > 5e5"."""
     if not isinstance(text, str):
         raise ValueError("expected a string")
     columns = []

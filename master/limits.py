@@ -3,7 +3,7 @@
     [[limits]]
     algorithm = "jacobi"          # the scheme the limit is for
     extrapolation = 0             # optional: only for this order ([simulation] extrapolation)
-    when = "payload.k > 5e5"      # optional: a condition on parameter values (instance.variable)
+    when = "unit.k > 5e5"         # optional: a condition on parameter values (instance.variable)
     max_step = 0.0025             # the largest step measured stable [s]
     source = "docs/stability.md"  # where the measurement is
 
