@@ -74,7 +74,7 @@ def load_study(path: Path | str) -> "Study":
         problems.append("schemes: at least one { algorithm = NAME } is required")
     cases = raw.get("cases", {})
     if not isinstance(cases, dict) or not cases or not all(isinstance(v, dict) for v in cases.values()):
-        problems.append(f"cases = {cases!r}: expected tables of settings, e.g. [cases.parked] \"payload.x_T0\" = 6.0")
+        problems.append(f"cases = {cases!r}: expected tables of settings, e.g. [cases.stiff] \"unit.k\" = 1e6")
     unknown = set(raw) - {"scenario", "horizon", "steps", "schemes", "cases"}
     if unknown:
         problems.append(f"unknown key(s) {', '.join(sorted(unknown))}")

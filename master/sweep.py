@@ -1,7 +1,7 @@
 """Parameter sweeps: the product of value lists, one run folder each, a summary table.
 
     sweep("scenarios/paper/bang-bang-12m.toml",
-          {"payload.m_p": [800, 1200, 1600], "payload.bb_distance": [3, 6, 12]}, "results/sweep")
+          {"unit.m": [800, 1200, 1600], "unit.k": [3, 6, 12]}, "results/sweep")
 
 Each combination runs the scenario's base run in its own process (or on a Dask cluster) and
 writes its results into a folder named after the values; the scenario's [[metrics]] are
