@@ -37,7 +37,7 @@ def _kernels(folder):
     out = {}
     for name, module in (("frame", frame_kernel), ("payload", payload_kernel)):
         target = Path(folder) / f"{name}.so"
-        failed = compile_kernel(module.LIBRARY.with_name("kernel.c"), target)
+        failed = compile_kernel(module.SOURCE, target)
         if failed:
             return None
         out[name] = str(target)

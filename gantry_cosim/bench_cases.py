@@ -8,6 +8,7 @@ returns its stepping wall time [s], the steps and its peak memory [MB]:
   direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
   ecos, libcosim  the exported SSP (Jacobi) in those engines, stepping only.
 """
+import ctypes
 import os
 import resource
 import time
@@ -90,8 +91,8 @@ def direct(stop: float, libraries: dict | None) -> dict:
     scenario = _scenario("gauss-seidel", stop)
     frame_values = parameter_values(scenario, "FlexibleFrame")[1]
     payload_values = parameter_values(scenario, "TrolleyPayload")[1]
-    frame_library = frame_kernel.load(libraries["frame"]) if libraries else None
-    payload_library = payload_kernel.load(libraries["payload"]) if libraries else None
+    frame_library = frame_kernel.declare(ctypes.PyDLL(libraries["frame"])) if libraries else None
+    payload_library = payload_kernel.declare(ctypes.PyDLL(libraries["payload"])) if libraries else None
     crane = DirectCrane(frame_from_parameters(frame_values, frame_library),
                         unit_from_parameters(payload_values, payload_library), "gauss-seidel")
     wall, steps = crane.run(scenario.simulation.step, stop)
@@ -139,7 +140,7 @@ def mesh(n_girder: int, n_leg: int, variants: tuple, frame_library: str | None, 
     from crane_frame import FrameModel, GantryGeometry, riding_load
     from crane_frame import kernel as frame_kernel
     pin()
-    library = frame_kernel.load(frame_library) if frame_library else None
+    library = frame_kernel.declare(ctypes.PyDLL(frame_library)) if frame_library else None
     geometry_mesh = GantryGeometry(n_girder=n_girder, n_leg=n_leg).mesh()
     out = []
     for n_modes, compiled in variants:
@@ -175,7 +176,8 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
     scenario = _scenario("gauss-seidel", stop)
     frame_values = dict(parameter_values(scenario, "FlexibleFrame")[1], n_girder=n_girder, n_leg=n_leg)
     payload_values = parameter_values(scenario, "TrolleyPayload")[1]
-    frame_library, payload_library = frame_kernel.load(libraries["frame"]), payload_kernel.load(libraries["payload"])
+    frame_library = frame_kernel.declare(ctypes.PyDLL(libraries["frame"]))
+    payload_library = payload_kernel.declare(ctypes.PyDLL(libraries["payload"]))
     h = scenario.simulation.step
 
     def history(n_modes):

@@ -8,6 +8,7 @@ import zipfile
 from pathlib import Path
 from typing import Callable
 
+from fmu_support import COMPILED
 from pythonfmu.builder import FmuBuilder
 
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
@@ -56,7 +57,7 @@ FMI3_FOLDER = "fmi3"
 
 
 # a physics package's compiled step: kernel.c → _kernel.so beside its kernel.py (docs/performance.md)
-KERNEL_SOURCE, KERNEL_LIBRARY = "kernel.c", "_kernel.so"
+KERNEL_SOURCE, KERNEL_LIBRARY = "kernel.c", COMPILED
 COMPILER = ("cc", "-O3", "-shared", "-fPIC", "-std=c99")
 
 

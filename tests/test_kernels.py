@@ -1,6 +1,7 @@
 """The compiled steps (kernel.c of each model) against their numpy/Python reference, and the
 reduced frame against the full one. The libraries are compiled into a temporary folder with
 the same command build-fmus uses; without a C compiler these tests skip."""
+import ctypes
 import shutil
 
 import numpy as np
@@ -23,8 +24,8 @@ def libraries(tmp_path_factory):
     out = {}
     for name, module in (("frame", frame_kernel), ("payload", payload_kernel)):
         target = folder / f"{name}.so"
-        assert compile_kernel(module.LIBRARY.with_name("kernel.c"), target) is None
-        out[name] = module.load(target)
+        assert compile_kernel(module.SOURCE, target) is None
+        out[name] = module.declare(ctypes.PyDLL(str(target)))
     return out
 
 
@@ -90,11 +91,15 @@ def test_the_compiled_payload_step_is_the_python_one(libraries, profile):
     assert len(unit_a.contacts.events) == (5 if profile == 1 else 0)
 
 
-def test_missing_or_broken_libraries_mean_the_reference_path(tmp_path):
-    (tmp_path / "broken.so").write_text("not a library")
-    for module in (frame_kernel, payload_kernel):
-        assert module.load(tmp_path / "absent.so") is None
-        assert module.load(tmp_path / "broken.so") is None
+def test_missing_or_broken_libraries_mean_the_reference_path(tmp_path, monkeypatch):
+    """An FMU finds its compiled step on sys.path (its resources folder); none there, or one
+    that does not load, means the numpy/Python path."""
+    from fmu_support import COMPILED, compiled_library
+    (tmp_path / "broken_package").mkdir()
+    (tmp_path / "broken_package" / COMPILED).write_text("not a library")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert compiled_library("absent_package") is None
+    assert compiled_library("broken_package") is None
 
 
 @pytest.mark.parametrize("n_modes", [5, 20, 80])

@@ -13,12 +13,14 @@ what pythonfmu 0.7.0 allows (it has no fmi2Error, and its fmi2Fatal path logs wi
 category that aborts some hosts): a bad set-up is logged as an error when initialisation ends
 and every later step is refused with it (fmi2Discard); a bad step is logged and discarded.
 """
+import ctypes
 import math
 import pickle
 import sys
 import traceback
 from dataclasses import dataclass, fields
 from operator import itemgetter
+from pathlib import Path
 from typing import Callable, Sequence
 
 
@@ -92,6 +94,27 @@ def missing(unit: str, error: Exception) -> Callable:
     def fail(*args, **kwargs):
         raise MissingDependency(message)
     return fail
+
+
+COMPILED = "_kernel.so"     # a physics package's compiled step, as build-fmus names it
+_LIBRARIES = {}
+
+
+def compiled_library(package: str) -> ctypes.PyDLL | None:
+    """The compiled step of physics ``package`` shipped in this FMU (``package/_kernel.so`` in
+    a folder on sys.path: the FMU's resources folder), loaded once per process as a PyDLL; None
+    when there is none or it does not load here (the slave then steps with numpy)."""
+    for folder in sys.path:
+        path = Path(folder or ".") / package / COMPILED
+        if path.is_file():
+            key = str(path.resolve())
+            if key not in _LIBRARIES:
+                try:
+                    _LIBRARIES[key] = ctypes.PyDLL(key)
+                except OSError:
+                    _LIBRARIES[key] = None
+            return _LIBRARIES[key]
+    return None
 
 
 def _raise_all(problems):

@@ -1,44 +1,21 @@
-"""The frame's step compiled from kernel.c (built by ``gantry-cosim build-fmus`` next to this
-file as ``_kernel.so``), called through ctypes; numpy (newmark.py) is the reference and the
-fallback when the library is absent or cannot load. Both give the same results to 1e-12."""
+"""The frame's step compiled from kernel.c (built into the FMU by ``gantry-cosim build-fmus``;
+the FMU finds and loads it), called through ctypes; numpy (newmark.py) is the reference and the
+fallback when there is no library. Both give the same results to round-off (docs/performance.md)."""
 import ctypes
-import sys
 from pathlib import Path
-
 from typing import Sequence
 
 import numpy as np
 
 from .newmark import ModalState
 
-LIBRARY = Path(__file__).with_name("_kernel.so")
-
-
-def library_path() -> Path:
-    """The library beside this file, else the first in a package folder of this name on
-    sys.path: an FMU's resources folder, when the host has imported this package from
-    elsewhere (one interpreter holds one copy of a module)."""
-    if LIBRARY.exists():
-        return LIBRARY
-    found = (Path(folder) / LIBRARY.parent.name / LIBRARY.name for folder in sys.path if folder)
-    return next((path for path in found if path.exists()), LIBRARY)
+SOURCE = Path(__file__).with_name("kernel.c")
 _POINTER = ctypes.c_void_p
 
 
-_LOADED = {}
-
-
-def load(path: Path | str | None = None) -> ctypes.PyDLL | None:
-    """The compiled library at ``path`` (default: ``library_path()``), loaded once per
-    process, or None when it is absent or cannot be loaded."""
-    path = str(path or library_path())
-    if path in _LOADED:
-        return _LOADED[path]
-    try:
-        library = ctypes.PyDLL(path)      # holds the GIL: instances may share buffers
-    except OSError:
-        return None
-    _LOADED[path] = library
+def declare(library: ctypes.PyDLL) -> ctypes.PyDLL:
+    """``library`` (kernel.c compiled, loaded as a PyDLL: it holds the GIL, so instances that
+    share a model cannot race on its buffers) with its function's signature declared."""
     library.frame_step.restype = ctypes.c_int
     library.frame_step.argtypes = [ctypes.c_int] + [_POINTER] * 18
     return library

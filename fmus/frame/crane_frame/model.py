@@ -37,7 +37,7 @@ class FrameModel:
     mesh: a ``Mesh`` whose girder runs along +x from x = 0 (e.g. ``GantryGeometry().mesh()``);
     zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0; rho_inf: the
     integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py);
-    library: the compiled step (``kernel.load()``), None for numpy (the reference); n_modes:
+    library: the compiled step (kernel.c loaded, ``kernel.declare``d), None for numpy (the reference); n_modes:
     keep the lowest n_modes modes and correct the trolley point statically for the others
     (reduction.py; 0: every mode, no correction).
     """

@@ -37,7 +37,7 @@ class TrolleyPayload:
     input drive force are held over a step: the trolley point moves with the held a⁰ and s'.
     ``anchor`` = (s, ṡ) is the girder point the state refers to: after a step, the one the
     held motion predicts; ``take_girder`` moves the state onto the frame's reported point.
-    ``library``: the compiled RK4 step (``kernel.load()``), None for Python (the reference).
+    ``library``: the compiled step (kernel.c loaded, ``kernel.declare``d), None for Python (the reference).
     """
 
     def __init__(self, params=None, height=10.6, library=None):
