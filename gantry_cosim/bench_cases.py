@@ -83,7 +83,7 @@ def direct(stop: float, libraries: dict | None) -> dict:
     from crane_frame import frame_from_parameters
     from crane_frame import kernel as frame_kernel
     from crane_payload import kernel as payload_kernel
-    from crane_payload import unit_from_parameters
+    from crane_payload import payload_from_parameters
 
     from .direct import DirectCrane
     from .references import parameter_values
@@ -94,7 +94,7 @@ def direct(stop: float, libraries: dict | None) -> dict:
     frame_library = frame_kernel.declare(ctypes.PyDLL(libraries["frame"])) if libraries else None
     payload_library = payload_kernel.declare(ctypes.PyDLL(libraries["payload"])) if libraries else None
     crane = DirectCrane(frame_from_parameters(frame_values, frame_library),
-                        unit_from_parameters(payload_values, payload_library), "gauss-seidel")
+                        payload_from_parameters(payload_values, payload_library), "gauss-seidel")
     wall, steps = crane.run(scenario.simulation.step, stop)
     return {"stepping_s": wall, "steps": steps, "frame_s": crane.frame_time, "payload_s": crane.payload_time,
             "peak_mb": peak_mb()}
@@ -168,7 +168,7 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
     from crane_frame import frame_from_parameters
     from crane_frame import kernel as frame_kernel
     from crane_payload import kernel as payload_kernel
-    from crane_payload import unit_from_parameters
+    from crane_payload import payload_from_parameters
 
     from .direct import DirectCrane
     from .references import parameter_values
@@ -182,7 +182,7 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
 
     def history(n_modes):
         frame = frame_from_parameters(dict(frame_values, n_modes=n_modes), frame_library)
-        crane = DirectCrane(frame, unit_from_parameters(payload_values, payload_library), "gauss-seidel")
+        crane = DirectCrane(frame, payload_from_parameters(payload_values, payload_library), "gauss-seidel")
         rows = []
         for k in range(int(round(stop / h))):
             crane.step(k * h, h)

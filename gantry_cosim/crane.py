@@ -6,7 +6,7 @@ import numpy as np
 
 import crane_frame
 from crane_frame import FrameModel, ModalState, riding_load
-from crane_payload import GirderPoint, TrolleyPayload, girder_load
+from crane_payload import GirderPoint, PayloadModel, girder_load
 
 
 def girder_of(point: crane_frame.GirderPoint) -> GirderPoint:
@@ -35,14 +35,14 @@ class TrolleyValues:
         return np.concatenate([[self.x, self.xd, self.xdd], self.load, self.stiffness.ravel(), self.reference])
 
 
-def coupled_start(frame: FrameModel, payload: TrolleyPayload, static: bool = True, tolerance: float = 1e-12,
+def coupled_start(frame: FrameModel, payload: PayloadModel, undeformed: bool = False, tolerance: float = 1e-12,
                   sweeps: int = 60) -> tuple:
     """Exchange at t0 until the values agree; starts the payload on the frame's girder point
     and returns the frame's (state, trolley point)."""
     previous = None
     for _ in range(sweeps):
         v = TrolleyValues(payload)
-        state = frame.initial_state(v.x, v.xd, v.xdd, v.load, static=static)
+        state = frame.initial_state(v.x, v.xd, v.xdd, v.load, undeformed=undeformed)
         point = frame.girder_point(state, v.x, v.xd)
         payload.start(girder_of(point))
         now = np.concatenate([v.vector(), point.a0, point.s])

@@ -10,15 +10,15 @@ from .crane import TrolleyValues, coupled_start, girder_of
 
 
 class DirectCrane:
-    """A FrameModel and a TrolleyPayload stepped in-process from their coupled initial state
-    (static unless ``static`` is False). ``algorithm``: "gauss-seidel" or "jacobi"."""
+    """A FrameModel and a PayloadModel stepped in-process from their coupled initial state
+    (static equilibrium, or undeformed with ``undeformed``). ``algorithm``: "gauss-seidel" or "jacobi"."""
 
-    def __init__(self, frame, payload, algorithm="gauss-seidel", static=True):
+    def __init__(self, frame, payload, algorithm="gauss-seidel", undeformed=False):
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise ValueError(f"algorithm = {algorithm!r}: expected 'gauss-seidel' or 'jacobi'")
         self.frame, self.payload, self.algorithm = frame, payload, algorithm
         self.frame_time = self.payload_time = 0.0
-        self.state, self.point = coupled_start(frame, payload, static)
+        self.state, self.point = coupled_start(frame, payload, undeformed)
         self.values = TrolleyValues(self.payload)    # the payload's outputs as its last step left them
         self.initial_energy = 0.0
         self.initial_energy = self.energy_error()

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from crane_frame import frame_from_parameters
-from crane_payload import GirderPoint, unit_from_parameters
+from crane_payload import GirderPoint, payload_from_parameters
 
 from .crane import TrolleyValues, coupled_start, girder_of
 
@@ -37,11 +37,11 @@ class MonolithicCrane:
 
     def __init__(self, frame_values, payload_values, tolerance=1e-12, max_iterations=60):
         self.frame = frame_from_parameters(frame_values)
-        self.payload = unit_from_parameters(payload_values)
-        self.static_start = not frame_values.get("undeformed_start", False)
+        self.payload = payload_from_parameters(payload_values)
+        self.undeformed_start = frame_values.get("undeformed_start", False)
         self.tolerance, self.max_iterations = tolerance, max_iterations
         self.iterations = 0
-        self.state, self.point = coupled_start(self.frame, self.payload, self.static_start, tolerance,
+        self.state, self.point = coupled_start(self.frame, self.payload, self.undeformed_start, tolerance,
                                                max_iterations)
 
     def step(self, t: float, h: float) -> None:

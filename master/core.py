@@ -94,7 +94,7 @@ class Core:
             for source, index, _, _ in system.feeds[name]:
                 sources += [names.index(source)] * len(index)
                 indices += [int(i) for i in index]
-            latest = [0 if point_zero or system.input_points[name] == 0.0 else 1] * len(sources)
+            latest = [0 if point_zero or system.inputs_at[name] == 0.0 else 1] * len(sources)
             arrays = [_ints(sources), _ints(indices), _ints(latest)]
             out_start = (c_double * max(outputs.n if outputs else 0, 1))()
             self._keep += arrays + [out_start]

@@ -21,7 +21,7 @@ from .fmu import open_slave
 from .protocols import Algorithm
 from .recording import CsvStream, Recorder, Table, Thinned, structured
 from .results import csv_name
-from .scenario import BASE_RUN, INPUT_POINTS, Scenario, Simulation
+from .scenario import BASE_RUN, INPUTS_AT, Scenario, Simulation
 from .schemes import make_algorithm
 from .system import CoupledSystem
 
@@ -176,7 +176,7 @@ def _initialize(system, scenario, slaves, parameters, log_warning):
 
 def _system(scenario, slaves):
     return CoupledSystem(slaves, scenario.connections, gauss_seidel_order(scenario), scenario.simulation.extrapolation,
-                         {n: INPUT_POINTS[f.inputs_at] for n, f in scenario.fmus.items()})
+                         {n: INPUTS_AT[f.inputs_at] for n, f in scenario.fmus.items()})
 
 
 @contextmanager

@@ -20,7 +20,7 @@ from .slave import kind, read_model
 
 BASE_RUN = "base"
 # where in a step [t, t + h] an FMU applies its held inputs, as a fraction of h
-INPUT_POINTS = {"start": 0.0, "middle": 0.5, "end": 1.0}
+INPUTS_AT = {"start": 0.0, "middle": 0.5, "end": 1.0}
 
 
 
@@ -129,7 +129,7 @@ class FmuSpec:
     name: str = option(kind=str, internal=True)
     path: Path = option(kind=str)        # the file's text in the table, its resolved Path once read
     parameters: dict = option(factory=dict, kind=dict)
-    inputs_at: str = option("middle", kind=str, choices=tuple(INPUT_POINTS))
+    inputs_at: str = option("middle", kind=str, choices=tuple(INPUTS_AT))
     model: object = option(None, internal=True)      # fmpy ModelDescription, read during validation
 
 

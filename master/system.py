@@ -31,13 +31,13 @@ def lagrange(times: Sequence[float], values: Sequence[np.ndarray], t: float) -> 
 class CoupledSystem:
     """``slaves``: name → object with get_real/set_real/refs/do_step (FmuSlave or a mock);
     ``connections``: list of Connection; ``order``: names in Gauss–Seidel order;
-    ``input_points``: name → fraction of the step where that slave applies its inputs (0.5;
+    ``inputs_at``: name → fraction of the step where that slave applies its inputs (0.5;
     0: the values at the step's start, 1: at its end)."""
 
     def __init__(self, slaves: dict, connections: list, order: Sequence[str], extrapolation: int = 0,
-                 input_points: dict | None = None):
+                 inputs_at: dict | None = None):
         self.slaves = slaves
-        self.input_points = {n: (input_points or {}).get(n, 0.5) for n in slaves}
+        self.inputs_at = {n: (inputs_at or {}).get(n, 0.5) for n in slaves}
         self.order = list(order)
         self.extrapolation = extrapolation
         self.outputs = {}            # source name → connected output names
@@ -121,7 +121,7 @@ class CoupledSystem:
         feeds = self.feeds[name]
         if not feeds:
             return
-        point = self.input_points[name]
+        point = self.inputs_at[name]
         t_eval = t + point * h
         if point == 0.0:
             pending = None

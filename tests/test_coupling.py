@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 
 from crane_frame import FrameModel, GantryGeometry
-from crane_payload import PayloadParameters, TrolleyPayload
+from crane_payload import PayloadModel, PayloadParameters
 from gantry_cosim.direct import DirectCrane
 
 MESH = GantryGeometry().mesh()
 
 
 def energy_history(algorithm, stop, h=0.005, every=1.0, **payload):
-    crane = DirectCrane(FrameModel(MESH, m_T=50.0, zeta=0.0), TrolleyPayload(PayloadParameters(**payload)),
+    crane = DirectCrane(FrameModel(MESH, m_T=50.0, zeta=0.0), PayloadModel(PayloadParameters(**payload)),
                         algorithm)
     n, stride = int(round(stop / h)), int(round(every / h))
     errors = []

@@ -23,7 +23,7 @@ def fryba_midspan(t, P, c, L, terms=61):
 def test_moving_force_on_simply_supported_beam_matches_series_solution():
     L, P, c, h = 12.0, 1e4, 15.0, 2e-4
     model = FrameModel(beam_mesh(L, 24, SECTION, planar=True), m_T=0.0)
-    state = model.initial_state(0.0, c, 0.0, np.zeros(3), static=False)
+    state = model.initial_state(0.0, c, 0.0, np.zeros(3), undeformed=True)
     steps = int(round(L / c / h))
     t = np.arange(1, steps + 1) * h
     mid = np.empty(steps)
@@ -68,7 +68,7 @@ def test_high_frequency_dissipation_spares_the_resolved_modes():
     h, w = 0.005, model.omega
     fast = int(np.argmax(w * h > 500.0))
     for mode, steps in ((fast, 200), (0, 400)):
-        state = model.initial_state(6.0, 0.0, 0.0, np.zeros(3), static=False)
+        state = model.initial_state(6.0, 0.0, 0.0, np.zeros(3), undeformed=True)
         state.x[0, mode] = 1e-3 / w[mode]                 # free vibration of one mode
         state = model.integrator.start(state, model.shapes(6.0), 0.0, 0.0, model.integrator.load(np.zeros(3)))
         e0 = model.energy(state)

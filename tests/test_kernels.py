@@ -9,7 +9,7 @@ import pytest
 
 from crane_frame import FrameModel, GantryGeometry, riding_load
 from crane_frame import kernel as frame_kernel
-from crane_payload import GirderPoint, PayloadParameters, TrolleyPayload
+from crane_payload import GirderPoint, PayloadModel, PayloadParameters
 from crane_payload import kernel as payload_kernel
 from gantry_cosim.fmus import COMPILER, compile_kernel
 
@@ -68,7 +68,7 @@ def test_the_compiled_frame_step_equals_numpy(libraries, zeta, n_modes):
 
 
 def _payload_run(library, profile, steps=4000):
-    unit = TrolleyPayload(PayloadParameters(profile=profile, bb_distance=12.2), library=library)
+    unit = PayloadModel(PayloadParameters(profile=profile, bb_distance=12.2), library=library)
     rows = []
     for k in range(steps):
         unit.take_girder(GirderPoint((0.0, -1e-3 * (1 + 0.1 * (k % 7)), 1e-5), (0.0, 1e-4, 0.0), (0.01, 0.02, 0.0),

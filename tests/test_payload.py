@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from crane_payload import GirderPoint, PayloadParameters, StepFailure, TrolleyPayload, derivatives
+from crane_payload import GirderPoint, PayloadModel, PayloadParameters, StepFailure, derivatives
 from symbolic_crane import accelerations, girder_point
 
 
@@ -24,7 +24,7 @@ def test_equations_match_symbolic_lagrangian_with_moving_girder():
 
 
 def run(params, steps, h, f_input=0.0, girder=None):
-    unit = TrolleyPayload(params)
+    unit = PayloadModel(params)
     if girder is not None:
         unit.start(girder)
     unit.f_input = f_input
@@ -170,11 +170,11 @@ def test_end_buffer_stops_the_trolley_and_reports_contact():
 ])
 def test_bad_parameters_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        TrolleyPayload(PayloadParameters(**kwargs))
+        PayloadModel(PayloadParameters(**kwargs))
 
 
 def test_slack_cable_stops_the_step_without_changing_the_state():
-    unit = TrolleyPayload(PayloadParameters(profile=0, x_T0=6.0, theta0=0, phi0=0))
+    unit = PayloadModel(PayloadParameters(profile=0, x_T0=6.0, theta0=0, phi0=0))
     unit.girder = GirderPoint(a0=(0.0, -30.0, 0.0))     # girder falling faster than g
     before = list(unit.y)
     with pytest.raises(StepFailure, match="cable slack"):
@@ -205,7 +205,7 @@ def test_a_step_is_a_function_of_the_state_it_is_given():
     the frame's step; the unit's own step is that function (bit for bit)."""
     import copy
     from crane_payload import step_state
-    unit = TrolleyPayload(PayloadParameters(profile=1, bb_distance=12.0))
+    unit = PayloadModel(PayloadParameters(profile=1, bb_distance=12.0))
     for k in range(2466):                               # into the buffer contact at 12.33 s
         unit.step(k * 0.005, 0.005)
     assert unit.contacts.events and not unit.contacts.events[-1].released

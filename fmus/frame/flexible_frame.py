@@ -140,7 +140,7 @@ class FlexibleFrame(ModelSlave):
             x, xd, xdd, load, _, _ = self._read_inputs(0.0)
         except StepRejected as error:
             raise ValueError(str(error)) from None
-        self.state = self.model.initial_state(x, xd, xdd, load, static=not self.values["undeformed_start"])
+        self.state = self.model.initial_state(x, xd, xdd, load, undeformed=self.values["undeformed_start"])
         self.x = x
         self.point = self.model.girder_point(self.state, x, xd)
         self.energy = self.model.energy(self.state)

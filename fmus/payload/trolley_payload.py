@@ -6,7 +6,7 @@ Equations, conventions and the interface: fmus/payload/README.md and docs/model.
 from dataclasses import fields
 from typing import Sequence
 
-from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, unit_from_parameters
+from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, payload_from_parameters
 from fmu_support import COMPILED, DefaultExperiment, ModelSlave, StepRejected, Var, compiled_library
 
 _GIRDER_INPUTS = {"s": ("m", "girder displacement under the trolley"), "sd": ("m/s", "its velocity"),
@@ -109,7 +109,7 @@ class TrolleyPayload(ModelSlave):
         elif kernel is not None and self.values["compiled"]:
             self.warn(f"the compiled step ({COMPILED}) is not in this FMU or does not load here; stepping with "
                       "Python (same results, slower)")
-        self.model = unit_from_parameters(self.values, library)      # raises ValueError naming bad values
+        self.model = payload_from_parameters(self.values, library)      # raises ValueError naming bad values
         self.reported = 0
         first = self._references[_GIRDER[0]]
         self._girder_slice = slice(first, first + len(_GIRDER))

@@ -109,7 +109,8 @@ class FrameModel:
         """(3, n) rows mapping η to the girder displacement (u, v, w) at x."""
         return self.shapes(x)[0:3]
 
-    def initial_state(self, x: float, xd: float, xdd: float, load: Sequence[float], static: bool = True) -> ModalState:
+    def initial_state(self, x: float, xd: float, xdd: float, load: Sequence[float],
+                      undeformed: bool = False) -> ModalState:
         """Static equilibrium under the trolley's load (default) or undeformed; q̇ = 0, q̈ from EOM.
         ``load``: the trolley unit's load on the girder point (global 3-vector [N], see ``step``)."""
         state = ModalState.zeros(self.n_modes)
@@ -117,7 +118,7 @@ class FrameModel:
             return state
         shapes = self.shapes(x)
         f = self.integrator.load(load)
-        if static:
+        if not undeformed:
             state.x[0] = self.integrator.static(shapes, f)
         state = self.integrator.start(state, shapes, xd, xdd, f)
         return self._with_residual(state, x, f)

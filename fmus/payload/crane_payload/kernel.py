@@ -33,7 +33,7 @@ def declare(library: ctypes.PyDLL) -> ctypes.PyDLL:
 class CompiledPayload:
     """For the parameters ``p``, computed by the library: ``integrator.rk4`` (calling the
     object), the mode-0 path of ``integrator._contact_step`` over a piece of a step
-    (``free_steps``), ``dynamics.reanchor`` (``reanchor``) and ``TrolleyPayload.observables``
+    (``free_steps``), ``dynamics.reanchor`` (``reanchor``) and ``PayloadModel.observables``
     (``observables``)."""
 
     def __init__(self, library: ctypes.PyDLL, p: PayloadParameters):
@@ -80,7 +80,7 @@ class CompiledPayload:
 
     def observables(self, y: list, f_drive: float, girder: GirderPoint, anchor: tuple, height: float,
                     datum: tuple) -> list:
-        """``TrolleyPayload.observables`` of that state (a list of 16)."""
+        """``PayloadModel.observables`` of that state (a list of 16)."""
         self._hold(girder)
         self._old[0:3], self._old[3:6] = anchor
         self._datum[0], self._datum[1] = datum

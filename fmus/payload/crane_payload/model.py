@@ -29,7 +29,7 @@ class StepFailure(Exception):
     """A step produced a state the model must not continue from (message names the value)."""
 
 
-class TrolleyPayload:
+class PayloadModel:
     """Trolley on the girder, elastic cable, payload swinging in θ and φ (docs/model.md).
 
     ``height`` is the girder height H_F [m] (used for absolute positions only).
@@ -192,9 +192,9 @@ def check(p: PayloadParameters, y: list, t: float) -> None:
                           f"[{p.x_min}, {p.x_max}] by more than 0.1 m")
 
 
-def unit_from_parameters(values: dict, library: ctypes.PyDLL | None = None) -> "TrolleyPayload":
-    """TrolleyPayload from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names);
+def payload_from_parameters(values: dict, library: ctypes.PyDLL | None = None) -> "PayloadModel":
+    """PayloadModel from the TrolleyPayload FMU's parameter values (a dict keyed by FMU names);
     ``library``: the compiled RK4 step (None: Python)."""
     from dataclasses import fields
     params = PayloadParameters(**{f.name: values[f.name] for f in fields(PayloadParameters)})
-    return TrolleyPayload(params, height=values["H_F"], library=library)
+    return PayloadModel(params, height=values["H_F"], library=library)
