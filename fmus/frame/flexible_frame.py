@@ -6,8 +6,7 @@ Equations, conventions and the interface: fmus/frame/README.md and docs/model.md
 import math
 from typing import Sequence
 
-from fmu_support import (COMPILED, DefaultExperiment, ModelSlave, StepRejected, Var, compiled_library,
-                         missing)
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missing
 
 try:
     import numpy as np
@@ -110,12 +109,7 @@ class FlexibleFrame(ModelSlave):
 
     def build(self) -> None:
         key = self._snapshot(self.PARAMETERS)
-        library = compiled_library("crane_frame") if kernel is not None and self.values["compiled"] else None
-        if library is not None:
-            kernel.declare(library)
-        elif kernel is not None and self.values["compiled"]:
-            self.warn(f"the compiled step ({COMPILED}) is not in this FMU or does not load here; stepping with "
-                      "numpy (same results, slower)")
+        library = self.compiled_step("crane_frame", kernel, "numpy")
         model = _BUILT.pop(key, None) or frame_from_parameters(self.values, library)
         _BUILT[key] = model                           # newest last
         while len(_BUILT) > 4:

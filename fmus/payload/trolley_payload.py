@@ -7,7 +7,7 @@ from dataclasses import fields
 from typing import Sequence
 
 from crane_payload import GirderPoint, PayloadParameters, StepFailure, kernel, payload_from_parameters
-from fmu_support import COMPILED, DefaultExperiment, ModelSlave, StepRejected, Var, compiled_library
+from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var
 
 _GIRDER_INPUTS = {"s": ("m", "girder displacement under the trolley"), "sd": ("m/s", "its velocity"),
                   "a0": ("m/s2", "its acceleration without the x_T-acceleration term"),
@@ -103,12 +103,7 @@ class TrolleyPayload(ModelSlave):
     )
 
     def build(self) -> None:
-        library = compiled_library("crane_payload") if kernel is not None and self.values["compiled"] else None
-        if library is not None:
-            kernel.declare(library)
-        elif kernel is not None and self.values["compiled"]:
-            self.warn(f"the compiled step ({COMPILED}) is not in this FMU or does not load here; stepping with "
-                      "Python (same results, slower)")
+        library = self.compiled_step("crane_payload", kernel, "Python")
         self.model = payload_from_parameters(self.values, library)      # raises ValueError naming bad values
         self.reported = 0
         first = self._references[_GIRDER[0]]

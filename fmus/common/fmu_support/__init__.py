@@ -140,7 +140,7 @@ class ModelSlave:
     """Base of the project's slaves: subclasses set PARAMETERS, INPUTS, OUTPUTS (tuples of Var)
     and the model's five methods; an FMU class is a slave with one binding (fmi2, fmi3) after it
     (``class FMU(Slave, Binding)``). The binding provides ``_declare`` (one variable),
-    ``_status`` (a log level's status), ``_step_result`` and ``_kind`` (a variable's type)."""
+    ``STATUS`` (log level → status), ``_step_result`` and ``_kind`` (a variable's type)."""
 
     PARAMETERS = ()
     INPUTS = ()
@@ -286,6 +286,23 @@ class ModelSlave:
     # a bad read gives NaN, a bad write is ignored.
     def _misuse(self, message):
         self.log(f"{self.instance_name}: {message}", self._status("error"))
+
+    def _status(self, level: str) -> object:
+        return self.STATUS[level]
+
+    def compiled_step(self, package: str, kernel: object, fallback: str) -> object:
+        """The compiled step of physics ``package`` (``kernel``: its kernel module, None when
+        it could not be imported), declared, when the parameter ``compiled`` asks for it and
+        the FMU has one that loads here; else None, with a warning that the slave steps with
+        ``fallback`` when one was asked for."""
+        if kernel is None or not self.values["compiled"]:
+            return None
+        library = compiled_library(package)
+        if library is None:
+            self.warn(f"the compiled step ({COMPILED}) is not in this FMU or does not load here; stepping with "
+                      f"{fallback} (same results, slower)")
+            return None
+        return kernel.declare(library)
 
     def warn(self, message: str) -> None:
         """Log a warning naming this instance."""

@@ -20,6 +20,7 @@ _CLASSES = {}
 
 class Binding(ModelSlave, Fmi2Slave):
     """A ModelSlave as a pythonfmu FMI 2.0 co-simulation slave."""
+    STATUS = _STATUS
 
     def _declare(self, var, role, getter, setter):
         causality, variability = _CAUSALITY[role]
@@ -31,10 +32,6 @@ class Binding(ModelSlave, Fmi2Slave):
         else:
             options["setter"] = setter
         self.register_variable(kind(var.name, **options))
-
-    @staticmethod
-    def _status(level):
-        return _STATUS[level]
 
     @staticmethod
     def _step_result(accepted, error=False):

@@ -25,6 +25,7 @@ _FAILED = Fmi3StepResult(status=Fmi3Status.error)
 
 class Binding(ModelSlave, Fmi3Slave):
     """A ModelSlave as a pythonfmu3 FMI 3.0 co-simulation slave."""
+    STATUS = _STATUS
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -52,10 +53,6 @@ class Binding(ModelSlave, Fmi3Slave):
         else:
             options.update(setter=setter, start=var.kind(var.start))
         self.register_variable(kind(var.name, **options))
-
-    @staticmethod
-    def _status(level):
-        return _STATUS[level]
 
     @staticmethod
     def _step_result(accepted, error=False):
