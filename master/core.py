@@ -8,6 +8,7 @@ any other algorithm, input extrapolation, or a slave that is not an FMU, the Pyt
 Both give the same numbers (tests/test_core.py).
 """
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
@@ -22,8 +23,6 @@ from .system import CoupledSystem
 
 SOURCE = Path(__file__).with_name("core.c")
 CHUNK = 256                     # steps per call: Ctrl-C and progress answer within a fraction of a second
-_CALLS = {False: ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"), True: ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
-_LIBRARY = []
 
 
 class _Unit(ctypes.Structure):
@@ -33,15 +32,10 @@ class _Unit(ctypes.Structure):
                 ("src_unit", POINTER(c_int)), ("src_index", POINTER(c_int)), ("src_latest", POINTER(c_int))]
 
 
+@functools.cache
 def library() -> ctypes.CDLL | None:
-    """The compiled core, or None (no C compiler, or it failed): compiled once per source."""
-    if _LIBRARY:
-        return _LIBRARY[0]
-    _LIBRARY.append(_compiled())
-    return _LIBRARY[0]
-
-
-def _compiled():
+    """The compiled core, or None (no C compiler, or it failed): compiled once per source and
+    loaded once per process."""
     digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cosim_master"
     target = cache / f"core-{digest}.so"
@@ -87,7 +81,7 @@ class Core:
         for u, name in enumerate(names):
             slave, unit = system.slaves[name], self.units[u]
             get, set_, step = slave._raw
-            unit.component, unit.fmi3 = slave._component, int(type(slave) is not FmuSlave)
+            unit.component, unit.fmi3 = slave._component, int(slave.FMI3)
             unit.get, unit.set, unit.step = (ctypes.cast(f, c_void_p).value for f in (get, set_, step))
             inputs, outputs = system.input_refs[name], system.output_refs.get(name)
             sources, indices = [], []
@@ -135,9 +129,9 @@ class Core:
                                     ctypes.byref(call), ctypes.byref(status))
         if done == n:
             return self.rows[:done], None
-        unit = failed.value
-        failure = (self.names[unit], _CALLS[bool(self.units[unit].fmi3)][call.value], status.value)
-        return self.rows[:done], failure
+        name = self.names[failed.value]
+        get, set_, step = self.system.slaves[name].RAW
+        return self.rows[:done], (name, (set_, step, get)[call.value], status.value)
 
     def commit(self, t: float) -> None:
         """The coupling outputs now in the FMUs' buffers as the system's values at t."""

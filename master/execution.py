@@ -252,7 +252,7 @@ def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, s
                                   tally)
     rejected, k, t, h = 0, 0, sim.start, sim.step
     end = sim.stop - 1e-12 * max(1.0, abs(sim.stop))
-    span, reported = sim.stop - sim.start, 0
+    reported = 0
     if hasattr(algorithm, "prepare"):
         algorithm.prepare(system)
     while t < end:
@@ -270,10 +270,18 @@ def step_loop(system: CoupledSystem, algorithm: Algorithm, recorder: Recorder, s
             t = sim.stop if sim.stop - (t + info.step) <= 1e-12 * max(1.0, abs(sim.stop)) else t + info.step
             h = info.next_step or h
         recorder.record(t)
-        if progress and int(100 * (t - sim.start) / span) > reported:
-            reported = int(100 * (t - sim.start) / span)
-            progress((t - sim.start) / span, t)
+        reported = _progress(progress, sim, t, reported)
     return tally[0], rejected
+
+
+def _progress(progress, sim, t, reported):
+    """Call progress(fraction, t) when t has passed another percent of the run; the percent
+    reported so far."""
+    percent = int(100 * (t - sim.start) / (sim.stop - sim.start))
+    if progress and percent > reported:
+        progress((t - sim.start) / (sim.stop - sim.start), t)
+        return percent
+    return reported
 
 
 def _compiled_loop(core, recorder, sim, interrupt, progress, tally):
@@ -282,7 +290,7 @@ def _compiled_loop(core, recorder, sim, interrupt, progress, tally):
     total = max(int((end - sim.start) / sim.step) - 1, 0)
     while sim.start + total * sim.step < end:          # the Python loop's count, exactly
         total += 1
-    k, span, reported = 0, sim.stop - sim.start, 0
+    k, reported = 0, 0
     while k < total:
         if interrupt is not None and interrupt.raised:
             raise Interrupted(f"interrupted by the user at t = {sim.start + k * sim.step:.9g} s")
@@ -290,15 +298,13 @@ def _compiled_loop(core, recorder, sim, interrupt, progress, tally):
         recorder.record_rows(rows)
         k += len(rows)
         tally[0] += len(rows)
+        t = sim.start + k * sim.step
         if len(rows):
-            core.commit(sim.start + k * sim.step)
+            core.commit(t)
         if failure is not None:
             name, call, status = failure
-            core.system.slaves[name]._fail(call, sim.start + k * sim.step, status)
-        t = sim.start + k * sim.step
-        if progress and int(100 * (t - sim.start) / span) > reported:
-            reported = int(100 * (t - sim.start) / span)
-            progress((t - sim.start) / span, t)
+            core.system.slaves[name]._fail(call, t, status)
+        reported = _progress(progress, sim, t, reported)
     return tally[0], 0
 
 

@@ -3,13 +3,11 @@
 start and stop time passed on entering initialisation (FMI 3.0 has no setupExperiment), and
 fmi3Error, which FMI 3.0 FMUs can return, reported like any status above warning."""
 from ctypes import byref, c_bool, c_double
-
-import fmpy
-from fmpy.fmi3 import FMU3Slave
-
 from typing import Sequence
 
+import fmpy
 import numpy as np
+from fmpy.fmi3 import FMU3Slave
 
 from .slave import FmuSlave, Refs, kind
 
@@ -21,6 +19,12 @@ _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 class Fmu3Slave(FmuSlave):
     """One instance of an FMI 3.0 co-simulation FMU."""
     PLATFORM = fmpy.platform_tuple
+    FMI3 = True
+    RAW = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
+    STATE_CALLS = {"get": ("fmi3GetFMUState", "getFMUState"), "set": ("fmi3SetFMUState", "setFMUState"),
+                   "free": ("fmi3FreeFMUState", "freeFMUState"),
+                   "serialize": ("fmi3SerializeFMUState", "serializeFMUState"),
+                   "deserialize": ("fmi3DeserializeFMUState", "deserializeFMUState")}
 
     def _instantiate(self):
         self._fmu = FMU3Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
@@ -28,8 +32,7 @@ class Fmu3Slave(FmuSlave):
         self._call("fmi3InstantiateCoSimulation", None, self._fmu.instantiate, loggingOn=True,
                    logMessage=lambda environment, status, category, message: self.receive(
                        status, message.decode("utf-8", "replace")))
-        functions = self._fmu._functions
-        self._raw = tuple(functions.get(f) for f in ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
+        self._raw = tuple(self._fmu._functions.get(f) for f in self.RAW)
         self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())
         self._experiment = (0.0, None)
 
@@ -84,18 +87,3 @@ class Fmu3Slave(FmuSlave):
             self._fail("fmi3DoStep", t, status)
         if terminate.value:
             self._fail("fmi3DoStep", t, 3, "the FMU asked to terminate the simulation")
-
-    def get_state(self) -> object:
-        return self._call("fmi3GetFMUState", None, self._fmu.getFMUState)
-
-    def set_state(self, state: object) -> None:
-        self._call("fmi3SetFMUState", None, self._fmu.setFMUState, state)
-
-    def free_state(self, state: object) -> None:
-        self._call("fmi3FreeFMUState", None, self._fmu.freeFMUState, state)
-
-    def serialize_state(self, state: object) -> bytes:
-        return bytes(self._call("fmi3SerializeFMUState", None, self._fmu.serializeFMUState, state))
-
-    def deserialize_state(self, data: bytes) -> object:
-        return self._call("fmi3DeserializeFMUState", None, self._fmu.deserializeFMUState, data)

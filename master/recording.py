@@ -115,12 +115,14 @@ class CsvStream:
 
     def add(self, row: np.ndarray) -> None:
         self.pending.append(self.format % tuple(row.tolist()))
-        if time.monotonic() - self.flushed >= self.interval or len(self.pending) >= 4096:
-            self.flush()
+        self._flush_when_due()
 
     def add_rows(self, rows: np.ndarray) -> None:
         form = self.format
         self.pending += [form % tuple(row) for row in rows.tolist()]
+        self._flush_when_due()
+
+    def _flush_when_due(self):
         if time.monotonic() - self.flushed >= self.interval or len(self.pending) >= 4096:
             self.flush()
 

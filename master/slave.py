@@ -9,9 +9,9 @@ import atexit
 import ctypes
 import os
 import shutil
+from ctypes import byref, c_double, c_uint
 from pathlib import Path
 from typing import Sequence
-from ctypes import byref, c_double, c_uint
 
 import fmpy
 import numpy as np
@@ -97,9 +97,9 @@ def kind(variable: object) -> str:
     return _KINDS.get(variable.type, variable.type)
 
 
-_KINDS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer", "Int16": "Integer",
-          "Int8": "Integer", "UInt64": "Integer", "UInt32": "Integer", "UInt16": "Integer", "UInt8": "Integer",
-          "Boolean": "Boolean", "String": "String"}
+_KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
+          "Integer": "Integer", "Enumeration": "Integer", "Int64": "Integer", "Int32": "Integer", "Int16": "Integer",
+          "Int8": "Integer", "UInt64": "Integer", "UInt32": "Integer", "UInt16": "Integer", "UInt8": "Integer"}
 
 
 def _unloadable(folder, identifier, platform=fmpy.platform):
@@ -138,6 +138,13 @@ class FmuSlave:
     ModelDescription; values are set and read by variable name. ``log`` receives (instance,
     status, message) of every FMU message."""
     PLATFORM = fmpy.platform
+    FMI3 = False
+    RAW = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")     # the hot path's FMI functions, called directly
+    # operation → (the FMI call, fmpy's method) of the FMU-state calls
+    STATE_CALLS = {"get": ("fmi2GetFMUstate", "getFMUState"), "set": ("fmi2SetFMUstate", "setFMUState"),
+                   "free": ("fmi2FreeFMUstate", "freeFMUState"),
+                   "serialize": ("fmi2SerializeFMUstate", "serializeFMUstate"),
+                   "deserialize": ("fmi2DeSerializeFMUstate", "deSerializeFMUstate")}
 
     def __init__(self, path, name, model=None, log=None):
         self.path, self.name = str(path), name
@@ -171,7 +178,7 @@ class FmuSlave:
                               modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
         self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
-        self._raw = tuple(functions.get(f) for f in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
+        self._raw = tuple(functions.get(f) for f in self.RAW)
 
     def receive(self, status: int, text: str) -> None:
         self.messages.append((status, text))
@@ -297,20 +304,24 @@ class FmuSlave:
     def can_get_state(self) -> bool:
         return bool(self.capabilities.canGetAndSetFMUstate)
 
+    def _state_call(self, operation, *args):
+        call, method = self.STATE_CALLS[operation]
+        return self._call(call, None, getattr(self._fmu, method), *args)
+
     def get_state(self) -> object:
-        return self._call("fmi2GetFMUstate", None, self._fmu.getFMUState)
+        return self._state_call("get")
 
     def set_state(self, state: object) -> None:
-        self._call("fmi2SetFMUstate", None, self._fmu.setFMUState, state)
+        self._state_call("set", state)
 
     def free_state(self, state: object) -> None:
-        self._call("fmi2FreeFMUstate", None, self._fmu.freeFMUState, state)
+        self._state_call("free", state)
 
     def serialize_state(self, state: object) -> bytes:
-        return bytes(self._call("fmi2SerializeFMUstate", None, self._fmu.serializeFMUstate, state))
+        return bytes(self._state_call("serialize", state))
 
     def deserialize_state(self, data: bytes) -> object:
-        return self._call("fmi2DeSerializeFMUstate", None, self._fmu.deSerializeFMUstate, data)
+        return self._state_call("deserialize", data)
 
     def close(self) -> None:
         """Terminate (from step mode only, as FMI allows) and free the instance, both skipped
