@@ -6,10 +6,9 @@ from ctypes import byref, c_bool, c_double
 from typing import Sequence
 
 import fmpy
-import numpy as np
 from fmpy.fmi3 import FMU3Slave
 
-from .slave import FmuSlave, Refs, kind
+from .slave import FmuSlave, kind
 
 _SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
             "Boolean": "setBoolean", "String": "setString"}
@@ -51,22 +50,8 @@ class Fmu3Slave(FmuSlave):
             out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
         return out
 
-    def set_real(self, refs: Refs, values: Sequence[float], time: float | None = None) -> None:
-        if self.dead:
-            self._alive("fmi3SetFloat64", time)
-        if values is not refs.view:
-            refs.view[:] = values
-        status = self._raw[1](self._component, refs.vr, refs.n, refs.buffer, refs.n)
-        if status > 1:
-            self._fail("fmi3SetFloat64", time, status)
-
-    def get_real(self, refs: Refs, time: float | None = None) -> np.ndarray:
-        if self.dead:
-            self._alive("fmi3GetFloat64", time)
-        status = self._raw[0](self._component, refs.vr, refs.n, refs.buffer, refs.n)
-        if status > 1:
-            self._fail("fmi3GetFloat64", time, status)
-        return refs.view.copy()
+    def _transfer(self, which, refs, time):
+        return self._raw[which](self._component, refs.vr, refs.n, refs.buffer, refs.n)
 
     def setup(self, start: float, stop: float | None = None) -> None:
         self._experiment = (start, stop)

@@ -248,29 +248,31 @@ class FmuSlave:
     def set_real(self, refs: Refs, values: Sequence[float], time: float | None = None) -> None:
         """Set the Real variables of a ``refs`` handle (``values`` may be its ``view``, filled)."""
         if self.dead:
-            self._alive("fmi2SetReal", time)
+            self._alive(self.RAW[1], time)
         if values is not refs.view:
             refs.view[:] = values
-        setter = self._raw[1]
-        if setter is None:
-            return self._call("fmi2SetReal", time, self._fmu.fmi2SetReal, self._component, refs.vr, refs.n,
-                              refs.buffer)
-        status = setter(self._component, refs.vr, refs.n, refs.buffer)
+        status = self._transfer(1, refs, time)
         if status > 1:
-            self._fail("fmi2SetReal", time, status)
+            self._fail(self.RAW[1], time, status)
 
     def get_real(self, refs: Refs, time: float | None = None) -> np.ndarray:
         """Values (a new array) of the Real variables of a ``refs`` handle."""
         if self.dead:
-            self._alive("fmi2GetReal", time)
-        getter = self._raw[0]
-        if getter is None:
-            self._call("fmi2GetReal", time, self._fmu.fmi2GetReal, self._component, refs.vr, refs.n, refs.buffer)
-        else:
-            status = getter(self._component, refs.vr, refs.n, refs.buffer)
-            if status > 1:
-                self._fail("fmi2GetReal", time, status)
+            self._alive(self.RAW[0], time)
+        status = self._transfer(0, refs, time)
+        if status > 1:
+            self._fail(self.RAW[0], time, status)
         return refs.view.copy()
+
+    def _transfer(self, which, refs, time):
+        """The status of the raw get (0) or set (1) of ``refs``'s buffer (an fmpy without raw
+        functions: its checked wrapper, which raises, so the status is 0)."""
+        raw = self._raw[which]
+        if raw is None:
+            self._call(self.RAW[which], time, getattr(self._fmu, self.RAW[which]), self._component, refs.vr,
+                       refs.n, refs.buffer)
+            return 0
+        return raw(self._component, refs.vr, refs.n, refs.buffer)
 
     # --- life cycle ---------------------------------------------------------------------------
     def setup(self, start: float, stop: float | None = None) -> None:
