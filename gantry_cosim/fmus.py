@@ -1,5 +1,7 @@
-"""Build the project's FMUs (sources under fmus/): FMI 2.0 with pythonfmu into build/fmus/, and
-FMI 3.0 with pythonfmu3 into build/fmus/fmi3/, from the same slaves and physics."""
+"""Build the project's FMUs (sources under fmus/): native (C, no Python on the host) FMI 2.0 into
+build/fmus/ and FMI 3.0 into build/fmus/fmi3/ (gantry_cosim/native.py), and the readable
+reference builds from the same slaves with pythonfmu and pythonfmu3 into build/fmus/python/ and
+build/fmus/python/fmi3/."""
 import shutil
 import subprocess
 import sys
@@ -54,6 +56,7 @@ class {name}(_Slave, Fmi3Slave):
     __doc__ = _Slave.__doc__
 '''
 FMI3_FOLDER = "fmi3"
+PYTHON_FOLDER = "python"
 
 
 # a physics package's compiled step: kernel.c → _kernel.so beside its kernel.py (docs/performance.md)
@@ -153,12 +156,21 @@ def _terminals(name):
 
 def build_all(out: Path | str = DEFAULT_OUT, names: list | None = None, log: Callable = print,
               fmi_versions: tuple = (2, 3)) -> list:
-    """Every FMU: FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3."""
+    """Every FMU: native FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3; the pythonfmu builds
+    into ``out``/python and ``out``/python/fmi3. Returns the native builds' paths (a unit
+    without a C source: its pythonfmu build, copied)."""
+    from .native import build_native, has_native
     paths = []
     for version in fmi_versions:
-        folder = Path(out) if version == 2 else Path(out) / FMI3_FOLDER
+        suffix = () if version == 2 else (FMI3_FOLDER,)
+        folder, python = Path(out).joinpath(*suffix), Path(out).joinpath(PYTHON_FOLDER, *suffix)
         for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
-            paths.append(build_fmu(name, folder, log, version))
+            reference = build_fmu(name, python, log, version)
+            if has_native(name):
+                paths.append(build_native(name, reference, folder, version))
+            else:
+                folder.mkdir(parents=True, exist_ok=True)
+                paths.append(Path(shutil.copy(reference, folder / reference.name)))
             log(f"built {paths[-1]}")
     return paths
 

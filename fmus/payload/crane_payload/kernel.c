@@ -12,6 +12,8 @@
  */
 #include <math.h>
 
+#include "kernel.h"
+
 static double buffer_force(const double *p, double x, double xd, int mode)
 {
     if (mode > 0)
@@ -28,6 +30,12 @@ static int buffer_mode(const double *p, double x, double xd)
     if (x < p[5] && p[7] * (x - p[5]) + p[8] * xd < 0.0)
         return -1;
     return 0;
+}
+
+/* dynamics.buffer_mode: +1 / -1 while the upper / lower end buffer pushes, else 0 */
+int payload_buffer_mode(const double *p, double x, double xd)
+{
+    return buffer_mode(p, x, xd);
 }
 
 static void derivatives(const double *p, const double *y, double f_drive, const double *girder, int mode,

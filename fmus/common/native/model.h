@@ -1,0 +1,100 @@
+/* The contract between a unit's model source (fmus/<unit>/<name>.c) and the FMI layers shared
+ * by every unit (instance.c, fmi2.c, fmi3.c), as in the Reference FMUs: the model source knows
+ * no FMI type or function, the layers know no physics.
+ *
+ * Every variable's value lives in Instance.values, indexed by value reference (Integer and
+ * Boolean values as doubles, exact). config.h, written by `gantry-cosim build-fmus` from the
+ * unit's Python slave class (the one description of its interface), gives N_VARIABLES, the
+ * table VARIABLES and a VR_<name> constant for each variable.
+ */
+#ifndef GANTRY_MODEL_H
+#define GANTRY_MODEL_H
+
+#include <stddef.h>
+
+typedef enum { KIND_REAL, KIND_INTEGER, KIND_BOOLEAN } Kind;
+typedef enum { ROLE_PARAMETER, ROLE_INPUT, ROLE_OUTPUT } Role;
+
+typedef struct {
+    const char *name;
+    Kind kind;
+    Role role;
+    double start;
+} Variable;
+
+#include "config.h"
+
+typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
+typedef enum { PHASE_INSTANTIATED, PHASE_INITIALIZATION, PHASE_STEP, PHASE_TERMINATED } Phase;
+
+typedef struct Model Model;            /* a unit's set-up and state, its own type */
+typedef struct Instance Instance;
+
+/* the FMI layer's logger: category is one of the model description's log categories */
+typedef void Logger(Instance *, Status, const char *category, const char *message);
+
+struct Instance {
+    char *name;
+    Logger *logger;
+    void *host;                        /* the FMI layer's callbacks */
+    int logging;                       /* debug logging on */
+    Phase phase;
+    double time;                       /* where the next step must start [s] */
+    double start_time;
+    double values[N_VARIABLES];
+    double built_from[N_VARIABLES];    /* the values the model was built (and initialised) from */
+    int built, initialized;
+    Model *model;
+    char *failed;                      /* why every further step is refused, or NULL */
+    char problems[2048];               /* a set-up's problems, joined with "; " */
+};
+
+/* --- provided by each unit's model source -------------------------------------------- */
+/* The model for the parameters in inst->values; NULL after problem() named each bad value. */
+Model *model_new(Instance *inst);
+void model_free(Model *model);
+/* The initial state from the inputs in inst->values; 0, or non-zero after problem(). */
+int model_initialize(Model *model, Instance *inst);
+/* One communication step from t over h [s]: STATUS_OK, or STATUS_DISCARD (logged, state
+ * unchanged) for a physical refusal. */
+Status model_step(Model *model, Instance *inst, double t, double h);
+/* The outputs of the current state into inst->values. */
+void model_outputs(Model *model, Instance *inst);
+/* The state as doubles: its length, a copy out, a copy in. */
+size_t model_state_size(const Model *model);
+void model_get_state(const Model *model, double *out);
+void model_set_state(Model *model, const double *in);
+
+/* --- provided by instance.c to the model sources --------------------------------------- */
+/* Name one problem of the set-up or the initial state (joined into one message). */
+void problem(Instance *inst, const char *format, ...);
+/* x as Python's repr writes a float (the shortest text that reads back as x); buffer: 32 chars */
+const char *repr(double x, char *buffer);
+/* Log a message naming this instance, at status (category from the status). */
+void report(Instance *inst, Status status, const char *format, ...);
+
+/* --- provided by instance.c to the FMI layers ----------------------------------------- */
+Instance *instance_new(const char *name, Logger *logger, void *host, int logging);
+void instance_free(Instance *inst);
+void instance_reset(Instance *inst);
+/* Build and initialise the model if the parameters or inputs changed: STATUS_OK or
+ * STATUS_ERROR (logged, with every problem named). */
+Status instance_prepare(Instance *inst);
+Status instance_enter_initialization(Instance *inst, double start_time);
+Status instance_exit_initialization(Instance *inst);
+Status instance_terminate(Instance *inst);
+/* kind: the type the host asked for ("Real", "Float64", ...), for the messages */
+Status instance_get(Instance *inst, const unsigned int *vr, size_t n, Kind kind, const char *type, double *out);
+Status instance_set(Instance *inst, const unsigned int *vr, size_t n, Kind kind, const char *type,
+                    const double *values);
+Status instance_do_step(Instance *inst, double t, double h);
+/* FMU state: an opaque copy (NULL when out of memory), restored, freed; serialised as doubles. */
+void *instance_get_state(Instance *inst);
+Status instance_set_state(Instance *inst, const void *state);
+void instance_free_state(void *state);
+size_t instance_serialized_size(const void *state);
+void instance_serialize(const void *state, char *bytes);
+void *instance_deserialize(Instance *inst, const char *bytes, size_t size);
+Status misuse(Instance *inst, const char *format, ...);
+
+#endif

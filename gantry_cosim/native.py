@@ -1,0 +1,173 @@
+"""Native FMUs: the same units in C, with no Python on the host (fmus/common/native/README.md).
+
+A unit's interface is described once, by its Python slave class: the pythonfmu build's model
+description gives the variables and value references. From it this module writes the unit's
+``config.h`` (the variable table the C layers read) and the native model description
+(``needsExecutionTool="false"``, the C sources named for a rebuild), compiles the sources with
+``cc`` into a library that links only libc and libm, and packs the FMU with its sources.
+"""
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+SOURCE = Path(__file__).resolve().parent.parent / "fmus"
+COMMON = SOURCE / "common" / "native"
+HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3Functions.h",
+           "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "model.h", "LICENSE-FMI-headers.txt")
+LAYER = {2: ("instance.c", "fmi2.c"), 3: ("instance.c", "fmi3.c")}
+BINARIES = {2: "linux64", 3: "x86_64-linux"}
+COMPILER = ("cc", "-O3", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden")
+GENERATION_TOOL = "gantry-cosim (native C)"
+
+# FMU name → its C sources (and headers) under fmus/: the model source first, then the physics it uses
+SOURCES = {
+    "MassSpringDamper": ["verification/mass_spring_damper.c"],
+    "Pendulum": ["verification/pendulum.c"],
+    "AntiSwayController": ["controller/anti_sway_controller.c", "controller/crane_control/law.c",
+                           "controller/crane_control/law.h"],
+    "TrolleyPayload": ["payload/trolley_payload.c", "payload/crane_payload/kernel.c", "payload/crane_payload/kernel.h"],
+}
+
+_KIND = {"Real": "KIND_REAL", "Float64": "KIND_REAL", "Integer": "KIND_INTEGER", "Int32": "KIND_INTEGER",
+         "Boolean": "KIND_BOOLEAN"}
+_ROLE = {"parameter": "ROLE_PARAMETER", "input": "ROLE_INPUT", "output": "ROLE_OUTPUT"}
+
+
+class NativeBuildError(RuntimeError):
+    """A native FMU could not be built (the message says why and what to install)."""
+
+
+def has_native(name: str) -> bool:
+    return name in SOURCES
+
+
+def _variables(root: ElementTree.Element, fmi_version: int) -> list:
+    """(name, kind, causality, start) of every variable but FMI 3.0's time, in value-reference order."""
+    found = []
+    if fmi_version == 2:
+        for node in root.find("ModelVariables"):
+            typed = next(iter(node))
+            found.append((int(node.get("valueReference")), node.get("name"), typed.tag, node.get("causality"),
+                          typed.get("start")))
+    else:
+        for node in root.find("ModelVariables"):
+            if node.get("causality") == "independent":
+                continue
+            found.append((int(node.get("valueReference")), node.get("name"), node.tag, node.get("causality"),
+                          node.get("start")))
+    found.sort()
+    if [vr for vr, *_ in found] != list(range(len(found))):
+        raise NativeBuildError("value references must be 0, 1, 2, ... in the model description")
+    return [entry[1:] for entry in found]
+
+
+def config_header(root: ElementTree.Element, fmi_version: int, token: str) -> str:
+    """The text of config.h: identifier, instantiation token, N_VARIABLES, VR_<name> and VARIABLES."""
+    identifier = root.find("CoSimulation").get("modelIdentifier")
+    variables = _variables(root, fmi_version)
+    lines = ["/* Written by gantry-cosim build-fmus from the unit's model description; do not edit. */",
+             "#ifndef GANTRY_CONFIG_H", "#define GANTRY_CONFIG_H", "",
+             f"#define MODEL_IDENTIFIER {identifier}", f'#define INSTANTIATION_TOKEN "{token}"',
+             f"#define N_VARIABLES {len(variables)}", ""]
+    rows = []
+    for vr, (name, kind, causality, start) in enumerate(variables):
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise NativeBuildError(f"variable name {name!r} is not a C identifier")
+        lines.append(f"#define VR_{name} {vr}")
+        value = {"true": "1", "false": "0"}.get(start, start) if start is not None else "0"
+        rows.append(f'    {{"{name}", {_KIND[kind]}, {_ROLE[causality]}, {float(value)!r}}},')
+    lines += ["", "static const Variable VARIABLES[N_VARIABLES] = {", *rows, "};", "", "#endif", ""]
+    return "\n".join(lines).replace("nan}", "NAN}")
+
+
+def _description(root: ElementTree.Element, fmi_version: int, token: str, sources: list) -> bytes:
+    """The native model description: the pythonfmu one's variables with the native capabilities."""
+    root.set("guid" if fmi_version == 2 else "instantiationToken", token)
+    root.set("generationTool", GENERATION_TOOL)
+    cs = root.find("CoSimulation")
+    capabilities = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+                    "canBeInstantiatedOnlyOncePerProcess": "false"}
+    if fmi_version == 2:
+        capabilities.update(canInterpolateInputs="false", canNotUseMemoryManagementFunctions="true",
+                            canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+                            providesDirectionalDerivative="false")
+        files = ElementTree.SubElement(cs, "SourceFiles")
+        for name in sources:
+            ElementTree.SubElement(files, "File", name=name)
+        if root.find("LogCategories") is None:
+            categories = ElementTree.Element("LogCategories")
+            for name, text in (("logStatusWarning", "warnings"), ("logStatusDiscard", "refused steps"),
+                               ("logStatusError", "errors: misuse and bad values"), ("logStatusFatal", "fatal"),
+                               ("logAll", "everything")):
+                ElementTree.SubElement(categories, "Category", name=name, description=text)
+            after = [child.tag for child in root].index("DefaultExperiment") if root.find("DefaultExperiment") \
+                is not None else [child.tag for child in root].index("ModelVariables")
+            root.insert(after, categories)
+    else:
+        capabilities.update(canGetAndSetFMUState="true", canSerializeFMUState="true",
+                            providesDirectionalDerivatives="false", providesAdjointDerivatives="false")
+    for key, value in capabilities.items():
+        cs.set(key, value)
+    ElementTree.indent(root, "\t")
+    return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _build_description(identifier: str, sources: list) -> str:
+    files = "\n".join(f'      <SourceFile name="{name}"/>' for name in sources)
+    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{identifier}">\n    <SourceFileSet language="C99">\n{files}\n'
+            f'    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n')
+
+
+def compile_library(sources: Path, names: list, target: Path) -> None:
+    """Compile the C files ``names`` in folder ``sources`` into the shared library ``target``."""
+    compiler = shutil.which(COMPILER[0])
+    if compiler is None:
+        raise NativeBuildError(f"no C compiler ({COMPILER[0]}) on PATH: install one (Debian: apt-get install gcc)")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run([compiler, *COMPILER[1:], f"-I{sources}", "-o", str(target),
+                           *[str(sources / n) for n in names], "-lm"], capture_output=True, text=True)
+    if done.returncode:
+        raise NativeBuildError(f"compiling {target.name} failed:\n{done.stderr.strip()}")
+
+
+def build_native(name: str, reference: Path, out: Path, fmi_version: int) -> Path:
+    """The native FMU ``name`` into folder ``out``, its interface taken from ``reference`` (the
+    pythonfmu build of the same unit and FMI version); returns its path."""
+    with zipfile.ZipFile(reference) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+        carried = {n: archive.read(n) for n in archive.namelist()
+                   if n == "resources/mesh.json" or n.startswith("terminalsAndIcons/")}
+    token = "{" + str(uuid.uuid4()) + "}"
+    identifier = root.find("CoSimulation").get("modelIdentifier")
+    unit_files = [SOURCE / s for s in SOURCES[name]]
+    c_files = list(LAYER[fmi_version]) + [f.name for f in unit_files if f.suffix == ".c"]
+    names = [f.name for f in unit_files] + list(HEADERS) + list(LAYER[fmi_version])
+    if len(set(names)) != len(names):
+        raise NativeBuildError(f"{name}: two sources share a file name: {names}")
+    with tempfile.TemporaryDirectory() as tmp:
+        sources = Path(tmp) / "sources"
+        sources.mkdir()
+        for file in [COMMON / n for n in HEADERS + LAYER[fmi_version]] + unit_files:
+            shutil.copy(file, sources / file.name)
+        (sources / "config.h").write_text(config_header(root, fmi_version, token), encoding="utf-8")
+        description = _description(root, fmi_version, token, c_files)
+        if fmi_version == 3:
+            (sources / "buildDescription.xml").write_text(_build_description(identifier, c_files), encoding="utf-8")
+        library = Path(tmp) / "binaries" / BINARIES[fmi_version] / f"{identifier}.so"
+        compile_library(sources, c_files, library)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / f"{name}.fmu"
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("modelDescription.xml", description)
+            archive.write(library, f"binaries/{BINARIES[fmi_version]}/{library.name}")
+            for file in sorted(sources.iterdir()):
+                archive.write(file, f"sources/{file.name}")
+            for entry, data in carried.items():
+                archive.writestr(entry, data)
+    return path
