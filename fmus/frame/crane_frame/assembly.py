@@ -58,15 +58,24 @@ def assemble(mesh: Mesh) -> FrameMatrices:
 def modes(matrices: FrameMatrices, count: int | None = None) -> tuple:
     """Natural frequencies ω [rad/s] (ascending) and M-orthonormal mode shapes (n_free, count).
 
-    Dense generalised eigenproblem K φ = ω² M φ: exact, and used as the full modal basis
+    Dense, and solved as the inverse problem M φ = μ K φ with μ = 1/ω² (Cholesky of K): a
+    dense solver's eigenvalue errors are of the order ε times the largest eigenvalue, so the
+    low frequencies, which carry the response, come out to full relative accuracy this way
+    (K φ = ω² M φ directly gives them only to about ε ω_max²/ω² ≈ 1e-8). The full modal basis
     of the integrator when ``count`` is None.
     """
     K, M = matrices.K.toarray(), matrices.M.toarray()
-    subset = None if count is None else [0, min(count, K.shape[0]) - 1]
-    w2, phi = scipy.linalg.eigh(K, M, subset_by_index=subset)
-    if w2[0] <= 0:
-        raise ValueError(f"frame is not stable on its supports (smallest eigenvalue {w2[0]:.3g})")
-    return np.sqrt(w2), phi
+    try:
+        mu, phi = scipy.linalg.eigh(M, K)              # ascending μ: descending ω², φᵀ K φ = 1
+    except np.linalg.LinAlgError:
+        raise ValueError("frame is not stable on its supports (its stiffness matrix is not positive definite)") \
+            from None
+    mu, phi = mu[::-1], phi[:, ::-1]
+    if count is not None:
+        mu, phi = mu[:count], phi[:, :count]
+    if not mu[-1] > 0:
+        raise ValueError(f"frame is not stable on its supports (smallest eigenvalue {mu[-1]:.3g} of M φ = μ K φ)")
+    return np.sqrt(1.0 / mu), phi / np.sqrt(mu)
 
 
 def rayleigh(zeta: float, omega1: float, omega2: float) -> tuple:

@@ -25,6 +25,8 @@
  */
 #include <stddef.h>
 
+#include "kernel.h"
+
 static int solve3(const double *a, const double *r, double *x)
 {
     double a00 = a[0], a01 = a[1], a02 = a[2], a10 = a[3], a11 = a[4], a12 = a[5], a20 = a[6], a21 = a[7],

@@ -1,0 +1,553 @@
+/* The frame's set-up (setup.h): mesh, elements, assembly, supports, modes, the girder's point
+ * interpolation, the reduced frame's residual flexibility and the support-force rows. The
+ * matrices are dense on the free DOFs (330 for the default gantry). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "eigen.h"
+#include "setup.h"
+
+typedef struct {
+    int n_nodes, n_elements;
+    double (*nodes)[3];
+    int (*elements)[2];
+    double (*vecxz)[3];
+    int *section;                    /* 0 girder, 1 leg */
+    unsigned char (*fixed)[6];
+} Mesh;
+
+static void mesh_free(Mesh *m)
+{
+    free(m->nodes), free(m->elements), free(m->vecxz), free(m->section), free(m->fixed);
+}
+
+/* mesh.GantryGeometry.mesh: girder (0, H, 0)-(L, H, 0), an A-frame of two legs at each end */
+static int gantry_mesh(const FrameParameters *p, Mesh *m)
+{
+    const int ng = p->n_girder, nl = p->n_leg;
+    m->n_nodes = ng + 1 + 4 * nl;
+    m->n_elements = ng + 4 * nl;
+    m->nodes = calloc((size_t)m->n_nodes, sizeof *m->nodes);
+    m->fixed = calloc((size_t)m->n_nodes, sizeof *m->fixed);
+    m->elements = calloc((size_t)m->n_elements, sizeof *m->elements);
+    m->vecxz = calloc((size_t)m->n_elements, sizeof *m->vecxz);
+    m->section = calloc((size_t)m->n_elements, sizeof *m->section);
+    if (!m->nodes || !m->fixed || !m->elements || !m->vecxz || !m->section)
+        return 1;
+    const double step = p->span / ng;          /* numpy.linspace: i * step, the last exactly span */
+    for (int i = 0; i <= ng; i++) {
+        m->nodes[i][0] = i == ng ? p->span : i * step;
+        m->nodes[i][1] = p->height;
+    }
+    for (int e = 0; e < ng; e++) {
+        m->elements[e][0] = e, m->elements[e][1] = e + 1;
+        m->vecxz[e][2] = 1.0;
+    }
+    int node = ng + 1, element = ng;
+    const int tops[2] = {0, ng};
+    for (int t = 0; t < 2; t++)
+        for (int side = -1; side <= 1; side += 2) {
+            const double *start = m->nodes[tops[t]];
+            const double foot[3] = {start[0], 0.0, side * p->base / 2};
+            double d[3], axis[3];
+            for (int k = 0; k < 3; k++)
+                d[k] = foot[k] - start[k];
+            const double norm = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            for (int k = 0; k < 3; k++)
+                axis[k] = d[k] / norm;
+            /* local z in the A-frame plane, so local y = +-x: Iz resists sway along x */
+            const double vecxz[3] = {0.0, axis[2], -axis[1]};          /* axis x (1, 0, 0) */
+            int previous = tops[t];
+            for (int k = 1; k <= nl; k++, node++, element++) {
+                for (int c = 0; c < 3; c++)
+                    m->nodes[node][c] = start[c] + d[c] * k / nl;
+                if (k == nl)
+                    for (int c = 0; c < 6; c++)
+                        m->fixed[node][c] = c < 3 || p->clamped_feet;
+                m->elements[element][0] = previous, m->elements[element][1] = node;
+                memcpy(m->vecxz[element], vecxz, sizeof vecxz);
+                m->section[element] = 1;
+                previous = node;
+            }
+        }
+    return 0;
+}
+
+static void cross(const double *a, const double *b, double *out)
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* beam.local_axes: rows of lambda = local x, y, z in global axes; returns the length, or 0 */
+static double local_axes(const double *xi, const double *xj, const double *vecxz, double lambda[3][3])
+{
+    double d[3];
+    for (int k = 0; k < 3; k++)
+        d[k] = xj[k] - xi[k];
+    const double length = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (int k = 0; k < 3; k++)
+        lambda[0][k] = d[k] / length;
+    cross(vecxz, lambda[0], lambda[1]);
+    const double ny = sqrt(lambda[1][0] * lambda[1][0] + lambda[1][1] * lambda[1][1] + lambda[1][2] * lambda[1][2]);
+    if (ny < 1e-9)
+        return 0.0;
+    for (int k = 0; k < 3; k++)
+        lambda[1][k] /= ny;
+    cross(lambda[0], lambda[1], lambda[2]);
+    return length;
+}
+
+/* beam.local_matrices: stiffness and consistent mass (12 x 12) in local axes */
+static void local_matrices(double L, const Section *s, double k[12][12], double m[12][12])
+{
+    static const int xy[4] = {1, 5, 7, 11}, xz[4] = {2, 4, 8, 10};
+    static const double sign[4] = {1.0, -1.0, 1.0, -1.0};      /* theta_y = -dw/dx */
+    const double kb[4][4] = {{12, 6 * L, -12, 6 * L}, {6 * L, 4 * L * L, -6 * L, 2 * L * L},
+                             {-12, -6 * L, 12, -6 * L}, {6 * L, 2 * L * L, -6 * L, 4 * L * L}};
+    const double mb[4][4] = {{156, 22 * L, 54, -13 * L}, {22 * L, 4 * L * L, 13 * L, -3 * L * L},
+                             {54, 13 * L, 156, -22 * L}, {-13 * L, -3 * L * L, -22 * L, 4 * L * L}};
+    memset(k, 0, sizeof(double) * 144);
+    memset(m, 0, sizeof(double) * 144);
+    const double axial = s->E * s->A / L, torsion = s->G * s->J / L;
+    const double bar_mass = s->rho * s->A * L, torsion_mass = s->rho * (s->Iy + s->Iz) * L;
+    const int pairs[2][2] = {{0, 6}, {3, 9}};
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++) {
+            const double bar = a == b ? 1.0 : -1.0, lump = (a == b ? 2.0 : 1.0) / 6.0;
+            k[pairs[0][a]][pairs[0][b]] = axial * bar;
+            m[pairs[0][a]][pairs[0][b]] = bar_mass * lump;
+            k[pairs[1][a]][pairs[1][b]] = torsion * bar;
+            m[pairs[1][a]][pairs[1][b]] = torsion_mass * lump;
+        }
+    const double kz = s->E * s->Iz / (L * L * L), ky = s->E * s->Iy / (L * L * L), ms = s->rho * s->A * L / 420.0;
+    for (int a = 0; a < 4; a++)
+        for (int b = 0; b < 4; b++) {
+            k[xy[a]][xy[b]] = kz * kb[a][b];
+            k[xz[a]][xz[b]] = ky * kb[a][b] * sign[a] * sign[b];
+            m[xy[a]][xy[b]] = ms * mb[a][b];
+            m[xz[a]][xz[b]] = ms * mb[a][b] * sign[a] * sign[b];
+        }
+}
+
+/* beam.shape_functions: H, H1, H2 (3 x 12 each, local axes) at xi for an element of length L */
+static void shape_functions(double xi, double L, double h[3][3][12])
+{
+    static const int xy[4] = {1, 5, 7, 11}, xz[4] = {2, 4, 8, 10};
+    static const double sign[4] = {1.0, -1.0, 1.0, -1.0};
+    const double n[3][4] = {
+        {1 - 3 * xi * xi + 2 * xi * xi * xi, L * (xi - 2 * xi * xi + xi * xi * xi), 3 * xi * xi - 2 * xi * xi * xi,
+         L * (-xi * xi + xi * xi * xi)},
+        {(-6 * xi + 6 * xi * xi) / L, 1 - 4 * xi + 3 * xi * xi, (6 * xi - 6 * xi * xi) / L, -2 * xi + 3 * xi * xi},
+        {(-6 + 12 * xi) / (L * L), (-4 + 6 * xi) / L, (6 - 12 * xi) / (L * L), (-2 + 6 * xi) / L}};
+    memset(h, 0, sizeof(double) * 108);
+    h[0][0][0] = 1 - xi, h[0][0][6] = xi;
+    h[1][0][0] = -1 / L, h[1][0][6] = 1 / L;
+    for (int order = 0; order < 3; order++)
+        for (int a = 0; a < 4; a++) {
+            h[order][1][xy[a]] = n[order][a];
+            h[order][2][xz[a]] = n[order][a] * sign[a];
+        }
+}
+
+/* model._point_polynomial: P_k (4, 9, 12) with [N; N'; N''](xi) = sum_k xi^k P_k in global axes,
+ * from four samples of the cubic (the shape functions stay the one source) */
+static void point_polynomial(double lambda[3][3], double L, double *poly)
+{
+    static const double samples[4] = {0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0};
+    double values[4][108], V[4][4];
+    for (int s = 0; s < 4; s++) {
+        double h[3][3][12];
+        shape_functions(samples[s], L, h);
+        for (int order = 0; order < 3; order++)
+            for (int r = 0; r < 3; r++)               /* (lambda^T H T): global rows against global DOFs */
+                for (int node = 0; node < 4; node++)
+                    for (int c = 0; c < 3; c++) {
+                        double sum = 0.0;
+                        for (int q = 0; q < 3; q++) {   /* (lambda^T H)[r][3 node + q] lambda[q][c] */
+                            double lh = 0.0;
+                            for (int a = 0; a < 3; a++)
+                                lh += lambda[a][r] * h[order][a][3 * node + q];
+                            sum += lh * lambda[q][c];
+                        }
+                        values[s][12 * (3 * order + r) + 3 * node + c] = sum;
+                    }
+        for (int k = 0; k < 4; k++)
+            V[s][k] = pow(samples[s], k);
+    }
+    /* solve V P = values by Gaussian elimination with partial pivoting */
+    for (int c = 0; c < 4; c++) {
+        int pivot = c;
+        for (int r = c + 1; r < 4; r++)
+            if (fabs(V[r][c]) > fabs(V[pivot][c]))
+                pivot = r;
+        for (int j = 0; j < 4; j++) {
+            const double t = V[c][j];
+            V[c][j] = V[pivot][j], V[pivot][j] = t;
+        }
+        for (int j = 0; j < 108; j++) {
+            const double t = values[c][j];
+            values[c][j] = values[pivot][j], values[pivot][j] = t;
+        }
+        for (int r = c + 1; r < 4; r++) {
+            const double f = V[r][c] / V[c][c];
+            for (int j = c; j < 4; j++)
+                V[r][j] -= f * V[c][j];
+            for (int j = 0; j < 108; j++)
+                values[r][j] -= f * values[c][j];
+        }
+    }
+    for (int r = 3; r >= 0; r--)
+        for (int j = 0; j < 108; j++) {
+            double s = values[r][j];
+            for (int k = r + 1; k < 4; k++)
+                s -= V[r][k] * poly[108 * k + j];
+            poly[108 * r + j] = s / V[r][r];
+        }
+}
+
+void frame_local(const Frame *f, double x, int *element, double *xi)
+{
+    x = fmin(fmax(x, 0.0), f->span);
+    int e = 0;                                       /* bisect_right(starts, x) - 1 */
+    while (e + 1 < f->elements && f->x0[e + 1] <= x)
+        e++;
+    *element = e;
+    *xi = (x - f->x0[e]) / f->length[e];
+}
+
+void frame_interpolation(const Frame *f, int e, double xi, double *P)
+{
+    const double w[4] = {1.0, xi, xi * xi, xi * xi * xi};
+    const double *poly = f->poly + (size_t)e * 432;
+    for (int j = 0; j < 108; j++)
+        P[j] = w[0] * poly[j] + w[1] * poly[108 + j] + w[2] * poly[216 + j] + w[3] * poly[324 + j];
+}
+
+void frame_shapes(const Frame *f, double x, double *shapes)
+{
+    int e;
+    double xi, P[108];
+    frame_local(f, x, &e, &xi);
+    frame_interpolation(f, e, xi, P);
+    const double *phi = f->phi + (size_t)e * f->n * 12;
+    for (int r = 0; r < 9; r++)
+        for (int i = 0; i < f->n; i++) {
+            double s = 0.0;
+            for (int k = 0; k < 12; k++)
+                s += P[12 * r + k] * phi[12 * (size_t)i + k];
+            shapes[(size_t)r * f->n + i] = s;
+        }
+}
+
+void frame_free(Frame *f)
+{
+    if (!f)
+        return;
+    free(f->omega2), free(f->c), free(f->phi), free(f->poly), free(f->x0), free(f->length), free(f->EIz);
+    free(f->cp), free(f->cp_curvature), free(f->R), free(f->Rm), free(f->feet), free(f->frequencies_hz);
+    free(f);
+}
+
+/* reduction.ResidualFlexibility: K^-1 - Phi Omega^-2 Phi^T on the girder elements' DOFs, as
+ * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; K_ff is dense
+ * (n_free x n_free) and is overwritten by its Cholesky factor. 0, or 1 (out of memory, or K
+ * singular). */
+static int residual_flexibility(Frame *f, double *K_ff, const double *phi_all, const int *dofs)
+{
+    const int nf = f->n_free, ne = f->elements, n = f->n;
+    if (cholesky(nf, K_ff))
+        return 1;
+    int *local = malloc(sizeof(int) * nf), count = 0;   /* free DOF -> column of the girder set */
+    if (!local)
+        return 1;
+    for (int i = 0; i < nf; i++)
+        local[i] = -1;
+    for (int e = 0; e < ne; e++)
+        for (int k = 0; k < 12; k++)
+            if (dofs[12 * e + k] >= 0 && local[dofs[12 * e + k]] < 0)
+                local[dofs[12 * e + k]] = 0;
+    for (int i = 0; i < nf; i++)
+        if (local[i] == 0)
+            local[i] = count++;
+        else
+            local[i] = -1;
+    /* local[i] for the sorted girder DOFs: re-number in order */
+    count = 0;
+    for (int i = 0; i < nf; i++)
+        if (local[i] >= 0)
+            local[i] = count++;
+    double *columns = calloc((size_t)count * nf, sizeof(double)), *residual = malloc(sizeof(double) * count * count);
+    if (!columns || !residual) {
+        free(local), free(columns), free(residual);
+        return 1;
+    }
+    for (int i = 0; i < nf; i++)
+        if (local[i] >= 0)
+            columns[(size_t)local[i] * nf + i] = 1.0;
+    cholesky_solve(nf, K_ff, count, columns);
+    for (int i = 0; i < nf; i++) {
+        if (local[i] < 0)
+            continue;
+        for (int j = 0; j < nf; j++) {
+            if (local[j] < 0)
+                continue;
+            double modal = 0.0;
+            for (int m = 0; m < n; m++)
+                modal += phi_all[(size_t)m * nf + i] / f->omega2[m] * phi_all[(size_t)m * nf + j];
+            residual[(size_t)local[i] * count + local[j]] = columns[(size_t)local[j] * nf + i] - modal;
+        }
+    }
+    for (int a = 0; a < count; a++)
+        for (int b = a + 1; b < count; b++) {
+            const double s = 0.5 * (residual[(size_t)a * count + b] + residual[(size_t)b * count + a]);
+            residual[(size_t)a * count + b] = residual[(size_t)b * count + a] = s;
+        }
+    f->R = calloc((size_t)ne * 144, sizeof(double));
+    f->Rm = calloc((size_t)ne * 48, sizeof(double));
+    if (!f->R || !f->Rm) {
+        free(local), free(columns), free(residual);
+        return 1;
+    }
+    int c;
+    double xi_c, P_c[108];
+    frame_local(f, f->span / 2, &c, &xi_c);
+    frame_interpolation(f, c, xi_c, P_c);
+    static const int rows[4] = {0, 1, 2, 7};
+    for (int e = 0; e < ne; e++)
+        for (int k = 0; k < 12; k++) {
+            const int de = dofs[12 * e + k];
+            for (int l = 0; l < 12; l++) {
+                const int dl = dofs[12 * e + l];
+                f->R[(size_t)e * 144 + 12 * k + l] =
+                    de >= 0 && dl >= 0 ? residual[(size_t)local[de] * count + local[dl]] : 0.0;
+            }
+            for (int r = 0; r < 4; r++) {                 /* P_c rows against cross = R[c's DOFs, e's DOFs] */
+                double s = 0.0;
+                for (int q = 0; q < 12; q++) {
+                    const int dq = dofs[12 * c + q];
+                    if (dq >= 0 && de >= 0)
+                        s += P_c[12 * rows[r] + q] * residual[(size_t)local[dq] * count + local[de]];
+                }
+                f->Rm[(size_t)e * 48 + 12 * r + k] = s;
+            }
+        }
+    free(local), free(columns), free(residual);
+    return 0;
+}
+
+Frame *frame_new(const FrameParameters *p, char *problem)
+{
+    Mesh mesh = {0};
+    Frame *f = calloc(1, sizeof *f);
+    double *K = NULL, *M = NULL, *K_ff = NULL, *M_ff = NULL, *w = NULL, *K_copy = NULL;
+    int *free_index = NULL, *fixed = NULL, *dofs = NULL;
+    problem[0] = '\0';
+    if (!f || gantry_mesh(p, &mesh))
+        goto out_of_memory;
+    const int n_dof = 6 * mesh.n_nodes;
+    K = calloc((size_t)n_dof * n_dof, sizeof(double));
+    M = calloc((size_t)n_dof * n_dof, sizeof(double));
+    if (!K || !M)
+        goto out_of_memory;
+    f->elements = p->n_girder;
+    f->span = p->span;
+    f->x0 = malloc(sizeof(double) * f->elements);
+    f->length = malloc(sizeof(double) * f->elements);
+    f->EIz = malloc(sizeof(double) * f->elements);
+    f->poly = malloc(sizeof(double) * 432 * f->elements);
+    if (!f->x0 || !f->length || !f->EIz || !f->poly)
+        goto out_of_memory;
+    /* assembly.assemble: T^T k T of every element into the global matrices */
+    for (int e = 0; e < mesh.n_elements; e++) {
+        double lambda[3][3], k[12][12], m[12][12], T[12][12] = {{0}};
+        const int *ends = mesh.elements[e];
+        const double L = local_axes(mesh.nodes[ends[0]], mesh.nodes[ends[1]], mesh.vecxz[e], lambda);
+        if (L == 0.0) {
+            snprintf(problem, 256, "element %d: vecxz is parallel to the element axis", e);
+            goto failed;
+        }
+        const Section *s = mesh.section[e] ? &p->leg : &p->girder;
+        local_matrices(L, s, k, m);
+        for (int b = 0; b < 4; b++)
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++)
+                    T[3 * b + r][3 * b + c] = lambda[r][c];
+        int index[12];
+        for (int a = 0; a < 12; a++)
+            index[a] = 6 * ends[a / 6] + a % 6;
+        for (int i = 0; i < 12; i++)
+            for (int j = 0; j < 12; j++) {
+                double sk = 0.0, sm = 0.0;
+                for (int a = 0; a < 12; a++) {
+                    if (T[a][i] == 0.0)
+                        continue;
+                    double tk = 0.0, tm = 0.0;
+                    for (int b = 0; b < 12; b++) {
+                        tk += k[a][b] * T[b][j];
+                        tm += m[a][b] * T[b][j];
+                    }
+                    sk += T[a][i] * tk;
+                    sm += T[a][i] * tm;
+                }
+                K[(size_t)index[i] * n_dof + index[j]] += sk;
+                M[(size_t)index[i] * n_dof + index[j]] += sm;
+            }
+        if (e < f->elements) {
+            f->x0[e] = mesh.nodes[ends[0]][0];
+            f->length[e] = L;
+            f->EIz[e] = s->E * s->Iz;
+            point_polynomial(lambda, L, f->poly + (size_t)e * 432);
+        }
+    }
+    /* supports: the free DOFs, and the fixed ones' rows for the support forces */
+    free_index = malloc(sizeof(int) * n_dof);
+    fixed = malloc(sizeof(int) * n_dof);
+    if (!free_index || !fixed)
+        goto out_of_memory;
+    int n_free = 0, n_fixed = 0;
+    for (int d = 0; d < n_dof; d++) {
+        if (mesh.fixed[d / 6][d % 6]) {
+            free_index[d] = -1;
+            fixed[n_fixed++] = d;
+        } else {
+            free_index[d] = n_free++;
+        }
+    }
+    f->n_free = n_free;
+    K_ff = malloc(sizeof(double) * n_free * n_free);
+    M_ff = malloc(sizeof(double) * n_free * n_free);
+    w = malloc(sizeof(double) * n_free);
+    if (!K_ff || !M_ff || !w)
+        goto out_of_memory;
+    for (int a = 0, i = 0; a < n_dof; a++) {
+        if (free_index[a] < 0)
+            continue;
+        for (int b = 0, j = 0; b < n_dof; b++)
+            if (free_index[b] >= 0) {
+                K_ff[(size_t)i * n_free + j] = K[(size_t)a * n_dof + b];
+                M_ff[(size_t)i * n_free + j] = M[(size_t)a * n_dof + b];
+                j++;
+            }
+        i++;
+    }
+    const int reduced = p->n_modes != 0;
+    if (reduced && !(0 < p->n_modes && p->n_modes < n_free - 1)) {
+        snprintf(problem, 256, "n_modes = %d must be between 1 and %d for this mesh (%d DOFs); 0 keeps all",
+                 p->n_modes, n_free - 2, n_free);
+        goto failed;
+    }
+    if (reduced) {
+        K_copy = malloc(sizeof(double) * n_free * n_free);
+        if (!K_copy)
+            goto out_of_memory;
+        memcpy(K_copy, K_ff, sizeof(double) * n_free * n_free);
+    }
+    const int status = generalized_eigen(n_free, K_ff, M_ff, w);   /* K_ff: the mode shapes, one per row */
+    if (status) {
+        snprintf(problem, 256, status == 1 ? "frame is not stable on its supports (its stiffness matrix is not "
+                 "positive definite)" : "the frame's eigenproblem failed (status %d)", status);
+        goto failed;
+    }
+    const int n = reduced ? p->n_modes : n_free;
+    f->n = n;
+    f->omega2 = malloc(sizeof(double) * n);
+    f->c = malloc(sizeof(double) * n);
+    f->frequencies_hz = malloc(sizeof(double) * n);
+    if (!f->omega2 || !f->c || !f->frequencies_hz)
+        goto out_of_memory;
+    double *omega = f->frequencies_hz;                 /* omega first, then in Hz */
+    for (int i = 0; i < n; i++) {
+        omega[i] = sqrt(w[i]);
+        f->omega2[i] = omega[i] * omega[i];
+    }
+    /* assembly.rayleigh: C = a M + b K with zeta at the first two frequencies */
+    const double factor = 2.0 * p->zeta / (omega[0] + omega[1]);
+    const double ra = factor * omega[0] * omega[1], rb = factor;
+    f->damped = 0;
+    for (int i = 0; i < n; i++) {
+        f->c[i] = ra + rb * f->omega2[i];
+        f->damped |= f->c[i] != 0.0;
+    }
+    for (int i = 0; i < n; i++)
+        omega[i] /= 2 * 3.14159265358979323846;
+    /* newmark.generalized_alpha */
+    f->alpha_m = (2.0 * p->rho_inf - 1.0) / (p->rho_inf + 1.0);
+    f->alpha_f = p->rho_inf / (p->rho_inf + 1.0);
+    f->gamma = 0.5 - f->alpha_m + f->alpha_f;
+    f->beta = 0.25 * (1.0 - f->alpha_m + f->alpha_f) * (1.0 - f->alpha_m + f->alpha_f);
+    f->m_T = p->m_T, f->g = p->g, f->rigid = p->rigid;
+    /* the girder elements' modal rows, in the kernel's layout (n, 12) per element */
+    dofs = malloc(sizeof(int) * 12 * f->elements);
+    f->phi = calloc((size_t)f->elements * n * 12, sizeof(double));
+    if (!dofs || !f->phi)
+        goto out_of_memory;
+    for (int e = 0; e < f->elements; e++)
+        for (int k = 0; k < 12; k++) {
+            const int d = free_index[6 * mesh.elements[e][k / 6] + k % 6];
+            dofs[12 * e + k] = d;
+            if (d >= 0)
+                for (int i = 0; i < n; i++)
+                    f->phi[((size_t)e * n + i) * 12 + k] = K_ff[(size_t)i * n_free + d];
+        }
+    /* the midpoint's rows and curvature */
+    f->cp = malloc(sizeof(double) * 3 * n);
+    f->cp_curvature = malloc(sizeof(double) * n);
+    double *shapes = malloc(sizeof(double) * 9 * n);
+    if (!f->cp || !f->cp_curvature || !shapes) {
+        free(shapes);
+        goto out_of_memory;
+    }
+    frame_shapes(f, f->span / 2, shapes);
+    memcpy(f->cp, shapes, sizeof(double) * 3 * n);
+    memcpy(f->cp_curvature, shapes + 7 * n, sizeof(double) * n);
+    free(shapes);
+    int e_cp;
+    double xi_cp;
+    frame_local(f, f->span / 2, &e_cp, &xi_cp);
+    f->cp_EIz = f->EIz[e_cp];
+    /* model.reactions, feet: R = K_cf q + C_cf qd + M_cf qdd at each foot's u, v, w, in modal form */
+    f->feet = calloc((size_t)12 * 3 * n, sizeof(double));
+    if (!f->feet)
+        goto out_of_memory;
+    for (int r = 0, foot = 0; r < n_fixed; r++) {
+        const int d = fixed[r];
+        if (d % 6 > 2)
+            continue;
+        const int row = 3 * foot + d % 6;
+        if (d % 6 == 2)
+            foot++;
+        if (row >= 12)
+            break;
+        for (int i = 0; i < n; i++) {
+            double kq = 0.0, mq = 0.0;
+            for (int b = 0; b < n_dof; b++) {
+                const int j = free_index[b];
+                if (j < 0)
+                    continue;
+                kq += K[(size_t)d * n_dof + b] * K_ff[(size_t)i * n_free + j];
+                mq += M[(size_t)d * n_dof + b] * K_ff[(size_t)i * n_free + j];
+            }
+            f->feet[(size_t)row * 3 * n + i] = kq;
+            f->feet[(size_t)row * 3 * n + n + i] = ra * mq + rb * kq;
+            f->feet[(size_t)row * 3 * n + 2 * n + i] = mq;
+        }
+    }
+    if (reduced && residual_flexibility(f, K_copy, K_ff, dofs)) {
+        snprintf(problem, 256, "the reduced frame's static correction failed (K singular, or out of memory)");
+        goto failed;
+    }
+    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(free_index), free(fixed), free(dofs);
+    mesh_free(&mesh);
+    return f;
+out_of_memory:
+    snprintf(problem, 256, "out of memory for the frame's set-up");
+failed:
+    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(free_index), free(fixed), free(dofs);
+    mesh_free(&mesh);
+    frame_free(f);
+    return NULL;
+}
