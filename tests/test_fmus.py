@@ -64,6 +64,15 @@ ACTIVE = {"FlexibleFrame": ({}, {"x_T": 5.3, "xd_T": 0.4, "xdd_T": 0.3, "load_x"
           "AntiSwayController": ({"t_start": 0.0}, {"x_T": 1.3, "xd_T": 0.2, "theta": 0.01, "theta_d": 0.05})}
 
 
+# (output, input) pairs the frame's model structure declares but the physics zeroes by symmetry:
+# a lateral load bends the girder only laterally (the sections' principal axes are the global
+# ones), an axial load moves nothing laterally, and the feet's forces from the riding trolley's
+# speed and acceleration cancel in some components at this state
+STRUCTURAL_ZEROS = {"FlexibleFrame": {(o, "load_z") for o in ("s_v", "cp_v", "M_cp", "M_trolley")}
+                    | {("sd_w", "load_x")}
+                    | {(f"R{k}_{c}", i) for k in range(1, 5) for c in "yz" for i in ("xd_T", "xdd_T")}}
+
+
 def observed_dependencies(slave, inputs, outputs):
     """Which outputs change when each input is set, in the slave's current mode."""
     found = {name: set() for name in outputs}
@@ -83,9 +92,9 @@ def observed_dependencies(slave, inputs, outputs):
 def test_model_structure_declares_what_the_fmu_does(fmus, name):
     """After initialisation no output moves when an input is set (outputs change only in
     doStep): every Outputs entry lists no dependency. In initialisation mode the outputs
-    follow the inputs: InitialUnknowns lists every input an output follows, and at most two
-    it does not (the frame's structural zeros at this state: c_p's vertical displacement under
-    a lateral load, one foot's vertical force under the trolley's speed)."""
+    follow the inputs: InitialUnknowns lists every input an output follows; what it lists and
+    the outputs do not follow are the frame's zeros of symmetry (STRUCTURAL_ZEROS), which
+    round-off shows or hides."""
     parameters, inputs = ACTIVE[name]
     step_mode = declared_dependencies(fmus[name], "Outputs")
     initial = declared_dependencies(fmus[name], "InitialUnknowns")
@@ -95,7 +104,8 @@ def test_model_structure_declares_what_the_fmu_does(fmus, name):
         input_names = [v.name for v in slave.model.modelVariables if v.causality == "input"]
         observed = observed_dependencies(slave, input_names, outputs)
         assert all(observed[o] <= initial[o] for o in outputs), {o: observed[o] - initial[o] for o in outputs}
-        assert sum(len(initial[o] - observed[o]) for o in outputs) <= 2
+        unobserved = {(o, i) for o in outputs for i in initial[o] - observed[o]}
+        assert unobserved <= STRUCTURAL_ZEROS.get(name, set()), unobserved - STRUCTURAL_ZEROS.get(name, set())
         slave.exit_initialization(0.0)
         step(slave, 0.0, 0.005)
         observed = observed_dependencies(slave, input_names, outputs)

@@ -13,6 +13,7 @@ is ½ fᵀ G f. The truncated modes carry no inertia: the moving mass, the rates
 support reactions come from the N modes alone.
 """
 import numpy as np
+import scipy.linalg
 import scipy.sparse.linalg
 
 from .assembly import FrameMatrices
@@ -20,17 +21,22 @@ from .assembly import FrameMatrices
 
 def truncated_modes(matrices: FrameMatrices, count: int) -> tuple:
     """The ``count`` lowest natural frequencies ω [rad/s] and M-orthonormal mode shapes
-    (n_free, count), from a sparse shift-invert eigensolver (no dense matrices). The same
+    (n_free, count), from a sparse shift-invert eigensolver refined by a subspace iteration
+    (no dense matrices of the mesh's size). The same
     mesh gives the same modes every time: a fixed start vector, and each shape's largest
     component positive."""
     n = matrices.K.shape[0]
     if not 0 < count < n - 1:
         raise ValueError(f"n_modes = {count} must be between 1 and {n - 2} for this mesh ({n} DOFs); 0 keeps all")
     start = np.random.default_rng(0).standard_normal(n)
-    w2, phi = scipy.sparse.linalg.eigsh(matrices.K.tocsc(), k=count, M=matrices.M.tocsc(), sigma=0.0, which="LM",
-                                        v0=start)
-    order = np.argsort(w2)
-    w2, phi = w2[order], phi[:, order]
+    K, M = matrices.K.tocsc(), matrices.M.tocsc()
+    _, phi = scipy.sparse.linalg.eigsh(K, k=count, M=M, sigma=0.0, which="LM", v0=start)
+    # one subspace iteration with Rayleigh–Ritz: ARPACK leaves ω about 4e-12 off; this brings
+    # the modes to round-off (the native frame's dense modes agree to 1e-14)
+    x = scipy.sparse.linalg.splu(K).solve(M @ phi)
+    k_r, m_r = x.T @ (M @ phi), x.T @ (M @ x)
+    w2, q = scipy.linalg.eigh(0.5 * (k_r + k_r.T), 0.5 * (m_r + m_r.T))
+    phi = x @ q
     phi *= np.sign(phi[np.argmax(np.abs(phi), axis=0), np.arange(count)])
     if w2[0] <= 0:
         raise ValueError(f"frame is not stable on its supports (smallest eigenvalue {w2[0]:.3g})")

@@ -253,14 +253,11 @@ void frame_free(Frame *f)
 }
 
 /* reduction.ResidualFlexibility: K^-1 - Phi Omega^-2 Phi^T on the girder elements' DOFs, as
- * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; K_ff is dense
- * (n_free x n_free) and is overwritten by its Cholesky factor. 0, or 1 (out of memory, or K
- * singular). */
-static int residual_flexibility(Frame *f, double *K_ff, const double *phi_all, const int *dofs)
+ * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; L: the Cholesky
+ * factor of K (dense, n_free x n_free). 0, or 1 (out of memory). */
+static int residual_flexibility(Frame *f, const double *L, const double *phi_all, const int *dofs)
 {
     const int nf = f->n_free, ne = f->elements, n = f->n;
-    if (cholesky(nf, K_ff))
-        return 1;
     int *local = malloc(sizeof(int) * nf), count = 0;   /* free DOF -> column of the girder set */
     if (!local)
         return 1;
@@ -270,15 +267,8 @@ static int residual_flexibility(Frame *f, double *K_ff, const double *phi_all, c
         for (int k = 0; k < 12; k++)
             if (dofs[12 * e + k] >= 0 && local[dofs[12 * e + k]] < 0)
                 local[dofs[12 * e + k]] = 0;
-    for (int i = 0; i < nf; i++)
+    for (int i = 0; i < nf; i++)                        /* the girder DOFs numbered in order */
         if (local[i] == 0)
-            local[i] = count++;
-        else
-            local[i] = -1;
-    /* local[i] for the sorted girder DOFs: re-number in order */
-    count = 0;
-    for (int i = 0; i < nf; i++)
-        if (local[i] >= 0)
             local[i] = count++;
     double *columns = calloc((size_t)count * nf, sizeof(double)), *residual = malloc(sizeof(double) * count * count);
     if (!columns || !residual) {
@@ -288,7 +278,7 @@ static int residual_flexibility(Frame *f, double *K_ff, const double *phi_all, c
     for (int i = 0; i < nf; i++)
         if (local[i] >= 0)
             columns[(size_t)local[i] * nf + i] = 1.0;
-    cholesky_solve(nf, K_ff, count, columns);
+    cholesky_solve(nf, L, count, columns);
     for (int i = 0; i < nf; i++) {
         if (local[i] < 0)
             continue;
@@ -339,11 +329,66 @@ static int residual_flexibility(Frame *f, double *K_ff, const double *phi_all, c
     return 0;
 }
 
+/* M v for the dense symmetric M (n x n) */
+static void multiply(int n, const double *M, const double *v, double *out)
+{
+    for (int r = 0; r < n; r++) {
+        double s = 0.0;
+        for (int k = 0; k < n; k++)
+            s += M[(size_t)r * n + k] * v[k];
+        out[r] = s;
+    }
+}
+
+/* reduction.truncated_modes' refinement: one subspace iteration X = K^-1 M Phi with
+ * Rayleigh-Ritz on the lowest n modes (rows of modes, nf long; w their eigenvalues). A dense
+ * solver leaves the low eigenvalues about 1e-11 off; this brings them to round-off, as the
+ * numpy reduced frame. L: K's Cholesky factor. 0, or 1 (out of memory, or no convergence). */
+static int refine_modes(int nf, int n, const double *L, const double *M, double *modes, double *w)
+{
+    double *Y = malloc(sizeof(double) * nf * n), *X = malloc(sizeof(double) * nf * n);
+    double *Kr = malloc(sizeof(double) * n * n), *Mr = malloc(sizeof(double) * n * n), *MX = malloc(sizeof(double) * nf);
+    int failed = !Y || !X || !Kr || !Mr || !MX;
+    if (!failed) {
+        for (int k = 0; k < n; k++)
+            multiply(nf, M, modes + (size_t)k * nf, Y + (size_t)k * nf);
+        memcpy(X, Y, sizeof(double) * nf * n);
+        cholesky_solve(nf, L, n, X);
+        for (int b = 0; b < n; b++) {
+            multiply(nf, M, X + (size_t)b * nf, MX);
+            for (int a = 0; a < n; a++) {
+                double k = 0.0, m = 0.0;
+                for (int i = 0; i < nf; i++) {
+                    k += X[(size_t)a * nf + i] * Y[(size_t)b * nf + i];
+                    m += X[(size_t)a * nf + i] * MX[i];
+                }
+                Kr[(size_t)a * n + b] = k, Mr[(size_t)a * n + b] = m;
+            }
+        }
+        for (int a = 0; a < n; a++)
+            for (int b = a + 1; b < n; b++) {
+                Kr[(size_t)a * n + b] = Kr[(size_t)b * n + a] = 0.5 * (Kr[(size_t)a * n + b] + Kr[(size_t)b * n + a]);
+                Mr[(size_t)a * n + b] = Mr[(size_t)b * n + a] = 0.5 * (Mr[(size_t)a * n + b] + Mr[(size_t)b * n + a]);
+            }
+        failed = generalized_eigen(n, Kr, Mr, w) != 0;
+    }
+    if (!failed)
+        for (int k = 0; k < n; k++)
+            for (int i = 0; i < nf; i++) {
+                double s = 0.0;
+                for (int j = 0; j < n; j++)
+                    s += Kr[(size_t)k * n + j] * X[(size_t)j * nf + i];
+                modes[(size_t)k * nf + i] = s;
+            }
+    free(Y), free(X), free(Kr), free(Mr), free(MX);
+    return failed;
+}
+
 Frame *frame_new(const FrameParameters *p, char *problem)
 {
     Mesh mesh = {0};
     Frame *f = calloc(1, sizeof *f);
-    double *K = NULL, *M = NULL, *K_ff = NULL, *M_ff = NULL, *w = NULL, *K_copy = NULL;
+    double *K = NULL, *M = NULL, *K_ff = NULL, *M_ff = NULL, *w = NULL, *K_copy = NULL, *M_copy = NULL;
     int *free_index = NULL, *fixed = NULL, *dofs = NULL;
     problem[0] = '\0';
     if (!f || gantry_mesh(p, &mesh))
@@ -442,14 +487,20 @@ Frame *frame_new(const FrameParameters *p, char *problem)
     }
     if (reduced) {
         K_copy = malloc(sizeof(double) * n_free * n_free);
-        if (!K_copy)
+        M_copy = malloc(sizeof(double) * n_free * n_free);
+        if (!K_copy || !M_copy)
             goto out_of_memory;
         memcpy(K_copy, K_ff, sizeof(double) * n_free * n_free);
+        memcpy(M_copy, M_ff, sizeof(double) * n_free * n_free);
     }
     const int status = generalized_eigen(n_free, K_ff, M_ff, w);   /* K_ff: the mode shapes, one per row */
     if (status) {
         snprintf(problem, 256, status == 1 ? "frame is not stable on its supports (its stiffness matrix is not "
                  "positive definite)" : "the frame's eigenproblem failed (status %d)", status);
+        goto failed;
+    }
+    if (reduced && (cholesky(n_free, K_copy) || refine_modes(n_free, p->n_modes, K_copy, M_copy, K_ff, w))) {
+        snprintf(problem, 256, "the reduced frame's modes could not be refined (out of memory, or no convergence)");
         goto failed;
     }
     const int n = reduced ? p->n_modes : n_free;
@@ -540,13 +591,13 @@ Frame *frame_new(const FrameParameters *p, char *problem)
         snprintf(problem, 256, "the reduced frame's static correction failed (K singular, or out of memory)");
         goto failed;
     }
-    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(free_index), free(fixed), free(dofs);
+    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(M_copy), free(free_index), free(fixed), free(dofs);
     mesh_free(&mesh);
     return f;
 out_of_memory:
     snprintf(problem, 256, "out of memory for the frame's set-up");
 failed:
-    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(free_index), free(fixed), free(dofs);
+    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(M_copy), free(free_index), free(fixed), free(dofs);
     mesh_free(&mesh);
     frame_free(f);
     return NULL;
