@@ -110,8 +110,9 @@ def _unloadable(folder, identifier, platform=fmpy.platform):
     binary = folder / "binaries" / platform / (identifier + fmpy.sharedLibraryExtension)
     if not binary.is_file():
         platforms = sorted(p.name for p in (folder / "binaries").iterdir()) if (folder / "binaries").is_dir() else []
-        return (f"has no binary for this platform ({platform}; it has "
-                f"{', '.join(platforms) or 'none'}): rebuild it for {platform}")
+        fix = "compile one from the C sources it carries (fmpy compile FILE.fmu)" \
+            if any((folder / "sources").glob("*.c")) else f"rebuild it for {platform}"
+        return f"has no binary for this platform ({platform}; it has {', '.join(platforms) or 'none'}): {fix}"
     module = folder / "resources" / "slavemodule.txt"
     if module.is_file():
         name = module.read_text(encoding="utf-8").strip()

@@ -1,4 +1,5 @@
-"""Shared fixtures: the project's FMUs, built once per test session into a temporary folder
+"""Shared fixtures: the project's FMUs (native, and their pythonfmu builds under python/), built
+once per test session into a temporary folder
 that every scenario takes its FMUs from (COSIM_FMU_DIR, inherited by the CLI subprocesses), so
 the tests write nothing into the working tree. Tests that need the FMUs are marked ``fmu``;
 ``pytest -m "not fmu"`` is the fast tier (physics and the master on mock slaves)."""
@@ -35,7 +36,14 @@ def fmus3(built):
     return {p.stem: p for p in paths if p.parent != folder}
 
 
+@pytest.fixture(scope="session")
+def python_fmus(built):
+    """name → path of every FMI 2.0 pythonfmu build (the readable reference of the native FMUs)."""
+    folder, _ = built
+    return {p.stem: p for p in (folder / "python").glob("*.fmu")}
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
-        if {"fmus", "fmus3", "built"} & set(getattr(item, "fixturenames", ())):
+        if {"fmus", "fmus3", "python_fmus", "built"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.fmu)

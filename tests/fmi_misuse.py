@@ -83,10 +83,11 @@ def main(path):
     bad.setReal([v.valueReference for v in names], [math.nan, math.nan])
     bad.enterInitializationMode()
     MESSAGES.clear()
-    bad.exitInitializationMode()
-    print(json.dumps({"try": "two non-finite parameters", "names": [v.name for v in names],
+    status, _ = attempt(bad, "exitInitializationMode")
+    print(json.dumps({"try": "two non-finite parameters", "names": [v.name for v in names], "status": status,
                       "messages": [m for s, m in MESSAGES]}), flush=True)
-    bad.terminate()
+    if status == 0:
+        bad.terminate()
     bad.freeInstance()
 
 

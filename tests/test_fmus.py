@@ -215,9 +215,10 @@ def test_parameter_change_after_initialisation_is_refused(fmus):
     slave.close()
 
 
-def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(fmus, tmp_path):
-    """A host Python that lacks scipy: instantiation succeeds, the missing module and the fix
-    are logged when initialisation ends and printed to standard error."""
+def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(python_fmus, tmp_path):
+    """A host Python that lacks scipy, with the pythonfmu build: instantiation succeeds, the
+    missing module and the fix are logged when initialisation ends and printed to standard
+    error. (The native build needs no Python: tests/test_native.py.)"""
     script = tmp_path / "host.py"
     script.write_text(
         "import sys\n"
@@ -225,7 +226,7 @@ def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(fmus, tmp_path
         f"sys.path[:0] = [{str(Path(__file__).parent)!r}]\n"
         "from fmu_driver import instance\n"
         "from cosim_master import SlaveError\n"
-        f"slave = instance({str(fmus['FlexibleFrame'])!r}, initialize=False)\n"
+        f"slave = instance({str(python_fmus['FlexibleFrame'])!r}, initialize=False)\n"
         "try:\n"
         "    slave.exit_initialization(0.0)\n"
         "except SlaveError as error:\n"
@@ -287,11 +288,14 @@ MISUSE = {"doStep before initialisation": "before initialisation has ended",
           "doStep after terminate": "after terminate"}
 
 
+@pytest.mark.parametrize("build", ["native", "python"])
 @pytest.mark.parametrize("name", ALL)
-def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, name):
-    """Each wrong call gets an error in the log naming the value; a wrong doStep returns
-    fmi2Discard; nothing reaches fmi2Fatal, and the instance answers the next call."""
-    out = subprocess.run([sys.executable, str(Path(__file__).parent / "fmi_misuse.py"), str(fmus[name])],
+def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, python_fmus, name, build):
+    """Each wrong call gets an error in the log naming the value, nothing reaches fmi2Fatal, and
+    the instance answers the next call. The native FMUs return fmi2Error, as the standard asks;
+    the pythonfmu builds can only discard a wrong doStep and return OK for the other calls."""
+    path = (fmus if build == "native" else python_fmus)[name]
+    out = subprocess.run([sys.executable, str(Path(__file__).parent / "fmi_misuse.py"), str(path)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     tries = {r["try"]: r for r in map(json.loads, out.stdout.splitlines())}
@@ -301,12 +305,13 @@ def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, name
             continue
         r = tries[label]
         assert r["answers"] and r["status"] < 4, r
-        assert r["status"] == (2 if label.startswith("doStep") else 0), r
+        assert r["status"] == (3 if build == "native" else 2 if label.startswith("doStep") else 0), r
         assert r["log_status"] == 3 and any(said in m for m in r["messages"]), r
     valid = tries["a valid doStep"]
     assert valid["status"] == 0 and valid["messages"] == []
     both = tries["two non-finite parameters"]
     assert all(f"{n} = nan is not finite" in " ".join(both["messages"]) for n in both["names"])
+    assert both["status"] == (3 if build == "native" else 0)
 
 
 @pytest.mark.parametrize("name", ALL)

@@ -331,14 +331,16 @@ def test_same_unit_under_two_names_is_accepted_and_a_scale_factor_refused():
     assert unit_mismatch(model(""), "v", model("m", m=1), "v") is None
 
 
-@pytest.mark.parametrize("damage, message", [
-    ("module", "is a pythonfmu FMU whose module resources/MassSpringDamper.py is missing"),
-    ("binary", "has no binary for this platform (linux64; it has win64)"),
-    ("import", "RuntimeError('broken on purpose')")])
-def test_a_broken_fmu_ends_the_run_with_its_reason_not_a_crash(fmus, tmp_path, damage, message):
+@pytest.mark.parametrize("build, damage, message", [
+    ("python", "module", "is a pythonfmu FMU whose module resources/MassSpringDamper.py is missing"),
+    ("python", "binary", "has no binary for this platform (linux64; it has win64): rebuild it for linux64"),
+    ("python", "import", "RuntimeError('broken on purpose')"),
+    ("native", "binary", "has no binary for this platform (linux64; it has none): compile one from the C sources")])
+def test_a_broken_fmu_ends_the_run_with_its_reason_not_a_crash(fmus, python_fmus, tmp_path, build, damage, message):
     import zipfile
     broken = tmp_path / "broken.fmu"
-    with zipfile.ZipFile(fmus["MassSpringDamper"]) as source, zipfile.ZipFile(broken, "w") as target:
+    original = (python_fmus if build == "python" else fmus)["MassSpringDamper"]
+    with zipfile.ZipFile(original) as source, zipfile.ZipFile(broken, "w") as target:
         for item in source.infolist():
             data = source.read(item)
             if damage == "module" and item.filename == "resources/MassSpringDamper.py":

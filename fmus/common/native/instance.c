@@ -144,6 +144,7 @@ static void remember(Instance *inst, Role role)
 static Status refuse_set_up(Instance *inst)
 {
     report(inst, STATUS_ERROR, "%s", inst->problems);
+    memcpy(inst->reported, inst->problems, sizeof inst->reported);
     inst->problems[0] = '\0';
     return STATUS_ERROR;
 }
@@ -196,8 +197,15 @@ Status instance_exit_initialization(Instance *inst)
     if (inst->phase != PHASE_INITIALIZATION)
         return misuse(inst, "exitInitializationMode called in %s mode, not in initialisation",
                       PHASE_NAME[inst->phase]);
-    if (instance_prepare(inst) != STATUS_OK)
-        return STATUS_ERROR;        /* still in initialisation: the host may correct and retry */
+    free(inst->failed);
+    inst->failed = NULL;
+    if (instance_prepare(inst) != STATUS_OK) {     /* still in initialisation: the host may correct and retry */
+        static const char prefix[] = "initialisation failed: ";
+        inst->failed = malloc(sizeof prefix + strlen(inst->reported));
+        if (inst->failed)
+            strcat(strcpy(inst->failed, prefix), inst->reported);
+        return STATUS_ERROR;
+    }
     inst->phase = PHASE_STEP;
     return STATUS_OK;
 }
@@ -262,6 +270,8 @@ Status instance_set(Instance *inst, const unsigned int *vr, size_t n, Kind kind,
 Status instance_do_step(Instance *inst, double t, double h)
 {
     char a[32], b[32];
+    if (inst->phase != PHASE_STEP && inst->failed)
+        return misuse(inst, "doStep at t = %s s refused: %s", repr(t, a), inst->failed);
     if (inst->phase != PHASE_STEP)
         return misuse(inst, "doStep at t = %s s called %s; step refused", repr(t, a),
                       inst->phase == PHASE_TERMINATED ? "after terminate" : "before initialisation has ended");

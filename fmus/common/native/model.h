@@ -47,6 +47,7 @@ struct Instance {
     Model *model;
     char *failed;                      /* why every further step is refused, or NULL */
     char problems[2048];               /* a set-up's problems, joined with "; " */
+    char reported[2048];               /* the last problems reported */
 };
 
 /* --- provided by each unit's model source -------------------------------------------- */
