@@ -20,6 +20,8 @@ from .bench_report import figure, markdown
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper" / "bang-bang-12m.toml"
 MESHES = ((24, 8), (96, 32), (400, 150))          # 56, 224, 1000 elements
+SET_UP = ((24, 8, 0), (400, 150, 40))              # the default frame; 1000 elements, 40 modes
+BUILT = SCENARIO.parent.parent.parent / "build" / "fmus"
 REDUCED = (20, 40, 80)
 
 
@@ -42,6 +44,15 @@ def _kernels(folder):
             return None
         out[name] = str(target)
     return out
+
+
+def _host(folder):
+    """The C host compiled into ``folder``, or None without a C compiler."""
+    from .fmi_host import compile_host
+    try:
+        return compile_host(Path(folder))
+    except (RuntimeError, OSError):
+        return None
 
 
 def _engines(ssp, stop, step):
@@ -67,7 +78,9 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
         ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
+        python_fmus = str(BUILT / "python")
         stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
+                    ("master_pythonfmu_gauss_seidel", cases.master, ("gauss-seidel", stop, True, python_fmus)),
                     ("master_python_gauss_seidel", cases.master, ("gauss-seidel", stop, False)),
                     ("raw_gauss_seidel", cases.raw, (stop,)),
                     ("master_jacobi", cases.master, ("jacobi", stop)),
@@ -75,6 +88,9 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
         if libraries:
             stepping.append(("direct_compiled", cases.direct, (stop, libraries)))
         stepping += _engines(ssp, stop, 0.005)
+        host = _host(tmp)
+        if host:
+            stepping.append(("c_host_gauss_seidel", cases.c_host, (stop, str(host), tmp)))
         samples = {name: [] for name, _, _ in stepping}
         for repeat in range(repeats):
             for name, fn, args in stepping:
@@ -88,6 +104,11 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
             best["real_time_factor"] = stop / best["stepping_s"]
             report["cases"][name] = best
         report["derived"] = _derived(report["cases"])
+        report["set_up"] = []
+        for n_girder, n_leg, n_modes in SET_UP:
+            log(f"  frame set-up, {n_girder + 4 * n_leg} elements, n_modes = {n_modes} ...")
+            report["set_up"].append(min((_isolated(cases.set_up, n_girder, n_leg, n_modes) for _ in range(repeats)),
+                                        key=lambda c: c["set_up_s"]))
         report["meshes"] = []
         for n_girder, n_leg in meshes:
             log(f"  frame step, {n_girder + 4 * n_leg} elements ...")
@@ -121,6 +142,9 @@ def _derived(c):
     out["payload_us"] = physics["payload_s"] / physics["steps"] * 1e6
     out["master_and_fmi_us"] = us["master_gauss_seidel"] - out["frame_us"] - out["payload_us"]
     out["master_over_physics"] = us["master_gauss_seidel"] / physics["per_step_us"]
+    out["pythonfmu_over_native"] = us["master_pythonfmu_gauss_seidel"] / us["master_gauss_seidel"]
+    if "c_host_gauss_seidel" in us:
+        out["master_over_c_host"] = us["master_gauss_seidel"] / us["c_host_gauss_seidel"]
     if "ecos_jacobi" in us:
         out["master_over_ecos"] = us["master_jacobi"] / us["ecos_jacobi"]
     if "libcosim_jacobi" in us:

@@ -5,6 +5,7 @@ returns its stepping wall time [s], the steps and its peak memory [MB]:
   master       the two FMUs under this master (the product path, recording included), its
                step loop compiled (master/core.c) or in Python;
   raw          the same FMUs and the same exchange in a bare loop of fmpy's raw FMI calls;
+  c_host       the native FMUs in the plain C host (gantry_cosim/fmi_host.c): the floor of any host;
   direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
   ecos, libcosim  the exported SSP (Jacobi) in those engines, stepping only.
 """
@@ -12,6 +13,7 @@ import ctypes
 import os
 import resource
 import time
+from pathlib import Path
 
 SCENARIO_NAME = "bang-bang-12m"
 
@@ -25,18 +27,23 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _scenario(algorithm, stop):
+def _scenario(algorithm, stop, fmus=None):
+    """The benchmark's scenario; ``fmus``: a folder to take its FMUs from (the pythonfmu builds)."""
     from cosim_master import load_scenario
+    from cosim_master.scenario import FMU_DIR_VARIABLE
 
     from .bench import SCENARIO
+    if fmus:
+        os.environ[FMU_DIR_VARIABLE] = str(fmus)
     return load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
 
 
-def master(algorithm: str, stop: float, compiled: bool = True) -> dict:
-    """``compiled``: the step loop in the compiled core (master/core.py), else in Python."""
+def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None = None) -> dict:
+    """``compiled``: the step loop in the compiled core (master/core.py), else in Python;
+    ``fmus``: the folder of the FMUs (default: the scenario's, the native builds)."""
     from cosim_master import run
     pin()
-    result = run(_scenario(algorithm, stop), "base", compiled=compiled)
+    result = run(_scenario(algorithm, stop, fmus), "base", compiled=compiled)
     if not result.completed:
         raise RuntimeError(result.error)
     return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}
@@ -199,3 +206,34 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
                     "cp_rel": float(np.max(np.abs(rows[:, 1] - full[:, 1])) / np.max(np.abs(full[:, 1]))),
                     "energy_error_J": float(np.max(np.abs(rows[:, 2]))), "frame_us": us})
     return out
+
+
+def c_host(stop: float, program: str, folder: str) -> dict:
+    """Gauss–Seidel in the scenario's order through the C host; its own clock around the steps."""
+    from .fmi_host import run_host
+    pin()
+    steps, seconds, _ = run_host(program, _scenario("gauss-seidel", stop), [], folder)
+    return {"stepping_s": seconds, "steps": steps, "peak_mb": 0.0}
+
+
+def set_up(n_girder: int, n_leg: int, n_modes: int, fmus: str | None = None) -> dict:
+    """Instantiate to the end of initialisation of a frame FMU (native unless ``fmus``) [s]."""
+    from cosim_master.slave import FmuSlave
+
+    from .bench import SCENARIO
+    from cosim_master import SlaveError
+    pin()
+    path = (Path(fmus) if fmus else SCENARIO.parent.parent.parent / "build" / "fmus") / "FlexibleFrame.fmu"
+    out = {"elements": n_girder + 4 * n_leg, "n_modes": n_modes}
+    start = time.perf_counter()
+    slave = FmuSlave(path, "frame")
+    try:
+        slave.setup(0.0, 1.0)
+        slave.set_start_values({"n_girder": n_girder, "n_leg": n_leg, "n_modes": n_modes}, 0.0)
+        slave.enter_initialization(0.0)
+        slave.exit_initialization(0.0)
+        out["set_up_s"] = time.perf_counter() - start
+    except SlaveError as error:
+        out["set_up_s"], out["refused"] = float("nan"), str(error)
+    slave.close()
+    return {**out, "peak_mb": peak_mb()}

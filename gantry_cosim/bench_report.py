@@ -2,7 +2,9 @@
 from pathlib import Path
 
 CASES = {
-    "master_gauss_seidel": "FMUs under this master, Gauss–Seidel",
+    "master_gauss_seidel": "native FMUs under this master, Gauss–Seidel",
+    "master_pythonfmu_gauss_seidel": "pythonfmu builds under this master, Gauss–Seidel",
+    "c_host_gauss_seidel": "native FMUs in the plain C host, Gauss–Seidel",
     "master_python_gauss_seidel": "same, the master's step loop in Python",
     "raw_gauss_seidel": "same FMUs, bare fmpy loop, Gauss–Seidel",
     "master_jacobi": "FMUs under this master, Jacobi",
@@ -21,10 +23,22 @@ def _targets(report):
              f"{d['master_and_fmi_us']:.1f} µs"),
             ("this master's own cost per step (master − bare fmpy loop)", "≤ 10 µs",
              f"{d['master_own_us']:.1f} µs (step loop in Python: {d['python_loop_own_us']:.1f} µs)")]
+    rows.append(("pythonfmu builds ÷ native FMUs, this master", "≥ 6",
+                 f"{d['pythonfmu_over_native']:.2f} ({c['master_pythonfmu_gauss_seidel']['real_time_factor']:.0f}× "
+                 f"against {c['master_gauss_seidel']['real_time_factor']:.0f}× real time)"))
+    if "master_over_c_host" in d:
+        rows.append(("this master ÷ the plain C host, same native FMUs", "≤ 1.3",
+                     f"{d['master_over_c_host']:.2f} (C host {c['c_host_gauss_seidel']['real_time_factor']:.0f}× "
+                     "real time)"))
     if "master_over_ecos" in d:
-        rows.append(("this master's time ÷ ecos's, same SSP, Jacobi", "≤ 1.05 (notes)", f"{d['master_over_ecos']:.2f}"))
+        rows.append(("this master's time ÷ ecos's, same SSP, Jacobi", "≤ 1", f"{d['master_over_ecos']:.2f}"))
     if "libcosim_over_master" in d:
         rows.append(("libcosim's time ÷ this master's, same SSP, Jacobi", "≥ 1.2", f"{d['libcosim_over_master']:.2f}"))
+    for case in report.get("set_up", []):
+        bound = "≤ 0.2 s" if case["elements"] < 100 else "≤ 3 s"
+        got = f"{case['set_up_s']:.3f} s" if "refused" not in case else f"refused: {case['refused'][:90]}"
+        rows.append((f"native frame set-up (instantiate to end of initialisation), {case['elements']} elements, "
+                     f"n_modes = {case['n_modes']}", bound, got))
     reduced = [m for m in report["meshes"] if m["elements"] >= 1000 and m["n_modes"]]
     if reduced:
         rows.append(("frame step, 1000-element mesh, reduced frame", "≤ 30 µs",

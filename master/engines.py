@@ -75,13 +75,13 @@ def agreement(data: np.ndarray, reference: np.ndarray, variables: list) -> dict:
 def run_omsimulator(path: Path | str, variables: list, stop: float, executable: Path | str,
                     env: dict | None = None, timeout: float = 600) -> tuple:
     """An .ssp file through OMSimulator's command line to ``stop``: the step is the one in the
-    file's annotation. ``env`` adds to the environment (host_environment() for these FMUs).
+    file's annotation. ``env`` is its whole environment: none by default (as `env -i`: the
+    native FMUs need nothing), or for pythonfmu builds what `gantry-cosim host-env` prints.
     The result file has a row before and after each step; the last row of each time is kept."""
     path = Path(path).resolve()
     result = path.with_suffix(".oms.csv")
     out = subprocess.run([str(executable), str(path), f"--stopTime={stop!r}", f"--resultFile={result}"],
-                         cwd=path.parent, env={**os.environ, **(env or {})}, capture_output=True, text=True,
-                         timeout=timeout)
+                         cwd=path.parent, env=dict(env or {}), capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0 or not result.exists():
         raise RuntimeError(f"OMSimulator failed (rc {out.returncode}): {out.stdout[-2000:]}{out.stderr[-2000:]}")
     with result.open() as f:

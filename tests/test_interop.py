@@ -83,23 +83,22 @@ def test_ecos_reproduces_the_master_jacobi_run(exported):
 
 
 def _in_omsimulator(exported, variables):
-    """Run the exported SSP in OMSimulator's command line (skipped without $OMSIMULATOR, its
-    executable), check it against this master's run and that it logs no error; its log."""
+    """Run the exported SSP in OMSimulator's command line with an empty environment (`env -i`:
+    the native FMUs need no Python, no LD_PRELOAD, no PYTHONPATH; skipped without $OMSIMULATOR,
+    its executable), check it against this master's run and that it logs no error; its log."""
     executable = os.environ.get("OMSIMULATOR")
     if not executable or not Path(executable).exists():
         pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
     from cosim_master.engines import run_omsimulator
-    from gantry_cosim.fmus import host_environment
     stop = exported["steps"] * exported["step"]
-    data, log = run_omsimulator(exported["ssp"], variables, stop, executable, host_environment())
+    data, log = run_omsimulator(exported["ssp"], variables, stop, executable)
     check_agreement(data, exported)
     assert "error" not in log.lower().replace("0 errors", "")
     return log
 
 
 def test_omsimulator_command_line_runs_the_ssp_as_exported(exported):
-    """OMSimulator's command line, with the environment `gantry-cosim host-env` prints, runs the
-    file at its own step (the org.openmodelica annotation) and reports no algebraic loop while
+    """OMSimulator's command line, with an empty environment, runs the file at its own step (the org.openmodelica annotation) and reports no algebraic loop while
     stepping (ModelStructure declares none); skipped without $OMSIMULATOR (its executable)."""
     log = _in_omsimulator(exported, VARIABLES)
     loops = [line for line in log.splitlines() if "Alg. loop" in line]

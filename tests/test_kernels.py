@@ -128,3 +128,78 @@ def test_the_reduced_frame_follows_the_full_one_under_a_moving_load(libraries):
 def test_a_reduced_frame_asks_for_a_sensible_number_of_modes():
     with pytest.raises(ValueError, match="n_modes = 400"):
         FrameModel(MESH, n_modes=400)
+
+
+# --- the frame's set-up in C (crane_frame/setup.c, eigen.c: the native FMU's) ---------------
+_D, _I, _P = ctypes.c_double, ctypes.c_int, ctypes.POINTER(ctypes.c_double)
+
+
+class _Section(ctypes.Structure):
+    _fields_ = [(k, _D) for k in ("A", "Iy", "Iz", "J", "E", "G", "rho")]
+
+
+class _Parameters(ctypes.Structure):
+    _fields_ = [("span", _D), ("height", _D), ("base", _D), ("n_girder", _I), ("n_leg", _I), ("girder", _Section),
+                ("leg", _Section), ("clamped_feet", _I), ("m_T", _D), ("zeta", _D), ("rho_inf", _D), ("g", _D),
+                ("rigid", _I), ("n_modes", _I)]
+
+
+class _Frame(ctypes.Structure):       # setup.h's Frame, field for field
+    _fields_ = ([("n", _I), ("n_free", _I), ("elements", _I), ("span", _D), ("m_T", _D), ("g", _D),
+                 ("alpha_m", _D), ("alpha_f", _D), ("beta", _D), ("gamma", _D), ("damped", _I), ("rigid", _I)]
+                + [(k, _P) for k in ("omega2", "c", "phi", "poly", "x0", "length", "EIz", "cp", "cp_curvature")]
+                + [("cp_EIz", _D)] + [(k, _P) for k in ("R", "Rm", "feet", "frequencies_hz")])
+
+
+@pytest.fixture(scope="module")
+def setup_library(tmp_path_factory):
+    import subprocess
+    from gantry_cosim.native import SOURCE
+    target = tmp_path_factory.mktemp("setup") / "setup.so"
+    folder = SOURCE / "frame" / "crane_frame"
+    subprocess.run([*COMPILER[:3], "-shared", "-fPIC", "-o", str(target), str(folder / "setup.c"),
+                    str(folder / "eigen.c"), "-lm"], check=True)
+    library = ctypes.CDLL(str(target))
+    library.frame_new.restype = ctypes.POINTER(_Frame)
+    library.frame_free.argtypes = [ctypes.POINTER(_Frame)]
+    return library
+
+
+def _c_frame(library, zeta=0.0, n_modes=0, clamped=False):
+    g = GantryGeometry()
+    section = lambda s: _Section(s.A, s.Iy, s.Iz, s.J, s.E, s.G, s.rho)       # noqa: E731
+    p = _Parameters(g.span, g.height, g.base, g.n_girder, g.n_leg, section(g.girder), section(g.leg), int(clamped),
+                    50.0, zeta, 0.9, 9.81, 0, n_modes)
+    why = ctypes.create_string_buffer(256)
+    frame = library.frame_new(ctypes.byref(p), why)
+    assert frame, why.value
+    return frame
+
+
+@pytest.mark.parametrize("zeta, n_modes, clamped", [(0.0, 0, False), (0.02, 0, True), (0.0, 20, False)])
+def test_the_c_set_up_of_the_frame_equals_numpys(setup_library, zeta, n_modes, clamped):
+    """Frequencies, damping, the point interpolation and the girder's modal flexibility
+    Φ_e Ω⁻² Φ_eᵀ (free of the modes' signs) against FrameModel's; the reduced frame's
+    residual blocks too. Tolerances: the two assemble K in different orders, which moves the
+    lowest eigenvalue by 1e-11 of itself (the frame's stiffness spans nine decades), and the
+    inverse problem both solve gives the highest modes, which the integrator damps, to about
+    round-off times ω_max²/ω_min² (1e-8)."""
+    frame_p = _c_frame(setup_library, zeta, n_modes, clamped)
+    f = frame_p.contents
+    mesh = GantryGeometry(clamped_feet=clamped).mesh()
+    model = FrameModel(mesh, zeta=zeta, n_modes=n_modes)
+    n, elements = f.n, f.elements
+    assert n == model.n_modes and elements == len(mesh.girder_elements)
+    omega2 = np.ctypeslib.as_array(f.omega2, (n,))
+    assert np.max(np.abs(omega2 / model.integrator.omega2 - 1)) < 1e-8
+    assert np.max(np.abs(omega2[:10] / model.integrator.omega2[:10] - 1)) < 3e-11
+    np.testing.assert_allclose(np.ctypeslib.as_array(f.c, (n,)), model.integrator.c, rtol=1e-8, atol=0)
+    poly = np.ctypeslib.as_array(f.poly, (elements, 432))
+    assert relative(poly, model._girder_poly.reshape(elements, -1)) < 1e-13
+    phi = np.ctypeslib.as_array(f.phi, (elements, n, 12))
+    mine = np.einsum("enk,n,enl->ekl", phi, 1 / omega2, phi)
+    theirs = np.einsum("ekn,n,eln->ekl", model._girder_phi, 1 / model.integrator.omega2, model._girder_phi)
+    assert relative(mine, theirs) < 1e-10
+    if n_modes:
+        assert relative(np.ctypeslib.as_array(f.R, (elements, 144)), model.residual.blocks.reshape(elements, -1)) < 1e-9
+    setup_library.frame_free(frame_p)

@@ -144,57 +144,115 @@ def test_each_native_unit_standalone_equals_its_reference(fmus, fmus3, name):
         _check(native, expected, frame=name == "FlexibleFrame")
 
 
-def _references(fmu: Path) -> tuple:
-    root = ElementTree.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
-    refs = {v.get("name"): (int(v.get("valueReference")), next(iter(v)).tag[0].lower())
-            for v in root.find("ModelVariables")}
-    return root.get("guid"), refs
-
-
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    """tests/fmi_host.c compiled with the FMI headers the FMUs ship."""
+    """gantry_cosim/fmi_host.c compiled with the FMI headers the FMUs ship."""
+    from gantry_cosim.fmi_host import compile_host
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
-    folder = tmp_path_factory.mktemp("host")
-    headers = REPOSITORY / "fmus" / "common" / "native"
-    program = folder / "fmi_host"
-    subprocess.run(["cc", "-O2", "-std=c99", f"-I{headers}", "-o", str(program),
-                    str(REPOSITORY / "tests" / "fmi_host.c"), "-ldl"], check=True)
-    return program
+    return compile_host(tmp_path_factory.mktemp("host"))
 
 
 def test_a_plain_c_host_runs_the_coupled_12m_case_as_this_master_does(fmus, host, tmp_path):
-    """dlopen, the FMI 2.0 functions and nothing else: the scenario's connections, parameters
-    and Gauss–Seidel order (payload first), against this master's run of the same case."""
+    """dlopen, the FMI 2.0 functions and an empty environment: the scenario's connections,
+    parameters and Gauss–Seidel order (payload first), against this master's run of the case."""
+    from gantry_cosim.fmi_host import run_host
     scenario = load_scenario(CRANE)
     master = run_scenario(scenario, runs=["base"])["base"]
     assert master.completed, master.error
-    units = {"frame": 0, "payload": 1}
-    guids, refs, libraries = {}, {}, {}
-    for name, index in units.items():
-        guids[name], refs[name] = _references(scenario.fmus[name].path)
-        libraries[name] = _binary(scenario.fmus[name].path, tmp_path / name)
-    arguments = []
-    for name, values in scenario.parameters_for("base").items():
-        for variable, value in values.items():
-            vr, kind = refs[name][variable]
-            arguments.append(f"set:{units[name]}:{kind}:{vr}:{float(value)!r}")
-    for c in scenario.connections:
-        arguments.append(f"link:{units[c.source[0]]}:{refs[c.source[0]][c.source[1]][0]}:"
-                         f"{units[c.target[0]]}:{refs[c.target[0]][c.target[1]][0]}")
     wanted = ["payload.theta", "payload.phi", "payload.x_T", "frame.cp_v", "payload.buffer_work"]
+    steps, _, values = run_host(host, scenario, wanted, tmp_path)
+    assert steps == scenario.simulation.steps
     for column in wanted:
-        name, variable = column.split(".")
-        arguments.append(f"out:{units[name]}:{refs[name][variable][0]}")
-    sim = scenario.simulation
-    done = subprocess.run([str(host), str(libraries["frame"]), guids["frame"], str(libraries["payload"]),
-                           guids["payload"], repr(sim.stop), repr(sim.step), *arguments],
-                          capture_output=True, text=True, timeout=120, env={})
-    assert done.returncode == 0, done.stderr
-    lines = done.stdout.split("\n")
-    assert lines[0] == f"steps {sim.steps}"
-    values = [float(line.split()[1]) for line in lines[1:len(wanted) + 1]]
-    for column, value in zip(wanted, values):
         final = master.data[column][-1]
-        assert abs(value - final) <= 1e-12 * np.max(np.abs(master.data[column])), (column, value, final)
+        assert abs(values[column] - final) <= 1e-12 * np.max(np.abs(master.data[column])), (column, values[column])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_copy_without_binaries_compiles_from_its_sources_and_gives_the_same_results(fmus, fmus3, version,
+                                                                                      tmp_path):
+    """What a user on another platform does: `fmpy compile` (CMake over the FMU's SourceFiles,
+    FMI 3.0: sources/buildDescription.xml) on a copy that lost its binaries."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is needed by fmpy's build (apt-get install cmake; make test installs it as root)")
+    from fmpy import simulate_fmu
+    from fmpy.build import build_platform_binary
+    path = (fmus if version == 2 else fmus3)["TrolleyPayload"]
+    folder = tmp_path / "unzipped"
+    with zipfile.ZipFile(path) as archive:
+        archive.extractall(folder)
+    shutil.rmtree(folder / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(folder, build_dir=tmp_path / "build")
+    assert list((folder / "binaries").glob("*/TrolleyPayload.so"))
+    rebuilt = simulate_fmu(str(folder), output_interval=0.005)
+    shipped = simulate_fmu(str(path), output_interval=0.005)
+    _check(rebuilt, shipped)
+
+
+def test_an_fmi2_and_an_fmi3_unit_run_one_after_the_other_in_one_plain_process(fmus, fmus3, tmp_path):
+    """No module table to share: the second FMU is not given the first one's code."""
+    script = tmp_path / "both.py"
+    script.write_text("import sys\nfrom fmpy import simulate_fmu\n"
+                      f"a = simulate_fmu({str(fmus['TrolleyPayload'])!r}, stop_time=2.0, output_interval=0.005)\n"
+                      f"b = simulate_fmu({str(fmus3['TrolleyPayload'])!r}, stop_time=2.0, output_interval=0.005)\n"
+                      "print(len(a), len(b), float(abs(a['theta'] - b['theta']).max()))\n")
+    done = subprocess.run([os.sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows_a, rows_b, difference = done.stdout.split()
+    assert rows_a == rows_b == "401" and float(difference) == 0.0
+
+
+def test_instances_in_two_threads_step_at_once_and_independently(fmus):
+    """No global state: two instances stepped concurrently (ctypes releases the GIL in each
+    call) give what each gives alone, bit for bit."""
+    import threading
+    from fmu_driver import instance, reals, step
+    results = {}
+
+    def run(key, distance):
+        slave = instance(fmus["TrolleyPayload"], name=key, parameters={"profile": 1, "bb_distance": distance})
+        for k in range(2000):
+            step(slave, k * 0.005, 0.005)
+        results[key] = reals(slave, ["x_T", "theta", "energy"])
+        slave.close()
+    threads = [threading.Thread(target=run, args=(f"t{d}", d)) for d in (3.0, 12.0)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    run("alone", 3.0)
+    assert results["t3.0"] == results["alone"] != results["t12.0"]
+
+
+def test_fmi3_misuse_returns_fmi3_error_with_a_message(fmus3):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi3 import FMU3Slave
+    path = fmus3["TrolleyPayload"]
+    model = read_model_description(path)
+    refs = {v.name: v.valueReference for v in model.modelVariables}
+    messages = []
+    slave = FMU3Slave(guid=model.guid, unzipDirectory=extract(path), modelIdentifier="TrolleyPayload",
+                      instanceName="misuse")
+    slave.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: messages.append(
+        (status, message.decode())))
+
+    def status(call, *args):
+        messages.clear()
+        try:
+            getattr(slave, call)(*args)
+            return 0
+        except FMICallException as error:
+            return error.status
+    assert status("doStep", 0.0, 0.005) == 3 and "before initialisation" in messages[-1][1]
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    assert status("getFloat64", [refs["profile"]]) == 3 and "is Integer, not Float64" in messages[-1][1]
+    assert status("setFloat64", [refs["m_p"]], [10.0]) == 3 and "is fixed" in messages[-1][1]
+    assert status("setFloat64", [refs["time"]], [1.0]) == 3 and "independent variable" in messages[-1][1]
+    assert status("doStep", 0.0, 0.0) == 3 and "h must be > 0" in messages[-1][1]
+    assert status("doStep", 0.0, 0.005) == 0
+    assert slave.getFloat64([refs["time"]]) == [0.005]
+    slave.terminate()
+    slave.freeInstance()

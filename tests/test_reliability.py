@@ -110,21 +110,31 @@ def cycle(i):
     slave.exit_initialization(0.0)
     slave.do_step(0.0, 0.005)
     slave.close()
-for i in range(200):                  # warm-up: imports, caches, allocator arenas
+warm, count = int(sys.argv[2]), int(sys.argv[3])
+for i in range(warm):                 # warm-up: imports, caches, allocator arenas
     cycle(i)
 gc.collect()
 before = rss_kb()
-for i in range(200, 1200):
+for i in range(warm, warm + count):
     cycle(i)
 gc.collect()
-print((rss_kb() - before) / 1000)
+print((rss_kb() - before) / count)
 """
 
 
-def _growth_per_cycle_kb(path):
-    out = subprocess.run([sys.executable, "-c", CYCLES, str(path)], capture_output=True, text=True, timeout=600)
+def _growth_per_cycle_kb(path, warm=200, count=1000):
+    out = subprocess.run([sys.executable, "-c", CYCLES, str(path), str(warm), str(count)], capture_output=True,
+                         text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     return float(out.stdout.split()[-1])
+
+
+# The native FMUs free what they allocate: RSS moves in 4 KB pages, so 1000 cycles (100 for the
+# frame, whose set-up takes 0.1 s) resolve 4 B (41 B) per cycle; 0.1 KB is the bound.
+@pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload"])
+def test_instantiate_and_free_many_times_grows_nothing(fmus, name):
+    cycles = (20, 100) if name == "FlexibleFrame" else (200, 1000)
+    assert _growth_per_cycle_kb(fmus[name], *cycles) <= 0.1
 
 
 # pythonfmu 0.7.0's wrapper itself keeps 1.2-2.0 KB per instance (the MRO and reprs it
@@ -133,24 +143,24 @@ def _growth_per_cycle_kb(path):
 # KB. The FMI binding class adds one class to that MRO (about +0.3 KB). 2.5 KB per cycle over
 # 1000 cycles is the bound; RSS moves in pages, so 1000 cycles resolve it to 4 B.
 @pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload"])
-def test_instantiate_and_free_1000_times_grows_at_most_2_5_kb_per_cycle(fmus, name):
-    assert _growth_per_cycle_kb(fmus[name]) <= 2.5
+def test_a_pythonfmu_build_instantiated_and_freed_1000_times_grows_at_most_2_5_kb_per_cycle(python_fmus, name):
+    assert _growth_per_cycle_kb(python_fmus[name]) <= 2.5
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["MassSpringDamper", "Pendulum"])
-def test_every_fmu_instantiates_and_frees_1000_times_within_2_5_kb_per_cycle(fmus, name):
-    assert _growth_per_cycle_kb(fmus[name]) <= 2.5
+def test_every_fmu_instantiates_and_frees_1000_times_within_2_5_kb_per_cycle(python_fmus, name):
+    assert _growth_per_cycle_kb(python_fmus[name]) <= 2.5
 
 
-def test_the_fmu_module_keeps_its_references_balanced_across_instances(fmus):
+def test_the_fmu_module_keeps_its_references_balanced_across_instances(python_fmus):
     """pythonfmu 0.7.0 drops a reference to the entry module's dict per instance that it never
     took; the entry module holds one per run to balance it (gantry_cosim/fmus.py). Unbalanced,
     the count drifts by one per instance and the dict is freed while in use (heap corruption;
     seen as 'corrupted double-linked list' at exit)."""
     counts = []
     for i in range(6):
-        FmuSlave(fmus["MassSpringDamper"], f"balance{i}").close()
+        FmuSlave(python_fmus["MassSpringDamper"], f"balance{i}").close()
         counts.append(sys.getrefcount(sys.modules["MassSpringDamper"].__dict__))
     assert len(set(counts)) == 1, counts
 

@@ -9,6 +9,9 @@
 #include "eigen.h"
 #include "setup.h"
 
+/* free DOFs the dense set-up takes: 3000 need 0.4 GB and about a minute */
+#define MAX_DENSE 3000
+
 typedef struct {
     int n_nodes, n_elements;
     double (*nodes)[3];
@@ -394,6 +397,12 @@ Frame *frame_new(const FrameParameters *p, char *problem)
     if (!f || gantry_mesh(p, &mesh))
         goto out_of_memory;
     const int n_dof = 6 * mesh.n_nodes;
+    if (n_dof > MAX_DENSE + 60) {
+        snprintf(problem, 256, "%d DOFs (n_girder = %d, n_leg = %d): the native frame's dense set-up takes at most "
+                 "%d; the pythonfmu build (build/fmus/python/) sets up larger meshes", n_dof, p->n_girder, p->n_leg,
+                 MAX_DENSE);
+        goto failed;
+    }
     K = calloc((size_t)n_dof * n_dof, sizeof(double));
     M = calloc((size_t)n_dof * n_dof, sizeof(double));
     if (!K || !M)
@@ -463,6 +472,12 @@ Frame *frame_new(const FrameParameters *p, char *problem)
         }
     }
     f->n_free = n_free;
+    if (n_free > MAX_DENSE) {
+        snprintf(problem, 256, "%d free DOFs (n_girder = %d, n_leg = %d): the native frame's dense set-up takes at "
+                 "most %d; the pythonfmu build (build/fmus/python/) sets up larger meshes", n_free, p->n_girder,
+                 p->n_leg, MAX_DENSE);
+        goto failed;
+    }
     K_ff = malloc(sizeof(double) * n_free * n_free);
     M_ff = malloc(sizeof(double) * n_free * n_free);
     w = malloc(sizeof(double) * n_free);

@@ -1,16 +1,20 @@
-/* A minimal FMI 2.0 co-simulation host for the tests: loads two native FMUs with dlopen, runs
- * them coupled (Gauss-Seidel, the second unit first, inputs held, as the crane scenarios do) and
- * prints the named outputs at the end, so the tests prove the FMUs with no engine installed.
+/* A minimal FMI 2.0 co-simulation host (gantry_cosim/fmi_host.py builds and drives it): loads two
+ * native FMUs with dlopen, runs them coupled (Gauss-Seidel, the second unit first, inputs held,
+ * as the crane scenarios do) and prints the named outputs at the end, so the tests prove the
+ * FMUs with no engine installed, and the benchmark has a C floor to hold this master against.
  *
  *   fmi_host LIB0 GUID0 LIB1 GUID1 STOP STEP [set:U:T:VR:VALUE | link:U:VR:U:VR | out:U:VR] ...
  *
  * U: unit 0 or 1; T: r (Real), i (Integer), b (Boolean); link: from (U, VR) to (U, VR).
- * Prints "steps N" and one line "U:VR VALUE" per out (%.17g); exits 1 on any failed call. */
+ * Prints "steps N", "stepping S" (seconds of the step loop) and one line "U:VR VALUE" per out
+ * (%.17g); exits 1 on any failed call. */
+#define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
 
@@ -149,6 +153,8 @@ int main(int argc, char **argv)
     for (int u = 0; u < 2; u++)
         CHECK(units[u].exit_init(units[u].c));
     const long steps = (long)(stop / h + 0.5);
+    struct timespec start, end;
+    clock_gettime(CLOCK_MONOTONIC, &start);
     for (long s = 0; s < steps; s++) {
         const double t = s * h;
         for (int o = 0; o < 2; o++) {
@@ -156,7 +162,8 @@ int main(int argc, char **argv)
             CHECK(units[order[o]].do_step(units[order[o]].c, t, h, fmi2True));
         }
     }
-    printf("steps %ld\n", steps);
+    clock_gettime(CLOCK_MONOTONIC, &end);
+    printf("steps %ld\nstepping %.9f\n", steps, (end.tv_sec - start.tv_sec) + 1e-9 * (end.tv_nsec - start.tv_nsec));
     for (int k = 0; k < n_outs; k++) {
         double value;
         const fmi2ValueReference vr = (fmi2ValueReference)outs[k][1];
