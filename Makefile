@@ -13,18 +13,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,interop,dask]'
 	touch $(STAMP)
 
-# ecos (an interop engine) needs Debian's libtbb12, the FMUs' compiled steps a C compiler:
-# installed when run as root (CI), else a hint (without cc the FMUs step with numpy)
+# ecos (an interop engine) needs Debian's libtbb12, the native FMUs a C compiler (their tests
+# cmake, valgrind and binutils too): installed when run as root (CI), else a hint
 system-deps:
 	@if ! ldconfig -p | grep -q 'libtbb.so.12'; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    apt-get update -qq && apt-get install -y -qq libtbb12 >/dev/null; \
 	  else echo "note: ecos needs libtbb12 (sudo apt-get install -y libtbb12); its test is skipped without it"; fi; \
 	fi
-	@if ! command -v cc >/dev/null; then \
+	@if ! command -v cc >/dev/null || ! command -v cmake >/dev/null || ! command -v valgrind >/dev/null \
+	     || ! command -v readelf >/dev/null; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-	    apt-get update -qq && apt-get install -y -qq gcc >/dev/null; \
-	  else echo "note: no C compiler (sudo apt-get install -y gcc): the FMUs will step with numpy"; fi; \
+	    apt-get update -qq && apt-get install -y -qq gcc binutils cmake valgrind >/dev/null; \
+	  else echo "note: the native FMUs need a C compiler (sudo apt-get install -y gcc); their tests also use"; \
+	       echo "      cmake (a binary-less FMU compiled by fmpy), valgrind and binutils, and skip without them"; fi; \
 	fi
 
 fmus: $(STAMP) system-deps

@@ -31,9 +31,10 @@ def _unpacked(fmu: Path, folder: Path) -> tuple:
     return next((folder / "binaries").glob("*/*.so")), root.get("guid"), refs
 
 
-def run_host(program: Path, scenario, outputs: list, folder: Path) -> tuple:
-    """Run the base run of ``scenario`` (two units; order[0] steps first) in the C host;
-    returns (steps, stepping seconds, {"unit.variable": final value} for ``outputs``)."""
+def run_host(program: Path, scenario, outputs: list, folder: Path, wrapper: list = ()) -> tuple:
+    """Run the base run of ``scenario`` (two units; order[0] steps first) in the C host, with an
+    empty environment (``wrapper``: a command to run it under, e.g. valgrind); returns (steps,
+    stepping seconds, {"unit.variable": final value} for ``outputs``)."""
     leader, follower = scenario.simulation.order      # the host steps its unit 1 first
     units = {follower: 0, leader: 1}
     binaries, guids, refs = {}, {}, {}
@@ -45,9 +46,9 @@ def run_host(program: Path, scenario, outputs: list, folder: Path) -> tuple:
                   f"{units[c.target[0]]}:{refs[c.target[0]][c.target[1]][0]}" for c in scenario.connections]
     arguments += [f"out:{units[n]}:{refs[n][v][0]}" for n, v in (o.split(".") for o in outputs)]
     sim = scenario.simulation
-    done = subprocess.run([str(program), str(binaries[follower]), guids[follower], str(binaries[leader]), guids[leader],
+    done = subprocess.run([*wrapper, str(program), str(binaries[follower]), guids[follower], str(binaries[leader]), guids[leader],
                            repr(sim.stop), repr(sim.step), *arguments], capture_output=True, text=True, timeout=600,
-                          env={})
+                          env={"PATH": "/usr/bin:/bin"} if wrapper else {})
     if done.returncode:
         raise RuntimeError(f"fmi_host failed (rc {done.returncode}): {done.stderr[-2000:]}")
     lines = done.stdout.split("\n")

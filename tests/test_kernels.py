@@ -158,17 +158,17 @@ def setup_library(tmp_path_factory):
     target = tmp_path_factory.mktemp("setup") / "setup.so"
     folder = SOURCE / "frame" / "crane_frame"
     subprocess.run([*COMPILER[:3], "-shared", "-fPIC", "-o", str(target), str(folder / "setup.c"),
-                    str(folder / "eigen.c"), "-lm"], check=True)
+                    str(folder / "eigen.c"), str(folder / "skyline.c"), "-lm"], check=True)
     library = ctypes.CDLL(str(target))
     library.frame_new.restype = ctypes.POINTER(_Frame)
     library.frame_free.argtypes = [ctypes.POINTER(_Frame)]
     return library
 
 
-def _c_frame(library, zeta=0.0, n_modes=0, clamped=False):
-    g = GantryGeometry()
+def _c_frame(library, zeta=0.0, n_modes=0, clamped=False, mesh=(24, 8)):
+    g = GantryGeometry(n_girder=mesh[0], n_leg=mesh[1])
     section = lambda s: _Section(s.A, s.Iy, s.Iz, s.J, s.E, s.G, s.rho)       # noqa: E731
-    p = _Parameters(g.span, g.height, g.base, g.n_girder, g.n_leg, section(g.girder), section(g.leg), int(clamped),
+    p = _Parameters(g.span, g.height, g.base, mesh[0], mesh[1], section(g.girder), section(g.leg), int(clamped),
                     50.0, zeta, 0.9, 9.81, 0, n_modes)
     why = ctypes.create_string_buffer(256)
     frame = library.frame_new(ctypes.byref(p), why)
@@ -176,30 +176,35 @@ def _c_frame(library, zeta=0.0, n_modes=0, clamped=False):
     return frame
 
 
-@pytest.mark.parametrize("zeta, n_modes, clamped", [(0.0, 0, False), (0.02, 0, True), (0.0, 20, False)])
-def test_the_c_set_up_of_the_frame_equals_numpys(setup_library, zeta, n_modes, clamped):
+@pytest.mark.parametrize("zeta, n_modes, clamped, mesh, lowest", [
+    (0.0, 0, False, (24, 8), 3e-11), (0.02, 0, True, (24, 8), 3e-11), (0.0, 20, False, (24, 8), 3e-11),
+    (0.0, 40, False, (96, 32), 3e-9)])
+def test_the_c_set_up_of_the_frame_equals_numpys(setup_library, zeta, n_modes, clamped, mesh, lowest):
     """Frequencies, damping, the point interpolation and the girder's modal flexibility
     Φ_e Ω⁻² Φ_eᵀ (free of the modes' signs) against FrameModel's; the reduced frame's
-    residual blocks too. Tolerances: the two assemble K in different orders, which moves the
-    lowest eigenvalue by 1e-11 of itself (the frame's stiffness spans nine decades), and the
+    residual blocks too; the 224-element mesh through the profile (skyline.c's Lanczos).
+    Tolerances: the two round K's entries differently (their sums in other orders), which moves
+    the lowest eigenvalue by 1e-11 of itself on the default mesh and 1e-9 on the 224-element one
+    (its stiffness spans 13 decades; reversing numpy's own element order moves a 1000-element
+    mesh's by 6e-8); C's dense and profile solvers agree to 1e-15 on the same matrices. The
     inverse problem both solve gives the highest modes, which the integrator damps, to about
     round-off times ω_max²/ω_min² (1e-8)."""
-    frame_p = _c_frame(setup_library, zeta, n_modes, clamped)
+    frame_p = _c_frame(setup_library, zeta, n_modes, clamped, mesh)
     f = frame_p.contents
-    mesh = GantryGeometry(clamped_feet=clamped).mesh()
+    mesh = GantryGeometry(n_girder=mesh[0], n_leg=mesh[1], clamped_feet=clamped).mesh()
     model = FrameModel(mesh, zeta=zeta, n_modes=n_modes)
     n, elements = f.n, f.elements
     assert n == model.n_modes and elements == len(mesh.girder_elements)
     omega2 = np.ctypeslib.as_array(f.omega2, (n,))
     assert np.max(np.abs(omega2 / model.integrator.omega2 - 1)) < 1e-8
-    assert np.max(np.abs(omega2[:10] / model.integrator.omega2[:10] - 1)) < 3e-11
+    assert np.max(np.abs(omega2[:10] / model.integrator.omega2[:10] - 1)) < lowest
     np.testing.assert_allclose(np.ctypeslib.as_array(f.c, (n,)), model.integrator.c, rtol=1e-8, atol=0)
     poly = np.ctypeslib.as_array(f.poly, (elements, 432))
     assert relative(poly, model._girder_poly.reshape(elements, -1)) < 1e-13
     phi = np.ctypeslib.as_array(f.phi, (elements, n, 12))
     mine = np.einsum("enk,n,enl->ekl", phi, 1 / omega2, phi)
     theirs = np.einsum("ekn,n,eln->ekl", model._girder_phi, 1 / model.integrator.omega2, model._girder_phi)
-    assert relative(mine, theirs) < 1e-10
+    assert relative(mine, theirs) < 10 * lowest
     if n_modes:
         assert relative(np.ctypeslib.as_array(f.R, (elements, 144)), model.residual.blocks.reshape(elements, -1)) < 1e-9
     setup_library.frame_free(frame_p)

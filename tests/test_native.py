@@ -168,6 +168,23 @@ def test_a_plain_c_host_runs_the_coupled_12m_case_as_this_master_does(fmus, host
         assert abs(values[column] - final) <= 1e-12 * np.max(np.abs(master.data[column])), (column, values[column])
 
 
+def test_the_units_free_what_they_allocate_and_touch_no_memory_they_do_not_own(fmus, host, tmp_path):
+    """valgrind's memcheck over the C host's coupled run (both units: instantiation, the set-up,
+    initialisation sweeps, steps, free): no block lost, no invalid read or write. (Under a
+    Python host RSS also moves with the allocator's arenas, which says nothing of the FMUs.)"""
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is needed (apt-get install valgrind; make test installs it as root)")
+    from gantry_cosim.fmi_host import run_host
+    scenario = load_scenario(CRANE, stop=0.05)
+    log = tmp_path / "memcheck.txt"
+    run_host(host, scenario, ["payload.theta"], tmp_path,
+             wrapper=["valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
+                      "--error-exitcode=9", f"--log-file={log}"])
+    text = log.read_text()
+    assert "ERROR SUMMARY: 0 errors" in text and "definitely lost: 0 bytes" in text or \
+        "All heap blocks were freed" in text, text[-3000:]
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_a_copy_without_binaries_compiles_from_its_sources_and_gives_the_same_results(fmus, fmus3, version,
                                                                                       tmp_path):

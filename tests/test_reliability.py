@@ -129,14 +129,6 @@ def _growth_per_cycle_kb(path, warm=200, count=1000):
     return float(out.stdout.split()[-1])
 
 
-# The native FMUs free what they allocate: RSS moves in 4 KB pages, so 1000 cycles (100 for the
-# frame, whose set-up takes 0.1 s) resolve 4 B (41 B) per cycle; 0.1 KB is the bound.
-@pytest.mark.parametrize("name", ["FlexibleFrame", "TrolleyPayload"])
-def test_instantiate_and_free_many_times_grows_nothing(fmus, name):
-    cycles = (20, 100) if name == "FlexibleFrame" else (200, 1000)
-    assert _growth_per_cycle_kb(fmus[name], *cycles) <= 0.1
-
-
 # pythonfmu 0.7.0's wrapper itself keeps 1.2-2.0 KB per instance (the MRO and reprs it
 # inspects, a sys.path string; measured with tracemalloc: all of it allocated inside
 # fmi2Instantiate by the wrapper, none by the slave); before the entry-module fix it was 17-71

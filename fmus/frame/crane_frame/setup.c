@@ -1,6 +1,8 @@
 /* The frame's set-up (setup.h): mesh, elements, assembly, supports, modes, the girder's point
- * interpolation, the reduced frame's residual flexibility and the support-force rows. The
- * matrices are dense on the free DOFs (330 for the default gantry). */
+ * interpolation, the reduced frame's residual flexibility and the support-force rows. K and M
+ * are assembled in profile storage on the free DOFs (skyline.c); the full frame's modes come
+ * from the dense problem (eigen.c; 330 DOFs for the default gantry), the reduced frame's from
+ * shift-invert Lanczos on the profile. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,8 +10,10 @@
 
 #include "eigen.h"
 #include "setup.h"
+#include "skyline.h"
 
-/* free DOFs the dense set-up takes: 3000 need 0.4 GB and about a minute */
+/* free DOFs the full frame's dense eigenproblem takes (every mode): 3000 need 0.2 GB and about
+ * a minute; the reduced frame (n_modes > 0) works on the profile alone, for any mesh */
 #define MAX_DENSE 3000
 
 typedef struct {
@@ -256,42 +260,42 @@ void frame_free(Frame *f)
 }
 
 /* reduction.ResidualFlexibility: K^-1 - Phi Omega^-2 Phi^T on the girder elements' DOFs, as
- * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; L: the Cholesky
- * factor of K (dense, n_free x n_free). 0, or 1 (out of memory). */
-static int residual_flexibility(Frame *f, const double *L, const double *phi_all, const int *dofs)
+ * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; U: K's Cholesky
+ * factor; modes: the n mode shapes, one row of n_free each. 0, or 1 (out of memory). */
+static int residual_flexibility(Frame *f, const Skyline *U, const double *modes, const int *dofs)
 {
     const int nf = f->n_free, ne = f->elements, n = f->n;
-    int *local = malloc(sizeof(int) * nf), count = 0;   /* free DOF -> column of the girder set */
-    if (!local)
+    int *local = malloc(sizeof(int) * nf), *girder = malloc(sizeof(int) * nf), count = 0;
+    double *x = malloc(sizeof(double) * nf);
+    if (!local || !girder || !x) {
+        free(local), free(girder), free(x);
         return 1;
+    }
     for (int i = 0; i < nf; i++)
         local[i] = -1;
     for (int e = 0; e < ne; e++)
         for (int k = 0; k < 12; k++)
-            if (dofs[12 * e + k] >= 0 && local[dofs[12 * e + k]] < 0)
+            if (dofs[12 * e + k] >= 0)
                 local[dofs[12 * e + k]] = 0;
     for (int i = 0; i < nf; i++)                        /* the girder DOFs numbered in order */
-        if (local[i] == 0)
+        if (local[i] == 0) {
+            girder[count] = i;
             local[i] = count++;
-    double *columns = calloc((size_t)count * nf, sizeof(double)), *residual = malloc(sizeof(double) * count * count);
-    if (!columns || !residual) {
-        free(local), free(columns), free(residual);
+        }
+    double *residual = malloc(sizeof(double) * count * count);
+    if (!residual) {
+        free(local), free(girder), free(x);
         return 1;
     }
-    for (int i = 0; i < nf; i++)
-        if (local[i] >= 0)
-            columns[(size_t)local[i] * nf + i] = 1.0;
-    cholesky_solve(nf, L, count, columns);
-    for (int i = 0; i < nf; i++) {
-        if (local[i] < 0)
-            continue;
-        for (int j = 0; j < nf; j++) {
-            if (local[j] < 0)
-                continue;
+    for (int c = 0; c < count; c++) {                   /* K^-1 e_c on the girder DOFs, less the modes' part */
+        memset(x, 0, sizeof(double) * nf);
+        x[girder[c]] = 1.0;
+        skyline_solve(U, x);
+        for (int r = 0; r < count; r++) {
             double modal = 0.0;
             for (int m = 0; m < n; m++)
-                modal += phi_all[(size_t)m * nf + i] / f->omega2[m] * phi_all[(size_t)m * nf + j];
-            residual[(size_t)local[i] * count + local[j]] = columns[(size_t)local[j] * nf + i] - modal;
+                modal += modes[(size_t)m * nf + girder[r]] / f->omega2[m] * modes[(size_t)m * nf + girder[c]];
+            residual[(size_t)r * count + c] = x[girder[r]] - modal;
         }
     }
     for (int a = 0; a < count; a++)
@@ -302,7 +306,7 @@ static int residual_flexibility(Frame *f, const double *L, const double *phi_all
     f->R = calloc((size_t)ne * 144, sizeof(double));
     f->Rm = calloc((size_t)ne * 48, sizeof(double));
     if (!f->R || !f->Rm) {
-        free(local), free(columns), free(residual);
+        free(local), free(girder), free(x), free(residual);
         return 1;
     }
     int c;
@@ -328,94 +332,65 @@ static int residual_flexibility(Frame *f, const double *L, const double *phi_all
                 f->Rm[(size_t)e * 48 + 12 * r + k] = s;
             }
         }
-    free(local), free(columns), free(residual);
+    free(local), free(girder), free(x), free(residual);
     return 0;
 }
 
-/* M v for the dense symmetric M (n x n) */
-static void multiply(int n, const double *M, const double *v, double *out)
-{
-    for (int r = 0; r < n; r++) {
-        double s = 0.0;
-        for (int k = 0; k < n; k++)
-            s += M[(size_t)r * n + k] * v[k];
-        out[r] = s;
-    }
-}
-
-/* reduction.truncated_modes' refinement: one subspace iteration X = K^-1 M Phi with
- * Rayleigh-Ritz on the lowest n modes (rows of modes, nf long; w their eigenvalues). A dense
- * solver leaves the low eigenvalues about 1e-11 off; this brings them to round-off, as the
- * numpy reduced frame. L: K's Cholesky factor. 0, or 1 (out of memory, or no convergence). */
-static int refine_modes(int nf, int n, const double *L, const double *M, double *modes, double *w)
-{
-    double *Y = malloc(sizeof(double) * nf * n), *X = malloc(sizeof(double) * nf * n);
-    double *Kr = malloc(sizeof(double) * n * n), *Mr = malloc(sizeof(double) * n * n), *MX = malloc(sizeof(double) * nf);
-    int failed = !Y || !X || !Kr || !Mr || !MX;
-    if (!failed) {
-        for (int k = 0; k < n; k++)
-            multiply(nf, M, modes + (size_t)k * nf, Y + (size_t)k * nf);
-        memcpy(X, Y, sizeof(double) * nf * n);
-        cholesky_solve(nf, L, n, X);
-        for (int b = 0; b < n; b++) {
-            multiply(nf, M, X + (size_t)b * nf, MX);
-            for (int a = 0; a < n; a++) {
-                double k = 0.0, m = 0.0;
-                for (int i = 0; i < nf; i++) {
-                    k += X[(size_t)a * nf + i] * Y[(size_t)b * nf + i];
-                    m += X[(size_t)a * nf + i] * MX[i];
-                }
-                Kr[(size_t)a * n + b] = k, Mr[(size_t)a * n + b] = m;
-            }
-        }
-        for (int a = 0; a < n; a++)
-            for (int b = a + 1; b < n; b++) {
-                Kr[(size_t)a * n + b] = Kr[(size_t)b * n + a] = 0.5 * (Kr[(size_t)a * n + b] + Kr[(size_t)b * n + a]);
-                Mr[(size_t)a * n + b] = Mr[(size_t)b * n + a] = 0.5 * (Mr[(size_t)a * n + b] + Mr[(size_t)b * n + a]);
-            }
-        failed = generalized_eigen(n, Kr, Mr, w) != 0;
-    }
-    if (!failed)
-        for (int k = 0; k < n; k++)
-            for (int i = 0; i < nf; i++) {
-                double s = 0.0;
-                for (int j = 0; j < n; j++)
-                    s += Kr[(size_t)k * n + j] * X[(size_t)j * nf + i];
-                modes[(size_t)k * nf + i] = s;
-            }
-    free(Y), free(X), free(Kr), free(Mr), free(MX);
-    return failed;
-}
+/* the element's global DOF of its local DOF a */
+#define DOF(ends, a) (6 * (ends)[(a) / 6] + (a) % 6)
 
 Frame *frame_new(const FrameParameters *p, char *problem)
 {
     Mesh mesh = {0};
+    Skyline Ks = {0}, Ms = {0};
     Frame *f = calloc(1, sizeof *f);
-    double *K = NULL, *M = NULL, *K_ff = NULL, *M_ff = NULL, *w = NULL, *K_copy = NULL, *M_copy = NULL;
-    int *free_index = NULL, *fixed = NULL, *dofs = NULL;
+    double *Kc = NULL, *Mc = NULL, *K_ff = NULL, *M_ff = NULL, *w = NULL, *modes = NULL;
+    int *free_index = NULL, *fixed = NULL, *dofs = NULL, *first = NULL;
     problem[0] = '\0';
     if (!f || gantry_mesh(p, &mesh))
         goto out_of_memory;
     const int n_dof = 6 * mesh.n_nodes;
-    if (n_dof > MAX_DENSE + 60) {
-        snprintf(problem, 256, "%d DOFs (n_girder = %d, n_leg = %d): the native frame's dense set-up takes at most "
-                 "%d; the pythonfmu build (build/fmus/python/) sets up larger meshes", n_dof, p->n_girder, p->n_leg,
-                 MAX_DENSE);
-        goto failed;
-    }
-    K = calloc((size_t)n_dof * n_dof, sizeof(double));
-    M = calloc((size_t)n_dof * n_dof, sizeof(double));
-    if (!K || !M)
-        goto out_of_memory;
     f->elements = p->n_girder;
     f->span = p->span;
     f->x0 = malloc(sizeof(double) * f->elements);
     f->length = malloc(sizeof(double) * f->elements);
     f->EIz = malloc(sizeof(double) * f->elements);
     f->poly = malloc(sizeof(double) * 432 * f->elements);
-    if (!f->x0 || !f->length || !f->EIz || !f->poly)
+    free_index = malloc(sizeof(int) * n_dof);
+    fixed = malloc(sizeof(int) * n_dof);
+    first = malloc(sizeof(int) * n_dof);
+    if (!f->x0 || !f->length || !f->EIz || !f->poly || !free_index || !fixed || !first)
         goto out_of_memory;
-    /* assembly.assemble: T^T k T of every element into the global matrices */
+    /* supports: the free DOFs, numbered in order, and the fixed ones (their rows: the support forces) */
+    int n_free = 0, n_fixed = 0;
+    for (int d = 0; d < n_dof; d++)
+        free_index[d] = mesh.fixed[d / 6][d % 6] ? -(++n_fixed) : n_free++;
+    for (int d = 0; d < n_dof; d++)
+        if (free_index[d] < 0)
+            fixed[-free_index[d] - 1] = d;
+    f->n_free = n_free;
+    /* the profile: each column from the lowest free DOF an element couples it to */
+    for (int j = 0; j < n_free; j++)
+        first[j] = j;
+    for (int e = 0; e < mesh.n_elements; e++) {
+        int lowest = n_free;
+        for (int a = 0; a < 12; a++) {
+            const int d = free_index[DOF(mesh.elements[e], a)];
+            if (d >= 0 && d < lowest)
+                lowest = d;
+        }
+        for (int a = 0; a < 12; a++) {
+            const int d = free_index[DOF(mesh.elements[e], a)];
+            if (d >= 0 && lowest < first[d])
+                first[d] = lowest;
+        }
+    }
+    Kc = calloc((size_t)n_fixed * n_free + 1, sizeof(double));
+    Mc = calloc((size_t)n_fixed * n_free + 1, sizeof(double));
+    if (!Kc || !Mc || skyline_new(&Ks, n_free, first) || skyline_new(&Ms, n_free, first))
+        goto out_of_memory;
+    /* assembly.assemble: T^T k T of every element into the global matrices (the lower triangle's
+     * entries, the ones scipy's eigh reads) and the fixed DOFs' rows */
     for (int e = 0; e < mesh.n_elements; e++) {
         double lambda[3][3], k[12][12], m[12][12], T[12][12] = {{0}};
         const int *ends = mesh.elements[e];
@@ -430,11 +405,11 @@ Frame *frame_new(const FrameParameters *p, char *problem)
             for (int r = 0; r < 3; r++)
                 for (int c = 0; c < 3; c++)
                     T[3 * b + r][3 * b + c] = lambda[r][c];
-        int index[12];
-        for (int a = 0; a < 12; a++)
-            index[a] = 6 * ends[a / 6] + a % 6;
         for (int i = 0; i < 12; i++)
             for (int j = 0; j < 12; j++) {
+                const int di = free_index[DOF(ends, i)], dj = free_index[DOF(ends, j)];
+                if (dj < 0 || (di >= 0 && di < dj))
+                    continue;
                 double sk = 0.0, sm = 0.0;
                 for (int a = 0; a < 12; a++) {
                     if (T[a][i] == 0.0)
@@ -447,8 +422,13 @@ Frame *frame_new(const FrameParameters *p, char *problem)
                     sk += T[a][i] * tk;
                     sm += T[a][i] * tm;
                 }
-                K[(size_t)index[i] * n_dof + index[j]] += sk;
-                M[(size_t)index[i] * n_dof + index[j]] += sm;
+                if (di >= 0) {
+                    skyline_add(&Ks, dj, di, sk);
+                    skyline_add(&Ms, dj, di, sm);
+                } else {
+                    Kc[(size_t)(-di - 1) * n_free + dj] += sk;
+                    Mc[(size_t)(-di - 1) * n_free + dj] += sm;
+                }
             }
         if (e < f->elements) {
             f->x0[e] = mesh.nodes[ends[0]][0];
@@ -457,68 +437,47 @@ Frame *frame_new(const FrameParameters *p, char *problem)
             point_polynomial(lambda, L, f->poly + (size_t)e * 432);
         }
     }
-    /* supports: the free DOFs, and the fixed ones' rows for the support forces */
-    free_index = malloc(sizeof(int) * n_dof);
-    fixed = malloc(sizeof(int) * n_dof);
-    if (!free_index || !fixed)
-        goto out_of_memory;
-    int n_free = 0, n_fixed = 0;
-    for (int d = 0; d < n_dof; d++) {
-        if (mesh.fixed[d / 6][d % 6]) {
-            free_index[d] = -1;
-            fixed[n_fixed++] = d;
-        } else {
-            free_index[d] = n_free++;
-        }
-    }
-    f->n_free = n_free;
-    if (n_free > MAX_DENSE) {
-        snprintf(problem, 256, "%d free DOFs (n_girder = %d, n_leg = %d): the native frame's dense set-up takes at "
-                 "most %d; the pythonfmu build (build/fmus/python/) sets up larger meshes", n_free, p->n_girder,
-                 p->n_leg, MAX_DENSE);
-        goto failed;
-    }
-    K_ff = malloc(sizeof(double) * n_free * n_free);
-    M_ff = malloc(sizeof(double) * n_free * n_free);
-    w = malloc(sizeof(double) * n_free);
-    if (!K_ff || !M_ff || !w)
-        goto out_of_memory;
-    for (int a = 0, i = 0; a < n_dof; a++) {
-        if (free_index[a] < 0)
-            continue;
-        for (int b = 0, j = 0; b < n_dof; b++)
-            if (free_index[b] >= 0) {
-                K_ff[(size_t)i * n_free + j] = K[(size_t)a * n_dof + b];
-                M_ff[(size_t)i * n_free + j] = M[(size_t)a * n_dof + b];
-                j++;
-            }
-        i++;
-    }
     const int reduced = p->n_modes != 0;
+    const int n = reduced ? p->n_modes : n_free;
     if (reduced && !(0 < p->n_modes && p->n_modes < n_free - 1)) {
         snprintf(problem, 256, "n_modes = %d must be between 1 and %d for this mesh (%d DOFs); 0 keeps all",
                  p->n_modes, n_free - 2, n_free);
         goto failed;
     }
-    if (reduced) {
-        K_copy = malloc(sizeof(double) * n_free * n_free);
-        M_copy = malloc(sizeof(double) * n_free * n_free);
-        if (!K_copy || !M_copy)
-            goto out_of_memory;
-        memcpy(K_copy, K_ff, sizeof(double) * n_free * n_free);
-        memcpy(M_copy, M_ff, sizeof(double) * n_free * n_free);
+    if (!reduced && n_free > MAX_DENSE) {
+        snprintf(problem, 256, "%d free DOFs (n_girder = %d, n_leg = %d): the full frame's dense eigenproblem takes at "
+                 "most %d; set n_modes (the reduced frame) or use the pythonfmu build (build/fmus/python/)", n_free,
+                 p->n_girder, p->n_leg, MAX_DENSE);
+        goto failed;
     }
-    const int status = generalized_eigen(n_free, K_ff, M_ff, w);   /* K_ff: the mode shapes, one per row */
+    w = malloc(sizeof(double) * n_free);
+    if (!w)
+        goto out_of_memory;
+    int status;
+    if (reduced) {                                 /* the lowest modes from the profile */
+        modes = malloc(sizeof(double) * (size_t)n * n_free);
+        if (!modes)
+            goto out_of_memory;
+        status = skyline_cholesky(&Ks) ? 1 : skyline_lowest_modes(&Ks, &Ms, n, w, modes) ? 4 : 0;
+    } else {                                       /* every mode, dense: one row of K_ff each */
+        K_ff = malloc(sizeof(double) * n_free * n_free);
+        M_ff = malloc(sizeof(double) * n_free * n_free);
+        if (!K_ff || !M_ff)
+            goto out_of_memory;
+        for (int i = 0; i < n_free; i++)
+            for (int j = 0; j < n_free; j++) {
+                K_ff[(size_t)i * n_free + j] = skyline_get(&Ks, i, j);
+                M_ff[(size_t)i * n_free + j] = skyline_get(&Ms, i, j);
+            }
+        status = generalized_eigen(n_free, K_ff, M_ff, w);
+        modes = K_ff;
+        K_ff = NULL;
+    }
     if (status) {
         snprintf(problem, 256, status == 1 ? "frame is not stable on its supports (its stiffness matrix is not "
                  "positive definite)" : "the frame's eigenproblem failed (status %d)", status);
         goto failed;
     }
-    if (reduced && (cholesky(n_free, K_copy) || refine_modes(n_free, p->n_modes, K_copy, M_copy, K_ff, w))) {
-        snprintf(problem, 256, "the reduced frame's modes could not be refined (out of memory, or no convergence)");
-        goto failed;
-    }
-    const int n = reduced ? p->n_modes : n_free;
     f->n = n;
     f->omega2 = malloc(sizeof(double) * n);
     f->c = malloc(sizeof(double) * n);
@@ -553,11 +512,11 @@ Frame *frame_new(const FrameParameters *p, char *problem)
         goto out_of_memory;
     for (int e = 0; e < f->elements; e++)
         for (int k = 0; k < 12; k++) {
-            const int d = free_index[6 * mesh.elements[e][k / 6] + k % 6];
-            dofs[12 * e + k] = d;
+            const int d = free_index[DOF(mesh.elements[e], k)];
+            dofs[12 * e + k] = d >= 0 ? d : -1;
             if (d >= 0)
                 for (int i = 0; i < n; i++)
-                    f->phi[((size_t)e * n + i) * 12 + k] = K_ff[(size_t)i * n_free + d];
+                    f->phi[((size_t)e * n + i) * 12 + k] = modes[(size_t)i * n_free + d];
         }
     /* the midpoint's rows and curvature */
     f->cp = malloc(sizeof(double) * 3 * n);
@@ -590,29 +549,26 @@ Frame *frame_new(const FrameParameters *p, char *problem)
             break;
         for (int i = 0; i < n; i++) {
             double kq = 0.0, mq = 0.0;
-            for (int b = 0; b < n_dof; b++) {
-                const int j = free_index[b];
-                if (j < 0)
-                    continue;
-                kq += K[(size_t)d * n_dof + b] * K_ff[(size_t)i * n_free + j];
-                mq += M[(size_t)d * n_dof + b] * K_ff[(size_t)i * n_free + j];
+            for (int j = 0; j < n_free; j++) {
+                kq += Kc[(size_t)r * n_free + j] * modes[(size_t)i * n_free + j];
+                mq += Mc[(size_t)r * n_free + j] * modes[(size_t)i * n_free + j];
             }
             f->feet[(size_t)row * 3 * n + i] = kq;
             f->feet[(size_t)row * 3 * n + n + i] = ra * mq + rb * kq;
             f->feet[(size_t)row * 3 * n + 2 * n + i] = mq;
         }
     }
-    if (reduced && residual_flexibility(f, K_copy, K_ff, dofs)) {
-        snprintf(problem, 256, "the reduced frame's static correction failed (K singular, or out of memory)");
-        goto failed;
-    }
-    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(M_copy), free(free_index), free(fixed), free(dofs);
+    if (reduced && residual_flexibility(f, &Ks, modes, dofs))
+        goto out_of_memory;
+    free(Kc), free(Mc), free(K_ff), free(M_ff), free(w), free(modes), free(free_index), free(fixed), free(dofs);
+    free(first), skyline_free(&Ks), skyline_free(&Ms);
     mesh_free(&mesh);
     return f;
 out_of_memory:
     snprintf(problem, 256, "out of memory for the frame's set-up");
 failed:
-    free(K), free(M), free(K_ff), free(M_ff), free(w), free(K_copy), free(M_copy), free(free_index), free(fixed), free(dofs);
+    free(Kc), free(Mc), free(K_ff), free(M_ff), free(w), free(modes), free(free_index), free(fixed), free(dofs);
+    free(first), skyline_free(&Ks), skyline_free(&Ms);
     mesh_free(&mesh);
     frame_free(f);
     return NULL;
