@@ -137,11 +137,21 @@ def _mesh_resource(folder: Path) -> Path:
     return path
 
 
+def slave_class(name: str) -> type:
+    """The Python slave class of FMU ``name`` (its adapter's folder on sys.path, as the builder has it)."""
+    import importlib
+    folders = [str((SOURCE / FMUS[name][0]).parent), str(SOURCE / "common")]
+    sys.path[:0] = folders
+    try:
+        return getattr(importlib.import_module(Path(FMUS[name][0]).stem), name)
+    finally:
+        for folder in folders:
+            sys.path.remove(folder)
+
+
 def _terminals(name):
     """The terminalsAndIcons.xml text of an FMU whose slave declares TERMINALS, else None."""
-    import importlib
-    module = importlib.import_module(Path(FMUS[name][0]).stem)
-    terminals = getattr(getattr(module, name), "TERMINALS", None)
+    terminals = getattr(slave_class(name), "TERMINALS", None)
     if not terminals:
         return None
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<fmiTerminalsAndIcons fmiVersion="3.0">', "  <Terminals>"]

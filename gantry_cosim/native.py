@@ -70,8 +70,9 @@ def _variables(root: ElementTree.Element, fmi_version: int) -> list:
     return [entry[1:] for entry in found]
 
 
-def config_header(root: ElementTree.Element, fmi_version: int, token: str) -> str:
-    """The text of config.h: identifier, instantiation token, N_VARIABLES, VR_<name> and VARIABLES."""
+def config_header(root: ElementTree.Element, fmi_version: int, token: str, on_demand: tuple = ()) -> str:
+    """The text of config.h: identifier, instantiation token, N_VARIABLES, VR_<name> and VARIABLES
+    (``on_demand``: the outputs the unit computes only when read)."""
     identifier = root.find("CoSimulation").get("modelIdentifier")
     variables = _variables(root, fmi_version)
     lines = ["/* Written by gantry-cosim build-fmus from the unit's model description; do not edit. */",
@@ -84,12 +85,27 @@ def config_header(root: ElementTree.Element, fmi_version: int, token: str) -> st
             raise NativeBuildError(f"variable name {name!r} is not a C identifier")
         lines.append(f"#define VR_{name} {vr}")
         value = {"true": "1", "false": "0"}.get(start, start) if start is not None else "0"
-        rows.append(f'    {{"{name}", {_KIND[kind]}, {_ROLE[causality]}, {float(value)!r}}},')
+        rows.append(f'    {{"{name}", {_KIND[kind]}, {_ROLE[causality]}, {float(value)!r}, {int(name in on_demand)}}},')
     lines += ["", "static const Variable VARIABLES[N_VARIABLES] = {", *rows, "};", "", "#endif", ""]
     return "\n".join(lines).replace("nan}", "NAN}")
 
 
-def _description(root: ElementTree.Element, fmi_version: int, token: str, sources: list) -> bytes:
+def _dependencies(root: ElementTree.Element, depends: dict) -> None:
+    """FMI 3.0's ModelStructure with what the unit declares (pythonfmu3 writes none, which reads
+    as full feedthrough): outputs depend on no input once stepping (they change only in doStep),
+    and in initialisation on the inputs ``depends`` names (output name → input names)."""
+    refs = {v.get("name"): v.get("valueReference") for v in root.find("ModelVariables")}
+    structure = root.find("ModelStructure")
+    for node in structure:
+        name = next(n for n, vr in refs.items() if vr == node.get("valueReference"))
+        if node.tag == "Output":
+            node.set("dependencies", "")
+        elif node.tag == "InitialUnknown" and name in depends:
+            node.set("dependencies", " ".join(refs[d] for d in depends[name]))
+
+
+def _description(root: ElementTree.Element, fmi_version: int, token: str, sources: list,
+                 depends: dict) -> bytes:
     """The native model description: the pythonfmu one's variables with the native capabilities."""
     root.set("guid" if fmi_version == 2 else "instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
@@ -119,6 +135,7 @@ def _description(root: ElementTree.Element, fmi_version: int, token: str, source
     else:
         capabilities.update(canGetAndSetFMUState="true", canSerializeFMUState="true",
                             providesDirectionalDerivatives="false", providesAdjointDerivatives="false")
+        _dependencies(root, depends)
     for key, value in capabilities.items():
         cs.set(key, value)
     ElementTree.indent(root, "\t")
@@ -163,8 +180,11 @@ def build_native(name: str, reference: Path, out: Path, fmi_version: int) -> Pat
         sources.mkdir()
         for file in [COMMON / n for n in HEADERS + LAYER[fmi_version]] + unit_files:
             shutil.copy(file, sources / file.name)
-        (sources / "config.h").write_text(config_header(root, fmi_version, token), encoding="utf-8")
-        description = _description(root, fmi_version, token, c_files)
+        from .fmus import slave_class
+        slave = slave_class(name)
+        (sources / "config.h").write_text(config_header(root, fmi_version, token, slave.ON_DEMAND), encoding="utf-8")
+        depends = {v.name: v.depends for v in slave.OUTPUTS}
+        description = _description(root, fmi_version, token, c_files, depends)
         if fmi_version == 3:
             (sources / "buildDescription.xml").write_text(_build_description(identifier, c_files), encoding="utf-8")
         library = Path(tmp) / "binaries" / BINARIES[fmi_version] / f"{identifier}.so"

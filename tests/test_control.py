@@ -92,3 +92,31 @@ def test_feedback_on_the_flexible_crane_arrives_and_removes_the_swing(fmus):
     assert arrival is not None and arrival < 20.0
     assert residual <= 0.1 * open_residual, (residual, open_residual)
     assert np.max(np.abs(closed.data["payload.f_drive"])) <= 5000.0 + 1e-9
+
+
+@pytest.mark.parametrize("build", ["native", "python"])
+def test_the_controller_samples_at_its_own_period(fmus, python_fmus, build):
+    """At 1.25 ms communication steps the force changes every fourth step (design_step = 5 ms)
+    and is held in between, whatever the inputs do. A 6.9e-13 s step (a host's accumulated time
+    at the end of a run) at a sample time gives the force a regular step there gives (the
+    reference's mean acceleration is taken over the sample period, not the step), and one
+    between samples changes nothing."""
+    from fmu_driver import instance, reals, step
+    path = (fmus if build == "native" else python_fmus)["AntiSwayController"]
+    twins = [instance(path, name=f"c{i}", parameters={"t_start": 0.0}, inputs={"x_T": 1.0}) for i in range(2)]
+    forces, t = [], 0.0
+    for k in range(12):
+        for slave in twins:
+            step(slave, t, 0.00125, inputs={"x_T": 1.0 + 0.01 * k, "theta": 0.001 * k})
+        t += 0.00125
+        forces.append(reals(twins[0], ["f_x"])[0])
+    assert [k for k in range(1, 12) if forces[k] != forces[k - 1]] == [4, 8], forces
+    tiny, regular = twins
+    step(tiny, t, 6.9e-13, inputs={"x_T": 1.2})
+    step(regular, t, 0.00125, inputs={"x_T": 1.2})
+    sampled = reals(tiny, ["f_x"])[0]
+    assert sampled == reals(regular, ["f_x"])[0] != forces[-1]
+    step(tiny, t + 6.9e-13, 6.9e-13, inputs={"x_T": 3.0})
+    assert reals(tiny, ["f_x"])[0] == sampled
+    for slave in twins:
+        slave.close()

@@ -1,18 +1,20 @@
 /* AntiSwayController as a native FMU: the adapter anti_sway_controller.py over the control law
- * (crane_control/law.c, a C copy of law.py) in C. The force is computed in doStep(t, h) from
- * the inputs at t and held over [t, t + h]. */
+ * (crane_control/law.c, a C copy of law.py) in C. It samples at its own period, design_step:
+ * at the first doStep at or after a sample time the force from the inputs at t, held for
+ * design_step (or the step, when larger). */
 #include <math.h>
 #include <stdlib.h>
 
 #include "law.h"
 #include "model.h"
 
-#define INITIAL_STEP 0.005         /* s: the initial output's mean reference acceleration is taken over it */
+#define DUE 1e-9                   /* a sample is due within this of its time (relative to max(1, |t|)) */
 
 struct Model {
     AntiSwayLaw law;
-    double force, r, wanted, warned;   /* the state */
+    double force, r, wanted, warned, next_sample;   /* the state */
 };
+
 
 Model *model_new(Instance *inst)
 {
@@ -49,27 +51,31 @@ void model_free(Model *model)
     free(model);
 }
 
-static void control(Model *m, const double *v, double t, double h)
+/* sample the inputs at t: the force held over [t, t + hold] */
+static void control(Model *m, const double *v, double t, double hold)
 {
-    m->force = law_force(&m->law, t, h, v[VR_x_T], v[VR_xd_T], v[VR_theta], v[VR_theta_d], &m->r, &m->wanted);
+    m->force = law_force(&m->law, t, hold, v[VR_x_T], v[VR_xd_T], v[VR_theta], v[VR_theta_d], &m->r, &m->wanted);
+    m->next_sample = t + hold;
 }
 
 int model_initialize(Model *m, Instance *inst)
 {
     m->warned = 0.0;
-    control(m, inst->values, inst->start_time, INITIAL_STEP);
+    control(m, inst->values, inst->start_time, m->law.p.design_step);
+    m->next_sample = inst->start_time;      /* the first doStep samples again, at its own point */
     return 0;
 }
 
 Status model_step(Model *m, Instance *inst, double t, double h)
 {
-    const double design = m->law.p.design_step;
-    if (h > design * (1 + 1e-9) && m->warned == 0.0) {
+    const double period = m->law.p.design_step;
+    if (h > period * (1 + 1e-9) && m->warned == 0.0) {
         m->warned = 1.0;
         report(inst, STATUS_WARNING, "step h = %g s exceeds design_step = %g s: the gains were designed for the "
-               "smaller step and the loop may be unstable", h, design);
+               "smaller step and the loop may be unstable", h, period);
     }
-    control(m, inst->values, t, h);
+    if (t >= m->next_sample - DUE * fmax(1.0, fabs(t)))
+        control(m, inst->values, t, fmax(h, period));     /* a sample every design_step, held in between */
     return STATUS_OK;
 }
 
@@ -80,18 +86,23 @@ void model_outputs(Model *m, Instance *inst)
     inst->values[VR_x_ref] = m->r;
 }
 
+void model_on_demand(Model *model, Instance *inst)
+{
+    (void)model, (void)inst;                 /* every output is computed after each step */
+}
+
 size_t model_state_size(const Model *model)
 {
     (void)model;
-    return 4;
+    return 5;
 }
 
 void model_get_state(const Model *m, double *out)
 {
-    out[0] = m->force, out[1] = m->r, out[2] = m->wanted, out[3] = m->warned;
+    out[0] = m->force, out[1] = m->r, out[2] = m->wanted, out[3] = m->warned, out[4] = m->next_sample;
 }
 
 void model_set_state(Model *m, const double *in)
 {
-    m->force = in[0], m->r = in[1], m->wanted = in[2], m->warned = in[3];
+    m->force = in[0], m->r = in[1], m->wanted = in[2], m->warned = in[3], m->next_sample = in[4];
 }

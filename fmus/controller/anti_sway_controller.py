@@ -1,10 +1,12 @@
 """AntiSwayController: trolley positioning with anti-sway (crane_control) as a co-simulation
 slave (FMI 2.0 and 3.0: fmu_support.fmi2, fmu_support.fmi3).
 
-The force is computed in doStep(t, h) from the inputs at t and held over [t, t + h]: stepped
-before the payload (Gauss-Seidel, controller first) the payload drives with it over the same
-step, a sampled controller with a zero-order hold and no delay. Equations and the tuning rule:
-crane_control/__init__.py; README.md beside this file.
+The controller samples at its own period, design_step: at the first doStep at or after each
+sample time it computes the force from the inputs at t and holds it for design_step (a larger
+communication step: for that step, with a warning). Stepped before the payload (Gauss-Seidel,
+controller first) the payload drives with it over the same step, a sampled controller with a
+zero-order hold and no delay; a host's tiny last step (accumulated time) resamples nothing.
+Equations and the tuning rule: crane_control/__init__.py; README.md beside this file.
 """
 from dataclasses import fields
 from typing import Sequence
@@ -31,9 +33,9 @@ _DESCRIPTIONS = {
     "design_step": ("s", "sampling step the gains are designed for; run at it or below"),
 }
 _INPUTS = ("x_T", "xd_T", "theta", "theta_d")
-# step the initial output's mean reference acceleration is taken over, before the host's first
-# doStep names its own
-_INITIAL_STEP = 0.005
+# a sample is due at a communication point within this of its time [s, relative to max(1, |t|)]:
+# hosts that accumulate time arrive a few ulps early
+_DUE = 1e-9
 
 
 def _parameter(field):
@@ -64,28 +66,32 @@ class AntiSwayController(ModelSlave):
         params = self.checked(ControllerParameters)
         self.model = AntiSwayLaw(params)
 
-    _warned = False
-
-    def _control(self, t, h):
+    def _control(self, t, hold):
+        """Sample the inputs at t: the force held over [t, t + hold]."""
         v = self.values
-        self.force = self.model.force(t, h, *(v[n] for n in _INPUTS))
+        self.force = self.model.force(t, hold, *(v[n] for n in _INPUTS))
+        self.next_sample = t + hold
 
     def initialize(self) -> None:
-        self._control(self._time, _INITIAL_STEP)
+        self._warned = False
+        self._control(self._time, self.model.p.design_step)
+        self.next_sample = self._time                  # the first doStep samples again, at its own point
 
     def advance(self, t: float, h: float) -> None:
-        if h > self.model.p.design_step * (1 + 1e-9) and not self._warned:
+        period = self.model.p.design_step
+        if h > period * (1 + 1e-9) and not self._warned:
             self._warned = True
-            self.warn(f"step h = {h:g} s exceeds design_step = {self.model.p.design_step:g} s: "
-                     "the gains were designed for the smaller step and the loop may be unstable")
-        self._control(t, h)
+            self.warn(f"step h = {h:g} s exceeds design_step = {period:g} s: the gains were designed for the "
+                      "smaller step and the loop may be unstable")
+        if t >= self.next_sample - _DUE * max(1.0, abs(t)):
+            self._control(t, max(h, period))         # a sample every design_step, held in between
 
     def outputs(self) -> Sequence[float]:
         r, wanted = self.model.last
         return self.force, wanted, r
 
     def model_state(self) -> object:
-        return self.force, self.model.last
+        return self.force, self.model.last, self.next_sample, self._warned
 
     def restore_model_state(self, state: object) -> None:
-        self.force, self.model.last = state
+        self.force, self.model.last, self.next_sample, self._warned = state

@@ -16,7 +16,7 @@ struct Model {
     Frame *frame;
     int n, undeformed;
     double *state;               /* x (3, n), balance (n), point (24), dissipated, x_T: the FMU state */
-    double *next;                /* the step's new x, balance and point */
+    double *next;                /* the step's new x, balance and point (the same size: the two swap) */
     double h;                    /* the step size d_inv and M_e are for (0: none yet) */
     double *d_inv, *M_e;         /* (n), (elements, 12, 12) */
 };
@@ -91,7 +91,7 @@ Model *model_new(Instance *inst)
     m->n = m->frame->n;
     m->undeformed = v[VR_undeformed_start] != 0.0;
     m->state = calloc((size_t)4 * m->n + 26, sizeof(double));
-    m->next = calloc((size_t)4 * m->n + 24, sizeof(double));
+    m->next = calloc((size_t)4 * m->n + 26, sizeof(double));
     m->d_inv = malloc(sizeof(double) * m->n);
     m->M_e = malloc(sizeof(double) * 144 * m->frame->elements);
     if (!m->state || !m->next || !m->d_inv || !m->M_e) {
@@ -283,7 +283,9 @@ Status model_step(Model *m, Instance *inst, double t, double h)
         return STATUS_DISCARD;
     }
     const double dissipated = DISSIPATED(m) + m->next[4 * n + 15];
-    memcpy(m->state, m->next, sizeof(double) * (4 * (size_t)n + 24));
+    double *old = m->state;                  /* the new block becomes the state: no copy */
+    m->state = m->next;
+    m->next = old;
     DISSIPATED(m) = dissipated;
     X_T(m) = x;
     return STATUS_OK;
@@ -292,9 +294,7 @@ Status model_step(Model *m, Instance *inst, double t, double h)
 void model_outputs(Model *m, Instance *inst)
 {
     double *v = inst->values;
-    const Frame *fr = m->frame;
-    const int n = m->n;
-    const double *point = POINT(m), *eta = X(m);
+    const double *point = POINT(m);
     const int outputs[] = {VR_s_u, VR_s_v, VR_s_w, VR_sd_u, VR_sd_v, VR_sd_w, VR_a0_u, VR_a0_v, VR_a0_w,
                            VR_slope_u, VR_slope_v, VR_slope_w, VR_cp_u, VR_cp_v, VR_cp_w};
     for (int i = 0; i < 12; i++)
@@ -303,6 +303,15 @@ void model_outputs(Model *m, Instance *inst)
         v[outputs[12 + i]] = point[17 + i];
     v[VR_energy] = point[16];
     v[VR_dissipated] = DISSIPATED(m);
+}
+
+/* the bending moments and the support forces (flexible_frame.py's ON_DEMAND) */
+void model_on_demand(Model *m, Instance *inst)
+{
+    double *v = inst->values;
+    const Frame *fr = m->frame;
+    const int n = m->n;
+    const double *point = POINT(m), *eta = X(m);
     const int feet[] = {VR_R1_x, VR_R1_y, VR_R1_z, VR_R2_x, VR_R2_y, VR_R2_z, VR_R3_x, VR_R3_y, VR_R3_z,
                         VR_R4_x, VR_R4_y, VR_R4_z};
     if (fr->rigid) {

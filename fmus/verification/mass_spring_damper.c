@@ -79,6 +79,11 @@ void model_outputs(Model *m, Instance *inst)
     v[VR_dissipated] = m->dissipated;
 }
 
+void model_on_demand(Model *model, Instance *inst)
+{
+    (void)model, (void)inst;                 /* every output is computed after each step */
+}
+
 size_t model_state_size(const Model *model)
 {
     (void)model;

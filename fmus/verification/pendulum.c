@@ -78,6 +78,11 @@ void model_outputs(Model *model, Instance *inst)
     inst->values[VR_F_x] = tension * sin(model->theta);
 }
 
+void model_on_demand(Model *model, Instance *inst)
+{
+    (void)model, (void)inst;                 /* every output is computed after each step */
+}
+
 size_t model_state_size(const Model *model)
 {
     (void)model;

@@ -176,6 +176,7 @@ Status instance_prepare(Instance *inst)
         remember(inst, ROLE_INPUT);
         inst->initialized = 1;
         model_outputs(inst->model, inst);
+        inst->stale = 1;
     }
     return STATUS_OK;
 }
@@ -235,15 +236,20 @@ static Status check_reference(Instance *inst, unsigned int vr, Kind kind, const 
 
 Status instance_get(Instance *inst, const unsigned int *vr, size_t n, Kind kind, const char *type, double *out)
 {
-    int outputs = 0;
+    int outputs = 0, demand = 0;
     for (size_t i = 0; i < n; i++) {
         if (check_reference(inst, vr[i], kind, type, 0) != STATUS_OK)
             return STATUS_ERROR;
         outputs |= VARIABLES[vr[i]].role == ROLE_OUTPUT;
+        demand |= VARIABLES[vr[i]].on_demand;
     }
     if (outputs && inst->phase != PHASE_STEP && inst->phase != PHASE_TERMINATED &&
         instance_prepare(inst) != STATUS_OK)
         return STATUS_ERROR;
+    if (demand && inst->stale && inst->model && inst->initialized) {
+        model_on_demand(inst->model, inst);
+        inst->stale = 0;
+    }
     for (size_t i = 0; i < n; i++)
         out[i] = inst->values[vr[i]];
     return STATUS_OK;
@@ -291,6 +297,7 @@ Status instance_do_step(Instance *inst, double t, double h)
     if (status != STATUS_OK && status != STATUS_WARNING)
         return status;
     model_outputs(inst->model, inst);
+    inst->stale = 1;
     inst->time = t + h;
     return status;
 }
@@ -362,6 +369,7 @@ Status instance_set_state(Instance *inst, const void *state)
         model_free(inst->model);
         inst->model = NULL;
     }
+    inst->stale = 1;
     inst->phase = (Phase)s->phase;
     inst->built = s->built;
     inst->initialized = s->initialized;

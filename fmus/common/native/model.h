@@ -20,6 +20,7 @@ typedef struct {
     Kind kind;
     Role role;
     double start;
+    int on_demand;                     /* an output model_on_demand computes, when first read */
 } Variable;
 
 #include "config.h"
@@ -44,6 +45,7 @@ struct Instance {
     double values[N_VARIABLES];
     double built_from[N_VARIABLES];    /* the values the model was built (and initialised) from */
     int built, initialized;
+    int stale;                         /* the on-demand outputs are not yet computed for this state */
     Model *model;
     char *failed;                      /* why every further step is refused, or NULL */
     char problems[2048];               /* a set-up's problems, joined with "; " */
@@ -59,8 +61,10 @@ int model_initialize(Model *model, Instance *inst);
 /* One communication step from t over h [s]: STATUS_OK, or STATUS_DISCARD (logged, state
  * unchanged) for a physical refusal. */
 Status model_step(Model *model, Instance *inst, double t, double h);
-/* The outputs of the current state into inst->values. */
+/* The outputs of the current state into inst->values, but the on-demand ones. */
 void model_outputs(Model *model, Instance *inst);
+/* The on-demand outputs (VARIABLES[vr].on_demand) of the current state into inst->values. */
+void model_on_demand(Model *model, Instance *inst);
 /* The state as doubles: its length, a copy out, a copy in. */
 size_t model_state_size(const Model *model);
 void model_get_state(const Model *model, double *out);
