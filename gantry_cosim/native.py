@@ -37,6 +37,10 @@ SOURCES = {
     "TrolleyPayload": ["payload/trolley_payload.c", "payload/crane_payload/kernel.c", "payload/crane_payload/kernel.h"],
 }
 
+# units whose steps take input derivatives (fmi2SetRealInputDerivatives, orders 1 and 2): those
+# that apply their inputs at the step's end, u(t + h) = u + h u' + h²/2 u''
+INTERPOLATING = {"FlexibleFrame", "MassSpringDamper"}
+
 _KIND = {"Real": "KIND_REAL", "Float64": "KIND_REAL", "Integer": "KIND_INTEGER", "Int32": "KIND_INTEGER",
          "Boolean": "KIND_BOOLEAN"}
 _ROLE = {"parameter": "ROLE_PARAMETER", "input": "ROLE_INPUT", "output": "ROLE_OUTPUT"}
@@ -70,15 +74,17 @@ def _variables(root: ElementTree.Element, fmi_version: int) -> list:
     return [entry[1:] for entry in found]
 
 
-def config_header(root: ElementTree.Element, fmi_version: int, token: str, on_demand: tuple = ()) -> str:
+def config_header(root: ElementTree.Element, fmi_version: int, token: str, on_demand: tuple = (),
+                  interpolates: bool = False) -> str:
     """The text of config.h: identifier, instantiation token, N_VARIABLES, VR_<name> and VARIABLES
-    (``on_demand``: the outputs the unit computes only when read)."""
+    (``on_demand``: the outputs the unit computes only when read; ``interpolates``: its steps
+    take input derivatives)."""
     identifier = root.find("CoSimulation").get("modelIdentifier")
     variables = _variables(root, fmi_version)
     lines = ["/* Written by gantry-cosim build-fmus from the unit's model description; do not edit. */",
              "#ifndef GANTRY_CONFIG_H", "#define GANTRY_CONFIG_H", "",
              f"#define MODEL_IDENTIFIER {identifier}", f'#define INSTANTIATION_TOKEN "{token}"',
-             f"#define N_VARIABLES {len(variables)}", ""]
+             f"#define N_VARIABLES {len(variables)}", f"#define CAN_INTERPOLATE_INPUTS {int(interpolates)}", ""]
     rows = []
     for vr, (name, kind, causality, start) in enumerate(variables):
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -105,7 +111,7 @@ def _dependencies(root: ElementTree.Element, depends: dict) -> None:
 
 
 def _description(root: ElementTree.Element, fmi_version: int, token: str, sources: list,
-                 depends: dict) -> bytes:
+                 depends: dict, interpolates: bool) -> bytes:
     """The native model description: the pythonfmu one's variables with the native capabilities."""
     root.set("guid" if fmi_version == 2 else "instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
@@ -117,7 +123,7 @@ def _description(root: ElementTree.Element, fmi_version: int, token: str, source
     capabilities = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                     "canBeInstantiatedOnlyOncePerProcess": "false"}
     if fmi_version == 2:
-        capabilities.update(canInterpolateInputs="false", canNotUseMemoryManagementFunctions="true",
+        capabilities.update(canInterpolateInputs=str(interpolates).lower(), canNotUseMemoryManagementFunctions="true",
                             canGetAndSetFMUstate="true", canSerializeFMUstate="true",
                             providesDirectionalDerivative="false")
         files = ElementTree.SubElement(cs, "SourceFiles")
@@ -182,9 +188,11 @@ def build_native(name: str, reference: Path, out: Path, fmi_version: int) -> Pat
             shutil.copy(file, sources / file.name)
         from .fmus import slave_class
         slave = slave_class(name)
-        (sources / "config.h").write_text(config_header(root, fmi_version, token, slave.ON_DEMAND), encoding="utf-8")
+        interpolates = name in INTERPOLATING
+        (sources / "config.h").write_text(config_header(root, fmi_version, token, slave.ON_DEMAND, interpolates),
+                                          encoding="utf-8")
         depends = {v.name: v.depends for v in slave.OUTPUTS}
-        description = _description(root, fmi_version, token, c_files, depends)
+        description = _description(root, fmi_version, token, c_files, depends, interpolates)
         if fmi_version == 3:
             (sources / "buildDescription.xml").write_text(_build_description(identifier, c_files), encoding="utf-8")
         library = Path(tmp) / "binaries" / BINARIES[fmi_version] / f"{identifier}.so"

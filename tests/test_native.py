@@ -273,3 +273,43 @@ def test_fmi3_misuse_returns_fmi3_error_with_a_message(fmus3):
     assert slave.getFloat64([refs["time"]]) == [0.005]
     slave.terminate()
     slave.freeInstance()
+
+
+def test_the_frame_takes_input_derivatives_for_the_step_end_and_the_payload_refuses_them(fmus):
+    """fmi2SetRealInputDerivatives (canInterpolateInputs = true for the frame): a load with its
+    first and second derivatives gives, bit for bit, the step that the load's value at t + h
+    gives; they hold for one step only. The trolley unit, which holds its inputs, refuses them
+    with fmi2Error."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    def opened(name, label):
+        model = read_model_description(fmus[name])
+        fmu = FMU2Slave(guid=model.guid, unzipDirectory=extract(fmus[name]),
+                        modelIdentifier=model.coSimulation.modelIdentifier, instanceName=label)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        return fmu, {v.name: v.valueReference for v in model.modelVariables}
+    (a, refs), (b, _) = opened("FlexibleFrame", "derivatives"), opened("FlexibleFrame", "values")
+    load, rate, curvature, h = -1.2e4, 3.0e4, -2.0e5, 0.005
+    a.setReal([refs["load_y"]], [load])
+    a.setRealInputDerivatives([refs["load_y"], refs["load_y"]], [1, 2], [rate, curvature])
+    b.setReal([refs["load_y"]], [load + h * rate + 0.5 * h * h * curvature])
+    outputs = [refs[n] for n in ("s_v", "sd_v", "a0_v", "cp_v", "energy")]
+    for fmu in (a, b):
+        fmu.doStep(0.0, h)
+    assert a.getReal(outputs) == b.getReal(outputs) and a.getReal(outputs)[0] != 0.0
+    b.setReal([refs["load_y"]], [load])
+    for fmu in (a, b):
+        fmu.doStep(h, h)                              # a's derivatives were for one step
+    assert a.getReal(outputs) == b.getReal(outputs)
+    payload, prefs = opened("TrolleyPayload", "refuses")
+    with pytest.raises(FMICallException) as refused:
+        payload.setRealInputDerivatives([prefs["f_x"]], [1], [10.0])
+    assert refused.value.status == 3
+    for fmu in (a, b, payload):
+        fmu.terminate()
+        fmu.freeInstance()

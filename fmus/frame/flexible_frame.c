@@ -245,10 +245,11 @@ static void step_matrices(Model *m, double h)
 
 Status model_step(Model *m, Instance *inst, double t, double h)
 {
-    const double *v = inst->values;
     const Frame *fr = m->frame;
     const int n = m->n;
-    const double x = v[VR_x_T];
+    /* the inputs at the step's end, where the generalized-alpha step applies them */
+#define AT_END(name) input_at(inst, VR_##name, h)
+    const double x = AT_END(x_T);
     if (!on_girder(m, x)) {
         report(inst, STATUS_DISCARD, "x_T = %.6g m at t = %.9g s: the trolley left the girder [0, %g] by more than "
                "0.1 m", x, t, fr->span);
@@ -263,11 +264,12 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     int e;
     double xi;
     frame_local(fr, x, &e, &xi);
-    const double f[3] = {v[VR_load_x], v[VR_load_y] - fr->m_T * fr->g, v[VR_load_z]};
-    const double K[9] = {0.0, 0.0, 0.0, 0.0, v[VR_K_yy], v[VR_K_yz], 0.0, v[VR_K_yz], v[VR_K_zz]};
-    const double ref[3] = {0.0, v[VR_s_ref_v], v[VR_s_ref_w]};
+    const double f[3] = {AT_END(load_x), AT_END(load_y) - fr->m_T * fr->g, AT_END(load_z)};
+    const double K[9] = {0.0, 0.0, 0.0, 0.0, AT_END(K_yy), AT_END(K_yz), 0.0, AT_END(K_yz), AT_END(K_zz)};
+    const double ref[3] = {0.0, AT_END(s_ref_v), AT_END(s_ref_w)};
     const double coef[10] = {fr->m_T, fr->alpha_m, fr->alpha_f, fr->beta, fr->gamma, (double)fr->damped, xi, h,
-                             v[VR_xd_T], v[VR_xdd_T]};
+                             AT_END(xd_T), AT_END(xdd_T)};
+#undef AT_END
     const int singular = frame_step(n, fr->phi + (size_t)e * n * 12, fr->poly + (size_t)e * 432,
                                     m->M_e + (size_t)e * 144, fr->cp, fr->R ? fr->R + (size_t)e * 144 : NULL,
                                     fr->Rm ? fr->Rm + (size_t)e * 48 : NULL, coef, f, K, ref, fr->omega2, fr->c,

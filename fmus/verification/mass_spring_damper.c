@@ -51,10 +51,10 @@ int model_initialize(Model *m, Instance *inst)
 
 Status model_step(Model *m, Instance *inst, double t, double h)
 {
-    const double *in = inst->values;
     const double k = m->k + m->k_c, c = m->c + m->d_c;
     const double a0 = 4.0 / (h * h), a1 = 2.0 / h;
-    const double f = m->F0 * sin(m->Omega * (t + h)) + in[VR_F_ext] + m->k_c * in[VR_x_c] + m->d_c * in[VR_v_c];
+    const double f = m->F0 * sin(m->Omega * (t + h)) + input_at(inst, VR_F_ext, h) + m->k_c * input_at(inst, VR_x_c, h)
+                     + m->d_c * input_at(inst, VR_v_c, h);          /* the inputs at t + h, where Newmark applies them */
     const double rhs = f + m->M * (a0 * m->x + 4.0 / h * m->v + m->a) + c * (a1 * m->x + m->v);
     const double x = rhs / (k + a0 * m->M + a1 * c);
     const double a = a0 * (x - m->x) - 4.0 / h * m->v - m->a;

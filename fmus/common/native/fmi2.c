@@ -285,8 +285,9 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
                                        const fmi2Integer order[], const fmi2Real value[])
 {
     INSTANCE(c);
-    (void)vr, (void)n, (void)order, (void)value;
-    return STATUS2[misuse(inst, "setRealInputDerivatives is not provided (canInterpolateInputs=false)")];
+    if (inst->phase != PHASE_STEP && inst->phase != PHASE_INITIALIZATION)
+        return STATUS2[misuse(inst, "setRealInputDerivatives called outside initialisation and step mode")];
+    return STATUS2[instance_set_derivatives(inst, vr, n, order, value)];
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,

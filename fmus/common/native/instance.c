@@ -294,12 +294,41 @@ Status instance_do_step(Instance *inst, double t, double h)
             return misuse(inst, "input %s = %s at t = %.9g s is not finite; step refused", VARIABLES[i].name,
                           repr(inst->values[i], a), t);
     Status status = model_step(inst->model, inst, t, h);
+    memset(inst->derivative, 0, sizeof inst->derivative);      /* they were for this step */
     if (status != STATUS_OK && status != STATUS_WARNING)
         return status;
     model_outputs(inst->model, inst);
     inst->stale = 1;
     inst->time = t + h;
     return status;
+}
+
+double input_at(const Instance *inst, int vr, double dt)
+{
+    const double *d = inst->derivative[vr];
+    return inst->values[vr] + dt * d[0] + 0.5 * dt * dt * d[1];
+}
+
+Status instance_set_derivatives(Instance *inst, const unsigned int *vr, size_t n, const int *order,
+                                const double *values)
+{
+    char text[32];
+    if (!CAN_INTERPOLATE_INPUTS)
+        return misuse(inst, "setRealInputDerivatives: this unit holds its inputs over a step "
+                      "(canInterpolateInputs=false)");
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= N_VARIABLES || VARIABLES[vr[i]].role != ROLE_INPUT || VARIABLES[vr[i]].kind != KIND_REAL)
+            return misuse(inst, "setRealInputDerivatives: value reference %u is not a Real input", vr[i]);
+        if (order[i] < 1 || order[i] > 2)
+            return misuse(inst, "setRealInputDerivatives: order %d of %s: this unit takes orders 1 and 2", order[i],
+                          VARIABLES[vr[i]].name);
+        if (!isfinite(values[i]))
+            return misuse(inst, "setRealInputDerivatives: derivative %d of %s = %s is not finite", order[i],
+                          VARIABLES[vr[i]].name, repr(values[i], text));
+    }
+    for (size_t i = 0; i < n; i++)
+        inst->derivative[vr[i]][order[i] - 1] = values[i];
+    return STATUS_OK;
 }
 
 /* --- FMU state ------------------------------------------------------------------------ */

@@ -44,6 +44,7 @@ struct Instance {
     double start_time;
     double values[N_VARIABLES];
     double built_from[N_VARIABLES];    /* the values the model was built (and initialised) from */
+    double derivative[N_VARIABLES][2]; /* the inputs' first and second time derivatives for the next step */
     int built, initialized;
     int stale;                         /* the on-demand outputs are not yet computed for this state */
     Model *model;
@@ -73,6 +74,9 @@ void model_set_state(Model *model, const double *in);
 /* --- provided by instance.c to the model sources --------------------------------------- */
 /* Name one problem of the set-up or the initial state (joined into one message). */
 void problem(Instance *inst, const char *format, ...);
+/* Input vr at dt [s] after the step's start: u + dt u' + dt^2/2 u'' with the derivatives the
+ * host set for this step (FMI 2.0 fmi2SetRealInputDerivatives; none: the held value). */
+double input_at(const Instance *inst, int vr, double dt);
 /* x as Python's repr writes a float (the shortest text that reads back as x); buffer: 32 chars */
 const char *repr(double x, char *buffer);
 /* Log a message naming this instance, at status (category from the status). */
@@ -93,6 +97,9 @@ Status instance_get(Instance *inst, const unsigned int *vr, size_t n, Kind kind,
 Status instance_set(Instance *inst, const unsigned int *vr, size_t n, Kind kind, const char *type,
                     const double *values);
 Status instance_do_step(Instance *inst, double t, double h);
+/* The host's derivative of the given order (1 or 2) of Real inputs for the next step. */
+Status instance_set_derivatives(Instance *inst, const unsigned int *vr, size_t n, const int *order,
+                                const double *values);
 /* FMU state: an opaque copy (NULL when out of memory), restored, freed; serialised as doubles. */
 void *instance_get_state(Instance *inst);
 Status instance_set_state(Instance *inst, const void *state);
