@@ -140,7 +140,10 @@ def _derived(c):
     physics = c.get("direct_compiled") or c["direct_numpy"]
     out["frame_us"] = physics["frame_s"] / physics["steps"] * 1e6
     out["payload_us"] = physics["payload_s"] / physics["steps"] * 1e6
-    out["master_and_fmi_us"] = us["master_gauss_seidel"] - out["frame_us"] - out["payload_us"]
+    # what this master and the FMI calls add: over the plain C host's time on the same native FMUs
+    # (the models called from Python through ctypes are slower than the native FMUs themselves)
+    floor = us.get("c_host_gauss_seidel", out["frame_us"] + out["payload_us"])
+    out["master_and_fmi_us"] = us["master_gauss_seidel"] - floor
     out["master_over_physics"] = us["master_gauss_seidel"] / physics["per_step_us"]
     out["pythonfmu_over_native"] = us["master_pythonfmu_gauss_seidel"] / us["master_gauss_seidel"]
     if "c_host_gauss_seidel" in us:

@@ -5,13 +5,13 @@ CASES = {
     "master_gauss_seidel": "native FMUs under this master, Gauss–Seidel",
     "master_pythonfmu_gauss_seidel": "pythonfmu builds under this master, Gauss–Seidel",
     "c_host_gauss_seidel": "native FMUs in the plain C host, Gauss–Seidel",
-    "master_python_gauss_seidel": "same, the master's step loop in Python",
-    "raw_gauss_seidel": "same FMUs, bare fmpy loop, Gauss–Seidel",
-    "master_jacobi": "FMUs under this master, Jacobi",
+    "master_python_gauss_seidel": "native FMUs, the master's step loop in Python",
+    "raw_gauss_seidel": "native FMUs, bare fmpy loop, Gauss–Seidel",
+    "master_jacobi": "native FMUs under this master, Jacobi",
     "ecos_jacobi": "ecos on the exported SSP, Jacobi",
     "libcosim_jacobi": "libcosim on the exported SSP, Jacobi",
-    "direct_compiled": "models called directly, compiled steps",
-    "direct_numpy": "models called directly, numpy reference",
+    "direct_compiled": "Python models called directly, compiled steps",
+    "direct_numpy": "Python models called directly, numpy reference",
 }
 
 
@@ -19,7 +19,7 @@ def _targets(report):
     d, c = report["derived"], report["cases"]
     rows = [("through the FMUs, default mesh, 5 ms", "≥ 100× real time (issue), ≥ 50× (notes)",
              f"{c['master_gauss_seidel']['real_time_factor']:.0f}×"),
-            ("master + FMI overhead per step (master − frame − payload)", "≤ 20 µs (notes)",
+            ("master + FMI overhead per step (master − the plain C host, same native FMUs)", "≤ 20 µs (notes)",
              f"{d['master_and_fmi_us']:.1f} µs"),
             ("this master's own cost per step (master − bare fmpy loop)", "≤ 10 µs",
              f"{d['master_own_us']:.1f} µs (step loop in Python: {d['python_loop_own_us']:.1f} µs)")]

@@ -305,7 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gantry-cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build-fmus", help="build every FMU (pythonfmu)")
+    p = sub.add_parser("build-fmus", help="build every FMU: native (C) into OUT and OUT/fmi3, the pythonfmu "
+                       "reference builds into OUT/python and OUT/python/fmi3")
     p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
     p.set_defaults(func=cmd_build_fmus)
 
@@ -389,7 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_describe)
 
     p = sub.add_parser("host-env", help="print the LD_PRELOAD and PYTHONPATH lines a non-Python host "
-                                        "(OMSimulator, C++ engines) needs for the FMUs")
+                                        "(OMSimulator, C++ engines) needs for the pythonfmu builds (build/fmus/python; "
+                                        "the native FMUs need nothing)")
     p.set_defaults(func=cmd_host_env)
 
     p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
