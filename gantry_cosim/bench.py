@@ -46,6 +46,13 @@ def _kernels(folder):
     return out
 
 
+def built_fmus() -> Path:
+    """The folder of the native FMUs the benchmark runs: $COSIM_FMU_DIR (a test session's), else build/fmus."""
+    import os
+    from cosim_master.scenario import FMU_DIR_VARIABLE
+    return Path(os.environ.get(FMU_DIR_VARIABLE) or BUILT)
+
+
 def _host(folder):
     """The C host compiled into ``folder``, or None without a C compiler."""
     from .fmi_host import compile_host
@@ -78,7 +85,7 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
         ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
-        python_fmus = str(BUILT / "python")
+        python_fmus = str(built_fmus() / "python")
         stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
                     ("master_pythonfmu_gauss_seidel", cases.master, ("gauss-seidel", stop, True, python_fmus)),
                     ("master_python_gauss_seidel", cases.master, ("gauss-seidel", stop, False)),

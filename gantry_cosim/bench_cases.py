@@ -218,12 +218,12 @@ def c_host(stop: float, program: str, folder: str) -> dict:
 
 def set_up(n_girder: int, n_leg: int, n_modes: int, fmus: str | None = None) -> dict:
     """Instantiate to the end of initialisation of a frame FMU (native unless ``fmus``) [s]."""
+    from cosim_master import SlaveError
     from cosim_master.slave import FmuSlave
 
-    from .bench import SCENARIO
-    from cosim_master import SlaveError
+    from .bench import built_fmus
     pin()
-    path = (Path(fmus) if fmus else SCENARIO.parent.parent.parent / "build" / "fmus") / "FlexibleFrame.fmu"
+    path = (Path(fmus) if fmus else built_fmus()) / "FlexibleFrame.fmu"
     out = {"elements": n_girder + 4 * n_leg, "n_modes": n_modes}
     start = time.perf_counter()
     slave = FmuSlave(path, "frame")

@@ -15,6 +15,9 @@ class ScenarioError(CosimError):
         where = f"{source}: " if source else ""
         super().__init__(where + ("\n  " if len(self.problems) > 1 else "") + "\n  ".join(self.problems))
 
+    def __reduce__(self):                # across a process pool: rebuilt from its parts, not its text
+        return type(self), (self.problems, self.source)
+
 
 class SlaveError(CosimError):
     """An FMU call failed; names the instance, the call, the time and the FMU's own messages."""
@@ -26,6 +29,9 @@ class SlaveError(CosimError):
         kind = "fatal error" if fatal else "failed"
         when = "" if time is None else f" at t = {time:.9g} s"
         super().__init__(f"{instance}: {call} {kind}{when}: {detail}")
+
+    def __reduce__(self):
+        return type(self), (self.instance, self.call, self.time, self.messages, self.fatal)
 
 
 class Interrupted(CosimError):

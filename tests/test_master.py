@@ -205,3 +205,14 @@ def test_without_an_output_table_every_real_output_is_recorded(fmus, tmp_path):
               '[output]\nvariables = ["payload.x_T", "payload.profile"]\n'
     with pytest.raises(ScenarioError, match="'payload.profile' is Integer; only Real variables are recorded"):
         load_scenario(write(tmp_path, integer, fmus))
+
+
+def test_errors_cross_a_process_pool_intact():
+    """Studies run in worker processes: their errors are pickled back whole, not as text."""
+    import pickle
+    from cosim_master import ScenarioError, SlaveError
+    scenario = pickle.loads(pickle.dumps(ScenarioError(["a = 1: bad", "b = 2: worse"], "x.toml")))
+    assert scenario.problems == ["a = 1: bad", "b = 2: worse"] and str(scenario).startswith("x.toml: ")
+    slave = pickle.loads(pickle.dumps(SlaveError("frame", "doStep", 1.5, ["slack"], fatal=True)))
+    assert (slave.instance, slave.time, slave.messages, slave.fatal) == ("frame", 1.5, ["slack"], True)
+    assert str(slave) == "frame: doStep fatal error at t = 1.5 s: slack"

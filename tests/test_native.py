@@ -185,8 +185,8 @@ def test_the_units_free_what_they_allocate_and_touch_no_memory_they_do_not_own(f
         "All heap blocks were freed" in text, text[-3000:]
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_a_copy_without_binaries_compiles_from_its_sources_and_gives_the_same_results(fmus, fmus3, version,
+@pytest.mark.parametrize("name, version", [("TrolleyPayload", 2), ("FlexibleFrame", 3)])
+def test_a_copy_without_binaries_compiles_from_its_sources_and_gives_the_same_results(fmus, fmus3, name, version,
                                                                                       tmp_path):
     """What a user on another platform does: `fmpy compile` (CMake over the FMU's SourceFiles,
     FMI 3.0: sources/buildDescription.xml) on a copy that lost its binaries."""
@@ -194,17 +194,35 @@ def test_a_copy_without_binaries_compiles_from_its_sources_and_gives_the_same_re
         pytest.skip("cmake is needed by fmpy's build (apt-get install cmake; make test installs it as root)")
     from fmpy import simulate_fmu
     from fmpy.build import build_platform_binary
-    path = (fmus if version == 2 else fmus3)["TrolleyPayload"]
+    path = (fmus if version == 2 else fmus3)[name]
     folder = tmp_path / "unzipped"
     with zipfile.ZipFile(path) as archive:
         archive.extractall(folder)
     shutil.rmtree(folder / "binaries")
     (tmp_path / "build").mkdir()
     build_platform_binary(folder, build_dir=tmp_path / "build")
-    assert list((folder / "binaries").glob("*/TrolleyPayload.so"))
-    rebuilt = simulate_fmu(str(folder), output_interval=0.005)
-    shipped = simulate_fmu(str(path), output_interval=0.005)
-    _check(rebuilt, shipped)
+    assert list((folder / "binaries").glob(f"*/{name}.so"))
+    start = STANDALONE.get(name, {})
+    rebuilt = simulate_fmu(str(folder), output_interval=0.005, start_values=start)
+    shipped = simulate_fmu(str(path), output_interval=0.005, start_values=start)
+    _check(rebuilt, shipped, frame=name == "FlexibleFrame")
+
+
+def test_the_results_do_not_depend_on_the_hosts_thread_count(fmus, tmp_path):
+    """No threads inside and a fixed order of every sum: the frame standalone gives the same
+    numbers, bit for bit, whatever the host's BLAS and OpenMP thread settings."""
+    script = tmp_path / "run.py"
+    script.write_text("import sys\nfrom fmpy import simulate_fmu\n"
+                      f"r = simulate_fmu({str(fmus['FlexibleFrame'])!r}, stop_time=2.0, output_interval=0.005, "
+                      f"start_values={STANDALONE['FlexibleFrame']!r})\n"
+                      "print(repr(float(r['s_v'][-1])), repr(float(r['energy'][-1])), repr(float(r['R1_y'][-1])))\n")
+    outputs = set()
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
+        done = subprocess.run([os.sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=120)
+        assert done.returncode == 0, done.stderr
+        outputs.add(done.stdout)
+    assert len(outputs) == 1, outputs
 
 
 def test_an_fmi2_and_an_fmi3_unit_run_one_after_the_other_in_one_plain_process(fmus, fmus3, tmp_path):
