@@ -21,7 +21,6 @@ from .bench_report import figure, markdown
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper" / "bang-bang-12m.toml"
 MESHES = ((24, 8), (96, 32), (400, 150))          # 56, 224, 1000 elements
 SET_UP = ((24, 8, 0), (400, 150, 40))              # the default frame; 1000 elements, 40 modes
-BUILT = SCENARIO.parent.parent.parent / "build" / "fmus"
 REDUCED = (20, 40, 80)
 
 
@@ -44,13 +43,6 @@ def _kernels(folder):
             return None
         out[name] = str(target)
     return out
-
-
-def built_fmus() -> Path:
-    """The folder of the native FMUs the benchmark runs: $COSIM_FMU_DIR (a test session's), else build/fmus."""
-    import os
-    from cosim_master.scenario import FMU_DIR_VARIABLE
-    return Path(os.environ.get(FMU_DIR_VARIABLE) or BUILT)
 
 
 def _host(folder):
@@ -85,7 +77,7 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
         ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
-        python_fmus = str(built_fmus() / "python")
+        python_fmus = str(cases.built_fmus() / "python")
         stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
                     ("master_pythonfmu_gauss_seidel", cases.master, ("gauss-seidel", stop, True, python_fmus)),
                     ("master_python_gauss_seidel", cases.master, ("gauss-seidel", stop, False)),

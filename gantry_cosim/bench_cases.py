@@ -27,6 +27,13 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def built_fmus() -> Path:
+    """The folder of the native FMUs the benchmark runs: $COSIM_FMU_DIR (a test session's), else
+    the repository's build/fmus."""
+    from cosim_master.scenario import FMU_DIR_VARIABLE
+    return Path(os.environ.get(FMU_DIR_VARIABLE) or Path(__file__).resolve().parent.parent / "build" / "fmus")
+
+
 def _scenario(algorithm, stop, fmus=None):
     """The benchmark's scenario; ``fmus``: a folder to take its FMUs from (the pythonfmu builds)."""
     from cosim_master import load_scenario
@@ -221,7 +228,6 @@ def set_up(n_girder: int, n_leg: int, n_modes: int, fmus: str | None = None) -> 
     from cosim_master import SlaveError
     from cosim_master.slave import FmuSlave
 
-    from .bench import built_fmus
     pin()
     path = (Path(fmus) if fmus else built_fmus()) / "FlexibleFrame.fmu"
     out = {"elements": n_girder + 4 * n_leg, "n_modes": n_modes}

@@ -177,7 +177,7 @@ def build_all(out: Path | str = DEFAULT_OUT, names: list | None = None, log: Cal
         for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
             reference = build_fmu(name, python, log, version)
             if has_native(name):
-                paths.append(build_native(name, reference, folder, version))
+                paths.append(build_native(name, reference, folder, version, slave_class(name)))
             else:
                 folder.mkdir(parents=True, exist_ok=True)
                 paths.append(Path(shutil.copy(reference, folder / reference.name)))

@@ -167,9 +167,10 @@ def compile_library(sources: Path, names: list, target: Path) -> None:
         raise NativeBuildError(f"compiling {target.name} failed:\n{done.stderr.strip()}")
 
 
-def build_native(name: str, reference: Path, out: Path, fmi_version: int) -> Path:
+def build_native(name: str, reference: Path, out: Path, fmi_version: int, slave: type) -> Path:
     """The native FMU ``name`` into folder ``out``, its interface taken from ``reference`` (the
-    pythonfmu build of the same unit and FMI version); returns its path."""
+    pythonfmu build of the same unit and FMI version) and ``slave`` (its Python slave class:
+    the on-demand outputs and the outputs' initial dependencies); returns its path."""
     with zipfile.ZipFile(reference) as archive:
         root = ElementTree.fromstring(archive.read("modelDescription.xml"))
         carried = {n: archive.read(n) for n in archive.namelist()
@@ -186,8 +187,6 @@ def build_native(name: str, reference: Path, out: Path, fmi_version: int) -> Pat
         sources.mkdir()
         for file in [COMMON / n for n in HEADERS + LAYER[fmi_version]] + unit_files:
             shutil.copy(file, sources / file.name)
-        from .fmus import slave_class
-        slave = slave_class(name)
         interpolates = name in INTERPOLATING
         (sources / "config.h").write_text(config_header(root, fmi_version, token, slave.ON_DEMAND, interpolates),
                                           encoding="utf-8")
