@@ -56,6 +56,7 @@ def main(path):
         yield "setReal of an output", "setReal", [output.valueReference], [1.0]
         if integer is not None:
             yield "getReal of an Integer", "getReal", [integer.valueReference]
+            yield "setReal of an Integer", "setReal", [integer.valueReference], [2.0]
         yield "getInteger of a Real", "getInteger", [output.valueReference]
         yield "getBoolean of a Real", "getBoolean", [output.valueReference]
         yield "setReal of a fixed parameter", "setReal", [fixed.valueReference], [2.0 * float(fixed.start or 1.0)]

@@ -278,6 +278,7 @@ MISUSE = {"doStep before initialisation": "before initialisation has ended",
           "setReal of a missing value reference": "does not exist",
           "setReal of an output": "is an output",
           "getReal of an Integer": "is Integer, not Real",
+          "setReal of an Integer": "is Integer, not Real",
           "getInteger of a Real": "is Real, not Integer",
           "getBoolean of a Real": "is Real, not Boolean",
           "setReal of a fixed parameter": "is fixed",
@@ -300,8 +301,8 @@ def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, pyth
     assert out.returncode == 0, out.stderr[-2000:]
     tries = {r["try"]: r for r in map(json.loads, out.stdout.splitlines())}
     for label, said in MISUSE.items():
-        if label not in tries:                   # getReal of an Integer: only FMUs with an Integer
-            assert label == "getReal of an Integer"
+        if label not in tries:                   # get/setReal of an Integer: only FMUs with an Integer
+            assert label.endswith("Real of an Integer")
             continue
         r = tries[label]
         assert r["answers"] and r["status"] < 4, r
