@@ -27,6 +27,7 @@ GENERATION_TOOL = "gantry-cosim (native C)"
 # FMU name → its C sources (and headers) under fmus/: the model source first, then the physics it uses
 SOURCES = {
     "FlexibleFrame": ["frame/flexible_frame.c", "frame/crane_frame/setup.c", "frame/crane_frame/setup.h",
+                      "frame/crane_frame/beam.c", "frame/crane_frame/beam.h",
                       "frame/crane_frame/eigen.c", "frame/crane_frame/eigen.h", "frame/crane_frame/skyline.c",
                       "frame/crane_frame/skyline.h", "frame/crane_frame/kernel.c",
                       "frame/crane_frame/kernel.h"],

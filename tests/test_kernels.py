@@ -158,7 +158,7 @@ def setup_library(tmp_path_factory):
     target = tmp_path_factory.mktemp("setup") / "setup.so"
     folder = SOURCE / "frame" / "crane_frame"
     subprocess.run([*COMPILER[:3], "-shared", "-fPIC", "-o", str(target), str(folder / "setup.c"),
-                    str(folder / "eigen.c"), str(folder / "skyline.c"), "-lm"], check=True)
+                    str(folder / "eigen.c"), str(folder / "skyline.c"), str(folder / "beam.c"), "-lm"], check=True)
     library = ctypes.CDLL(str(target))
     library.frame_new.restype = ctypes.POINTER(_Frame)
     library.frame_free.argtypes = [ctypes.POINTER(_Frame)]

@@ -215,12 +215,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     INSTANCE(c);
-    if (!state)
-        return STATUS2[misuse(inst, "getFMUstate: NULL state pointer")];
-    if (*state)
-        instance_free_state(*state);
-    *state = instance_get_state(inst);
-    return *state ? fmi2OK : fmi2Error;
+    return STATUS2[instance_get_state(inst, state)];
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
@@ -232,44 +227,27 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     INSTANCE(c);
-    if (state && *state) {
-        instance_free_state(*state);
-        *state = NULL;
-    }
+    (void)inst;
+    instance_free_state(state);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     INSTANCE(c);
-    if (!state || !size)
-        return STATUS2[misuse(inst, "serializedFMUstateSize: NULL argument")];
-    *size = instance_serialized_size(state);
-    return fmi2OK;
+    return STATUS2[instance_serialized_size(inst, state, size)];
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     INSTANCE(c);
-    if (!state || !bytes || size < instance_serialized_size(state))
-        return STATUS2[misuse(inst, "serializeFMUstate: %zu bytes given, %zu needed", size,
-                              state ? instance_serialized_size(state) : 0)];
-    instance_serialize(state, bytes);
-    return fmi2OK;
+    return STATUS2[instance_serialize(inst, state, (char *)bytes, size)];
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
     INSTANCE(c);
-    if (!bytes || !state)
-        return STATUS2[misuse(inst, "deSerializeFMUstate: NULL argument")];
-    void *made = instance_deserialize(inst, bytes, size);
-    if (!made)
-        return fmi2Error;
-    if (*state)
-        instance_free_state(*state);
-    *state = made;
-    return fmi2OK;
+    return STATUS2[instance_deserialize(inst, (const char *)bytes, size, state)];
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,

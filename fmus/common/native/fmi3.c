@@ -310,12 +310,7 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     INSTANCE(c);
-    if (!state)
-        return STATUS3[misuse(inst, "getFMUState: NULL state pointer")];
-    if (*state)
-        instance_free_state(*state);
-    *state = instance_get_state(inst);
-    return *state ? fmi3OK : fmi3Error;
+    return STATUS3[instance_get_state(inst, state)];
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
@@ -327,44 +322,27 @@ fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     INSTANCE(c);
-    if (state && *state) {
-        instance_free_state(*state);
-        *state = NULL;
-    }
+    (void)inst;
+    instance_free_state(state);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     INSTANCE(c);
-    if (!state || !size)
-        return STATUS3[misuse(inst, "serializedFMUStateSize: NULL argument")];
-    *size = instance_serialized_size(state);
-    return fmi3OK;
+    return STATUS3[instance_serialized_size(inst, state, size)];
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte bytes[], size_t size)
 {
     INSTANCE(c);
-    if (!state || !bytes || size < instance_serialized_size(state))
-        return STATUS3[misuse(inst, "serializeFMUState: %zu bytes given, %zu needed", size,
-                              state ? instance_serialized_size(state) : 0)];
-    instance_serialize(state, (char *)bytes);
-    return fmi3OK;
+    return STATUS3[instance_serialize(inst, state, (char *)bytes, size)];
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte bytes[], size_t size, fmi3FMUState *state)
 {
     INSTANCE(c);
-    if (!bytes || !state)
-        return STATUS3[misuse(inst, "deserializeFMUState: NULL argument")];
-    void *made = instance_deserialize(inst, (const char *)bytes, size);
-    if (!made)
-        return fmi3Error;
-    if (*state)
-        instance_free_state(*state);
-    *state = made;
-    return fmi3OK;
+    return STATUS3[instance_deserialize(inst, (const char *)bytes, size, state)];
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nu,

@@ -343,14 +343,15 @@ typedef struct {
     double model[];                /* the model state */
 } Snapshot;
 
-void *instance_get_state(Instance *inst)
+Status instance_get_state(Instance *inst, void **state)
 {
+    if (!state)
+        return misuse(inst, "getFMUstate: NULL state pointer");
+    instance_free_state(state);               /* a state to reuse: replaced */
     size_t size = inst->model ? model_state_size(inst->model) : 0;
     Snapshot *s = calloc(1, sizeof *s + size * sizeof(double));
-    if (!s) {
-        misuse(inst, "getFMUstate: out of memory");
-        return NULL;
-    }
+    if (!s)
+        return misuse(inst, "getFMUstate: out of memory");
     s->magic = MAGIC;
     s->n_variables = N_VARIABLES;
     s->size = size;
@@ -366,7 +367,8 @@ void *instance_get_state(Instance *inst)
         snprintf(s->failed, sizeof s->failed, "%s", inst->failed);
     if (inst->model)
         model_get_state(inst->model, s->model);
-    return s;
+    *state = s;
+    return STATUS_OK;
 }
 
 Status instance_set_state(Instance *inst, const void *state)
@@ -416,39 +418,50 @@ Status instance_set_state(Instance *inst, const void *state)
     return STATUS_OK;
 }
 
-void instance_free_state(void *state)
+void instance_free_state(void **state)
 {
-    free(state);
+    if (state && *state) {
+        free(*state);
+        *state = NULL;
+    }
 }
 
-size_t instance_serialized_size(const void *state)
+static size_t serialized_size(const Snapshot *s)
 {
-    const Snapshot *s = state;
     return sizeof *s + s->size * sizeof(double);
 }
 
-void instance_serialize(const void *state, char *bytes)
+Status instance_serialized_size(Instance *inst, const void *state, size_t *size)
 {
-    memcpy(bytes, state, instance_serialized_size(state));
+    if (!state || !size)
+        return misuse(inst, "serializedFMUstateSize: NULL argument");
+    *size = serialized_size(state);
+    return STATUS_OK;
 }
 
-void *instance_deserialize(Instance *inst, const char *bytes, size_t size)
+Status instance_serialize(Instance *inst, const void *state, char *bytes, size_t size)
+{
+    if (!state || !bytes || size < serialized_size(state))
+        return misuse(inst, "serializeFMUstate: %zu bytes given, %zu needed", size, state ? serialized_size(state) : 0);
+    memcpy(bytes, state, serialized_size(state));
+    return STATUS_OK;
+}
+
+Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void **state)
 {
     Snapshot header;
-    if (size < sizeof header) {
-        misuse(inst, "deSerializeFMUstate: %zu bytes are too few for a state of this FMU", size);
-        return NULL;
-    }
+    if (!bytes || !state)
+        return misuse(inst, "deSerializeFMUstate: NULL argument");
+    if (size < sizeof header)
+        return misuse(inst, "deSerializeFMUstate: %zu bytes are too few for a state of this FMU", size);
     memcpy(&header, bytes, sizeof header);
-    if (header.magic != MAGIC || header.n_variables != N_VARIABLES || size != sizeof header + header.size * sizeof(double)) {
-        misuse(inst, "deSerializeFMUstate: the %zu bytes are not a state of this FMU", size);
-        return NULL;
-    }
-    void *state = malloc(size);
-    if (!state) {
-        misuse(inst, "deSerializeFMUstate: out of memory");
-        return NULL;
-    }
-    memcpy(state, bytes, size);
-    return state;
+    if (header.magic != MAGIC || header.n_variables != N_VARIABLES || size != serialized_size(&header))
+        return misuse(inst, "deSerializeFMUstate: the %zu bytes are not a state of this FMU", size);
+    void *made = malloc(size);
+    if (!made)
+        return misuse(inst, "deSerializeFMUstate: out of memory");
+    memcpy(made, bytes, size);
+    instance_free_state(state);
+    *state = made;
+    return STATUS_OK;
 }

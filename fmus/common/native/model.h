@@ -100,13 +100,15 @@ Status instance_do_step(Instance *inst, double t, double h);
 /* The host's derivative of the given order (1 or 2) of Real inputs for the next step. */
 Status instance_set_derivatives(Instance *inst, const unsigned int *vr, size_t n, const int *order,
                                 const double *values);
-/* FMU state: an opaque copy (NULL when out of memory), restored, freed; serialised as doubles. */
-void *instance_get_state(Instance *inst);
+/* FMU state: an opaque copy (*state, replacing one given), restored, freed (*state NULL after);
+ * serialised as bytes. Misuse (NULL arguments, a state of another FMU, too few bytes) is
+ * logged and STATUS_ERROR. */
+Status instance_get_state(Instance *inst, void **state);
 Status instance_set_state(Instance *inst, const void *state);
-void instance_free_state(void *state);
-size_t instance_serialized_size(const void *state);
-void instance_serialize(const void *state, char *bytes);
-void *instance_deserialize(Instance *inst, const char *bytes, size_t size);
+void instance_free_state(void **state);
+Status instance_serialized_size(Instance *inst, const void *state, size_t *size);
+Status instance_serialize(Instance *inst, const void *state, char *bytes, size_t size);
+Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void **state);
 Status misuse(Instance *inst, const char *format, ...);
 
 #endif
