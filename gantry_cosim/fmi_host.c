@@ -3,9 +3,11 @@
  * as the crane scenarios do) and prints the named outputs at the end, so the tests prove the
  * FMUs with no engine installed, and the benchmark has a C floor to hold this master against.
  *
- *   fmi_host LIB0 GUID0 LIB1 GUID1 STOP STEP [set:U:T:VR:VALUE | link:U:VR:U:VR | out:U:VR] ...
+ *   fmi_host LIB0 GUID0 LIB1 GUID1 STOP STEP [set:U:T:VR:VALUE | link:U:VR:U:VR | out:U:VR | state] ...
  *
- * U: unit 0 or 1; T: r (Real), i (Integer), b (Boolean); link: from (U, VR) to (U, VR).
+ * U: unit 0 or 1; T: r (Real), i (Integer), b (Boolean); link: from (U, VR) to (U, VR);
+ * state: halfway through, each unit's FMU state is taken, serialised, read back and set (the
+ * run must go on as if nothing happened).
  * Prints "steps N", "stepping S" (seconds of the step loop) and one line "U:VR VALUE" per out
  * (%.17g); exits 1 on any failed call. */
 #define _POSIX_C_SOURCE 199309L
@@ -32,6 +34,12 @@ typedef struct {
     fmi2DoStepTYPE *do_step;
     fmi2TerminateTYPE *terminate;
     fmi2FreeInstanceTYPE *free_instance;
+    fmi2GetFMUstateTYPE *get_state;
+    fmi2SetFMUstateTYPE *set_state;
+    fmi2FreeFMUstateTYPE *free_state;
+    fmi2SerializedFMUstateSizeTYPE *state_size;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
 } Unit;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
@@ -76,6 +84,12 @@ static void load(Unit *u, const char *path, const char *guid, const char *name)
     u->do_step = symbol(u->library, "fmi2DoStep");
     u->terminate = symbol(u->library, "fmi2Terminate");
     u->free_instance = symbol(u->library, "fmi2FreeInstance");
+    u->get_state = symbol(u->library, "fmi2GetFMUstate");
+    u->set_state = symbol(u->library, "fmi2SetFMUstate");
+    u->free_state = symbol(u->library, "fmi2FreeFMUstate");
+    u->state_size = symbol(u->library, "fmi2SerializedFMUstateSize");
+    u->serialize = symbol(u->library, "fmi2SerializeFMUstate");
+    u->deserialize = symbol(u->library, "fmi2DeSerializeFMUstate");
     static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     u->c = u->instantiate(name, fmi2CoSimulation, guid, "", &callbacks, fmi2False, fmi2False);
     if (!u->c) {
@@ -108,7 +122,7 @@ int main(int argc, char **argv)
     load(&units[1], argv[3], argv[4], "unit1");
     const double stop = atof(argv[5]), h = atof(argv[6]);
     Link links[64];
-    int n_links = 0, outs[64][2], n_outs = 0;
+    int n_links = 0, outs[64][2], n_outs = 0, round_trip = 0;
     for (int u = 0; u < 2; u++)
         CHECK(units[u].setup(units[u].c, fmi2False, 0.0, 0.0, fmi2True, stop));
     for (int a = 7; a < argc; a++) {
@@ -130,6 +144,8 @@ int main(int argc, char **argv)
             links[n_links++] = (Link){u, w, (fmi2ValueReference)v, (fmi2ValueReference)x};
         } else if (sscanf(argv[a], "out:%d:%d", &u, &v) == 2 && n_outs < 64) {
             outs[n_outs][0] = u, outs[n_outs][1] = v, n_outs++;
+        } else if (!strcmp(argv[a], "state")) {
+            round_trip = 1;
         } else {
             fprintf(stderr, "cannot read %s\n", argv[a]);
             return 2;
@@ -157,6 +173,22 @@ int main(int argc, char **argv)
     clock_gettime(CLOCK_MONOTONIC, &start);
     for (long s = 0; s < steps; s++) {
         const double t = s * h;
+        if (round_trip && s == steps / 2)
+            for (int u = 0; u < 2; u++) {          /* take, serialise, read back and set the state */
+                fmi2FMUstate state = NULL, copy = NULL;
+                size_t size = 0;
+                CHECK(units[u].get_state(units[u].c, &state));
+                CHECK(units[u].state_size(units[u].c, state, &size));
+                fmi2Byte *bytes = malloc(size);
+                if (!bytes)
+                    return 1;
+                CHECK(units[u].serialize(units[u].c, state, bytes, size));
+                CHECK(units[u].deserialize(units[u].c, bytes, size, &copy));
+                CHECK(units[u].set_state(units[u].c, copy));
+                free(bytes);
+                CHECK(units[u].free_state(units[u].c, &copy));
+                CHECK(units[u].free_state(units[u].c, &state));
+            }
         for (int o = 0; o < 2; o++) {
             FEED(order[o]);
             CHECK(units[order[o]].do_step(units[order[o]].c, t, h, fmi2True));

@@ -31,9 +31,11 @@ def _unpacked(fmu: Path, folder: Path) -> tuple:
     return next((folder / "binaries").glob("*/*.so")), root.get("guid"), refs
 
 
-def run_host(program: Path, scenario, outputs: list, folder: Path, wrapper: list = ()) -> tuple:
+def run_host(program: Path, scenario, outputs: list, folder: Path, wrapper: list = (),
+             round_trip: bool = False) -> tuple:
     """Run the base run of ``scenario`` (two units; order[0] steps first) in the C host, with an
-    empty environment (``wrapper``: a command to run it under, e.g. valgrind); returns (steps,
+    empty environment (``wrapper``: a command to run it under, e.g. valgrind; ``round_trip``:
+    take, serialise, read back and set each unit's FMU state halfway); returns (steps,
     stepping seconds, {"unit.variable": final value} for ``outputs``)."""
     leader, follower = scenario.simulation.order      # the host steps its unit 1 first
     units = {follower: 0, leader: 1}
@@ -45,6 +47,7 @@ def run_host(program: Path, scenario, outputs: list, folder: Path, wrapper: list
     arguments += [f"link:{units[c.source[0]]}:{refs[c.source[0]][c.source[1]][0]}:"
                   f"{units[c.target[0]]}:{refs[c.target[0]][c.target[1]][0]}" for c in scenario.connections]
     arguments += [f"out:{units[n]}:{refs[n][v][0]}" for n, v in (o.split(".") for o in outputs)]
+    arguments += ["state"] if round_trip else []
     sim = scenario.simulation
     done = subprocess.run([*wrapper, str(program), str(binaries[follower]), guids[follower], str(binaries[leader]), guids[leader],
                            repr(sim.stop), repr(sim.step), *arguments], capture_output=True, text=True, timeout=600,

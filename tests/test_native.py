@@ -161,23 +161,26 @@ def test_a_plain_c_host_runs_the_coupled_12m_case_as_this_master_does(fmus, host
     master = run_scenario(scenario, runs=["base"])["base"]
     assert master.completed, master.error
     wanted = ["payload.theta", "payload.phi", "payload.x_T", "frame.cp_v", "payload.buffer_work"]
-    steps, _, values = run_host(host, scenario, wanted, tmp_path)
+    steps, _, values = run_host(host, scenario, wanted, tmp_path / "plain")
     assert steps == scenario.simulation.steps
     for column in wanted:
         final = master.data[column][-1]
         assert abs(values[column] - final) <= 1e-12 * np.max(np.abs(master.data[column])), (column, values[column])
+    _, _, again = run_host(host, scenario, wanted, tmp_path / "state", round_trip=True)
+    assert again == values                   # an FMU-state round trip halfway changes nothing
 
 
 def test_the_units_free_what_they_allocate_and_touch_no_memory_they_do_not_own(fmus, host, tmp_path):
     """valgrind's memcheck over the C host's coupled run (both units: instantiation, the set-up,
-    initialisation sweeps, steps, free): no block lost, no invalid read or write. (Under a
-    Python host RSS also moves with the allocator's arenas, which says nothing of the FMUs.)"""
+    initialisation sweeps, steps, an FMU-state round trip through its bytes, free): no block
+    lost, no invalid read or write. (Under a Python host RSS also moves with the allocator's
+    arenas, which says nothing of the FMUs.)"""
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is needed (apt-get install valgrind; make test installs it as root)")
     from gantry_cosim.fmi_host import run_host
     scenario = load_scenario(CRANE, stop=0.05)
     log = tmp_path / "memcheck.txt"
-    run_host(host, scenario, ["payload.theta"], tmp_path,
+    run_host(host, scenario, ["payload.theta"], tmp_path, round_trip=True,
              wrapper=["valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
                       "--error-exitcode=9", f"--log-file={log}"])
     text = log.read_text()
