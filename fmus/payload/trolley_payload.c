@@ -10,6 +10,11 @@
 #include "kernel.h"
 #include "model.h"
 
+/* the girder point's twelve inputs are read as one block s, sd, a0, slope (u, v, w each), in the
+ * order trolley_payload.py declares them: a compile error if that order ever changes */
+typedef char girder_inputs_in_one_block[VR_sd_u == VR_s_u + 3 && VR_a0_u == VR_s_u + 6 && VR_slope_u == VR_s_u + 9
+                                        && VR_slope_w == VR_s_u + 11 ? 1 : -1];
+
 #define PI 3.14159265358979323846
 #define SWITCH_TOLERANCE 1e-9    /* s: hosts keep time in integer nanoseconds */
 enum { INPUT = 0, BANG_BANG = 1, HARMONIC = 2 };
