@@ -48,9 +48,10 @@ def _kernels(folder):
 def _host(folder):
     """The C host compiled into ``folder``, or None without a C compiler."""
     from .fmi_host import compile_host
+    from .native import NativeBuildError
     try:
         return compile_host(Path(folder))
-    except (RuntimeError, OSError):
+    except NativeBuildError:
         return None
 
 

@@ -1,23 +1,20 @@
 """The plain C host (fmi_host.c): compiled with the FMI headers the native FMUs ship, and run on a
 two-unit scenario's FMUs, parameters and connections (Gauss–Seidel, the scenario's first unit
 first). Used by the tests (native FMUs with no engine installed) and the benchmark (a C floor)."""
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from .native import COMMON
+from .native import COMMON, compile_c
 
 SOURCE = Path(__file__).with_name("fmi_host.c")
 
 
 def compile_host(folder: Path) -> Path:
-    """The host's executable in ``folder``; RuntimeError without a C compiler."""
-    if shutil.which("cc") is None:
-        raise RuntimeError("no C compiler (cc) on PATH")
+    """The host's executable in ``folder``; NativeBuildError without a C compiler."""
     program = Path(folder) / "fmi_host"
-    subprocess.run(["cc", "-O2", "-std=c99", f"-I{COMMON}", "-o", str(program), str(SOURCE), "-ldl"], check=True)
+    compile_c([SOURCE], program, ("-O2", "-std=c99", f"-I{COMMON}"), libraries=("-ldl",))
     return program
 
 

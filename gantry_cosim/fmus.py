@@ -3,7 +3,6 @@ build/fmus/ and FMI 3.0 into build/fmus/fmi3/ (gantry_cosim/native.py), and the 
 reference builds from the same slaves with pythonfmu and pythonfmu3 into build/fmus/python/ and
 build/fmus/python/fmi3/."""
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -12,6 +11,8 @@ from typing import Callable
 
 from fmu_support import COMPILED
 from pythonfmu.builder import FmuBuilder
+
+from .native import LIBRARY_FLAGS, NativeBuildError, build_native, compile_c, has_native
 
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 DEFAULT_OUT = Path("build") / "fmus"
@@ -61,18 +62,16 @@ PYTHON_FOLDER = "python"
 
 # a physics package's compiled step: kernel.c → _kernel.so beside its kernel.py (docs/performance.md)
 KERNEL_SOURCE, KERNEL_LIBRARY = "kernel.c", COMPILED
-COMPILER = ("cc", "-O3", "-shared", "-fPIC", "-std=c99")
 
 
 def compile_kernel(source: Path, target: Path) -> str | None:
     """Compile ``source`` into the shared library ``target``; None, or why it could not be
     (no C compiler, or its message): the FMU then runs its numpy/Python path."""
-    compiler = shutil.which(COMPILER[0])
-    if compiler is None:
-        return f"no C compiler ({COMPILER[0]}) on PATH"
-    done = subprocess.run([compiler, *COMPILER[1:], "-o", str(target), str(source), "-lm"],
-                          capture_output=True, text=True)
-    return None if done.returncode == 0 else done.stderr.strip() or f"{COMPILER[0]} returned {done.returncode}"
+    try:
+        compile_c([source], target, LIBRARY_FLAGS)
+    except NativeBuildError as error:
+        return str(error)
+    return None
 
 
 def _with_kernel(package: Path, tmp: Path, log) -> Path:
@@ -169,7 +168,6 @@ def build_all(out: Path | str = DEFAULT_OUT, names: list | None = None, log: Cal
     """Every FMU: native FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3; the pythonfmu builds
     into ``out``/python and ``out``/python/fmi3. Returns the native builds' paths (a unit
     without a C source: its pythonfmu build, copied)."""
-    from .native import build_native, has_native
     paths = []
     for version in fmi_versions:
         suffix = () if version == 2 else (FMI3_FOLDER,)

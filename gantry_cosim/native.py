@@ -21,7 +21,11 @@ HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi
            "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "model.h", "LICENSE-FMI-headers.txt")
 LAYER = {2: ("instance.c", "fmi2.c"), 3: ("instance.c", "fmi3.c")}
 BINARIES = {2: "linux64", 3: "x86_64-linux"}
-COMPILER = ("cc", "-O3", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden")
+COMPILER = "cc"
+# a shared library of C99 sources: the native FMUs (exporting only the fmi2*/fmi3* functions)
+# and the physics' kernels for the pythonfmu builds' ctypes (every function exported)
+LIBRARY_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared")
+FMU_FLAGS = LIBRARY_FLAGS + ("-fvisibility=hidden",)
 GENERATION_TOOL = "gantry-cosim (native C)"
 
 # FMU name → its C sources (and headers) under fmus/: the model source first, then the physics it uses
@@ -156,16 +160,17 @@ def _build_description(identifier: str, sources: list) -> str:
             f'    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n')
 
 
-def compile_library(sources: Path, names: list, target: Path) -> None:
-    """Compile the C files ``names`` in folder ``sources`` into the shared library ``target``."""
-    compiler = shutil.which(COMPILER[0])
+def compile_c(files: list, target: Path, flags: tuple, libraries: tuple = ("-lm",)) -> None:
+    """Compile the C ``files`` with ``flags`` into ``target`` (every C build of the project:
+    the FMUs, the kernels, the test host); NativeBuildError saying why."""
+    compiler = shutil.which(COMPILER)
     if compiler is None:
-        raise NativeBuildError(f"no C compiler ({COMPILER[0]}) on PATH: install one (Debian: apt-get install gcc)")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run([compiler, *COMPILER[1:], f"-I{sources}", "-o", str(target),
-                           *[str(sources / n) for n in names], "-lm"], capture_output=True, text=True)
+        raise NativeBuildError(f"no C compiler ({COMPILER}) on PATH: install one (Debian: apt-get install gcc)")
+    Path(target).parent.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run([compiler, *flags, "-o", str(target), *map(str, files), *libraries],
+                          capture_output=True, text=True)
     if done.returncode:
-        raise NativeBuildError(f"compiling {target.name} failed:\n{done.stderr.strip()}")
+        raise NativeBuildError(f"compiling {Path(target).name} failed:\n{done.stderr.strip()}")
 
 
 def build_native(name: str, reference: Path, out: Path, fmi_version: int, slave: type) -> Path:
@@ -196,7 +201,7 @@ def build_native(name: str, reference: Path, out: Path, fmi_version: int, slave:
         if fmi_version == 3:
             (sources / "buildDescription.xml").write_text(_build_description(identifier, c_files), encoding="utf-8")
         library = Path(tmp) / "binaries" / BINARIES[fmi_version] / f"{identifier}.so"
-        compile_library(sources, c_files, library)
+        compile_c([sources / n for n in c_files], library, FMU_FLAGS + (f"-I{sources}",))
         out.mkdir(parents=True, exist_ok=True)
         path = out / f"{name}.fmu"
         with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:

@@ -11,9 +11,10 @@ from crane_frame import FrameModel, GantryGeometry, riding_load
 from crane_frame import kernel as frame_kernel
 from crane_payload import GirderPoint, PayloadModel, PayloadParameters
 from crane_payload import kernel as payload_kernel
-from gantry_cosim.fmus import COMPILER, compile_kernel
+from gantry_cosim.fmus import compile_kernel
+from gantry_cosim.native import COMPILER, LIBRARY_FLAGS, compile_c
 
-pytestmark = pytest.mark.skipif(shutil.which(COMPILER[0]) is None, reason="no C compiler")
+pytestmark = pytest.mark.skipif(shutil.which(COMPILER) is None, reason="no C compiler")
 MESH = GantryGeometry().mesh()
 LOAD = np.array([10.0, -1.2e4, 5.0])
 
@@ -153,12 +154,10 @@ class _Frame(ctypes.Structure):       # setup.h's Frame, field for field
 
 @pytest.fixture(scope="module")
 def setup_library(tmp_path_factory):
-    import subprocess
     from gantry_cosim.native import SOURCE
     target = tmp_path_factory.mktemp("setup") / "setup.so"
     folder = SOURCE / "frame" / "crane_frame"
-    subprocess.run([*COMPILER[:3], "-shared", "-fPIC", "-o", str(target), str(folder / "setup.c"),
-                    str(folder / "eigen.c"), str(folder / "skyline.c"), str(folder / "beam.c"), "-lm"], check=True)
+    compile_c([folder / n for n in ("setup.c", "eigen.c", "skyline.c", "beam.c")], target, LIBRARY_FLAGS)
     library = ctypes.CDLL(str(target))
     library.frame_new.restype = ctypes.POINTER(_Frame)
     library.frame_free.argtypes = [ctypes.POINTER(_Frame)]
