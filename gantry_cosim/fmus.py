@@ -12,7 +12,7 @@ from typing import Callable
 from fmu_support import COMPILED
 from pythonfmu.builder import FmuBuilder
 
-from .native import LIBRARY_FLAGS, NativeBuildError, build_native, compile_c, has_native
+from .native import LIBRARY_FLAGS, NativeBuildError, build_native, compile_c
 
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 DEFAULT_OUT = Path("build") / "fmus"
@@ -166,19 +166,14 @@ def _terminals(name):
 def build_all(out: Path | str = DEFAULT_OUT, names: list | None = None, log: Callable = print,
               fmi_versions: tuple = (2, 3)) -> list:
     """Every FMU: native FMI 2.0 into ``out``, FMI 3.0 into ``out``/fmi3; the pythonfmu builds
-    into ``out``/python and ``out``/python/fmi3. Returns the native builds' paths (a unit
-    without a C source: its pythonfmu build, copied)."""
+    into ``out``/python and ``out``/python/fmi3. Returns the native builds' paths."""
     paths = []
     for version in fmi_versions:
         suffix = () if version == 2 else (FMI3_FOLDER,)
         folder, python = Path(out).joinpath(*suffix), Path(out).joinpath(PYTHON_FOLDER, *suffix)
         for name in names or [n for n in FMUS if (SOURCE / FMUS[n][0]).exists()]:
             reference = build_fmu(name, python, log, version)
-            if has_native(name):
-                paths.append(build_native(name, reference, folder, version, slave_class(name)))
-            else:
-                folder.mkdir(parents=True, exist_ok=True)
-                paths.append(Path(shutil.copy(reference, folder / reference.name)))
+            paths.append(build_native(name, reference, folder, version, slave_class(name)))
             log(f"built {paths[-1]}")
     return paths
 

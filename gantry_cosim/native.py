@@ -55,10 +55,6 @@ class NativeBuildError(RuntimeError):
     """A native FMU could not be built (the message says why and what to install)."""
 
 
-def has_native(name: str) -> bool:
-    return name in SOURCES
-
-
 def _variables(root: ElementTree.Element, fmi_version: int) -> list:
     """(name, kind, causality, start) of every variable but FMI 3.0's time, in value-reference order."""
     found = []
