@@ -58,17 +58,12 @@ class NativeBuildError(RuntimeError):
 def _variables(root: ElementTree.Element, fmi_version: int) -> list:
     """(name, kind, causality, start) of every variable but FMI 3.0's time, in value-reference order."""
     found = []
-    if fmi_version == 2:
-        for node in root.find("ModelVariables"):
-            typed = next(iter(node))
-            found.append((int(node.get("valueReference")), node.get("name"), typed.tag, node.get("causality"),
-                          typed.get("start")))
-    else:
-        for node in root.find("ModelVariables"):
-            if node.get("causality") == "independent":
-                continue
-            found.append((int(node.get("valueReference")), node.get("name"), node.tag, node.get("causality"),
-                          node.get("start")))
+    for node in root.find("ModelVariables"):
+        if node.get("causality") == "independent":
+            continue
+        typed = next(iter(node)) if fmi_version == 2 else node      # FMI 2.0: <Real start=…/> inside
+        found.append((int(node.get("valueReference")), node.get("name"), typed.tag, node.get("causality"),
+                      typed.get("start")))
     found.sort()
     if [vr for vr, *_ in found] != list(range(len(found))):
         raise NativeBuildError("value references must be 0, 1, 2, ... in the model description")
@@ -102,9 +97,9 @@ def _dependencies(root: ElementTree.Element, depends: dict) -> None:
     as full feedthrough): outputs depend on no input once stepping (they change only in doStep),
     and in initialisation on the inputs ``depends`` names (output name → input names)."""
     refs = {v.get("name"): v.get("valueReference") for v in root.find("ModelVariables")}
-    structure = root.find("ModelStructure")
-    for node in structure:
-        name = next(n for n, vr in refs.items() if vr == node.get("valueReference"))
+    names = {vr: name for name, vr in refs.items()}
+    for node in root.find("ModelStructure"):
+        name = names[node.get("valueReference")]
         if node.tag == "Output":
             node.set("dependencies", "")
         elif node.tag == "InitialUnknown" and name in depends:
