@@ -160,12 +160,11 @@ int model_initialize(Model *m, Instance *inst)
         for (int q = 0; q < 3; q++)
             A[3 * a + q] = (a == q) + mr[a] * dot(n, N + a * n, N + q * n);
     }
-    /* solve3 by Cramer's rule, as newmark.solve3 */
-    const double c00 = A[4] * A[8] - A[5] * A[7], c01 = A[5] * A[6] - A[3] * A[8], c02 = A[3] * A[7] - A[4] * A[6];
-    const double det = A[0] * c00 + A[1] * c01 + A[2] * c02;
-    s3[0] = (b[0] * c00 + b[1] * (A[2] * A[7] - A[1] * A[8]) + b[2] * (A[1] * A[5] - A[2] * A[4])) / det;
-    s3[1] = (b[0] * c01 + b[1] * (A[0] * A[8] - A[2] * A[6]) + b[2] * (A[2] * A[3] - A[0] * A[5])) / det;
-    s3[2] = (b[0] * c02 + b[1] * (A[1] * A[6] - A[0] * A[7]) + b[2] * (A[0] * A[4] - A[1] * A[3])) / det;
+    if (frame_solve3(A, b, s3)) {
+        free(S), free(r);
+        problem(inst, "singular 3 x 3 system in the frame's initial state");
+        return 1;
+    }
     for (int i = 0; i < n; i++)
         eta_dd[i] = r[i] - (s3[0] * N[i] + s3[1] * N[n + i] + s3[2] * N[2 * n + i]);
     double Na[3];

@@ -27,7 +27,7 @@
 
 #include "kernel.h"
 
-static int solve3(const double *a, const double *r, double *x)
+int frame_solve3(const double *a, const double *r, double *x)
 {
     double a00 = a[0], a01 = a[1], a02 = a[2], a10 = a[3], a11 = a[4], a12 = a[5], a20 = a[6], a21 = a[7],
            a22 = a[8];
@@ -183,7 +183,7 @@ int frame_step(int n, const double *phi, const double *poly, const double *M, co
             A[3 * r + q] = (r == q) + s;
         }
     }
-    if (solve3(A, b, s3))
+    if (frame_solve3(A, b, s3))
         return 1;
     /* a = y - d_inv N^T s3 = y - d_inv Phi_e^T S, so Phi_e a = Phi_e y - M_e S */
     double S[12], ua[12], Na[3], Q[12];
