@@ -111,10 +111,6 @@ def _description(root: ElementTree.Element, fmi_version: int, token: str, source
     """The native model description: the pythonfmu one's variables with the native capabilities."""
     root.set("guid" if fmi_version == 2 else "instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
-    for node in root.find("ModelVariables"):
-        if node.get("name") == "compiled":            # a choice of the pythonfmu builds only
-            node.set("description", "ignored by this native build (its steps are always the compiled C); the "
-                     "pythonfmu build steps with numpy when false")
     cs = root.find("CoSimulation")
     capabilities = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                     "canBeInstantiatedOnlyOncePerProcess": "false"}

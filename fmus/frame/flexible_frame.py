@@ -76,8 +76,9 @@ class FlexibleFrame(ModelSlave):
             description="start undeformed (else in static equilibrium under the initial inputs)", kind=bool),
         Var("n_modes", start=0, kind=int, description="reduced frame: keep the lowest n_modes modes and correct "
             "the trolley point and c_p statically for the others; 0 keeps every mode"),
-        Var("compiled", start=True, kind=bool, description="step with the compiled kernel shipped in the FMU when "
-            "it loads (else, and when false, with numpy; the two agree to 1e-12)"),
+        Var("compiled", start=True, kind=bool, description="pythonfmu build: step with the compiled kernel shipped "
+            "in the FMU when it loads (else, and when false, with numpy: the same results to round-off); the native "
+            "build always steps with the compiled C and ignores it"),
     )
     INPUTS = (
         Var("x_T", "m", 6.0, "trolley position along the girder"),

@@ -62,8 +62,9 @@ class TrolleyPayload(ModelSlave):
 
     PARAMETERS = tuple(_parameter(f) for f in fields(PayloadParameters)) + (
         Var("H_F", "m", 10.6, "girder height (absolute payload position only)"),
-        Var("compiled", start=True, kind=bool, description="step with the compiled kernel shipped in the FMU when "
-            "it loads (else, and when false, in Python; the two agree to 1e-12)"),)
+        Var("compiled", start=True, kind=bool, description="pythonfmu build: step with the compiled kernel shipped "
+            "in the FMU when it loads (else, and when false, in Python: the same state bit for bit); the native "
+            "build always steps with the compiled C and ignores it"),)
     INPUTS = (Var("f_x", "N", 0.0, "drive force on the trolley (profile 0)"),) + tuple(
         Var(f"{prefix}_{c}", unit, 0.0, f"{what} ({c})")
         for prefix, (unit, what) in _GIRDER_INPUTS.items() for c in "uvw")

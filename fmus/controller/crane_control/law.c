@@ -1,8 +1,9 @@
 /* The anti-sway control law (law.py) in C. The gain solves the discrete algebraic Riccati
  * equation of the zero-order-hold sampled linear model by the structure-preserving doubling
  * algorithm, refined by Newton (Hewer) steps; scipy's solve_discrete_are uses a Schur method,
- * so the two agree to the equation's conditioning (5e-11 here), not bit for bit; the matrix exponential is a Taylor series after
- * scaling and squaring. Matrices are row-major, at most 5 x 5. */
+ * so the two agree to the equation's conditioning (5e-11 here), not bit for bit. The matrix
+ * exponential is a Taylor series after scaling and squaring. Matrices are row-major, at most
+ * 5 x 5 (16 x 16 for the Newton steps' Stein equations). */
 #include <math.h>
 #include <string.h>
 
