@@ -72,7 +72,7 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
               memory_stops: tuple = (25.0, 100.0, 400.0), ladder: bool = True, log: Callable = print) -> dict:
     """Run every case; returns the report dict."""
     from cosim_master import load_scenario
-    from cosim_master.export import write_ssp
+    from cosim_master.interop.export import write_ssp
     report = {"scenario": str(SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats, "core": 0}
     with tempfile.TemporaryDirectory() as tmp:
         libraries = _kernels(tmp)
@@ -156,7 +156,7 @@ def _derived(c):
 
 
 def _ladder():
-    from cosim_master.validation import Variant, run_ladder
+    from cosim_master.studies.validation import Variant, run_ladder
     steps = (0.01, 0.005, 0.004, 0.0025, 0.002)
     out = {}
     for processes in (1, 2):

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim_master.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 from .options import parse_settings, parse_value, processes_ok, report, report_folder
 
@@ -78,7 +78,7 @@ def cmd_frame_info(args: argparse.Namespace) -> int:
 
 def cmd_list(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError, load_scenario
-    from cosim_master.stability import load_study
+    from cosim_master.studies.stability import load_study
     for path in sorted(SCENARIOS.rglob("*.toml")):
         try:
             if path.parent.name == "studies":
@@ -141,7 +141,7 @@ def _refused_summary(args, path, error):
     """With an --out for a single scenario, a scenario refused before it ran still leaves a
     summary.json there ("completed": false, the problems), unless the folder holds results."""
     from cosim_master import CosimError, ResultFolder
-    from cosim_master.results import atomic_write, strict_json
+    from cosim_master.results.folder import atomic_write, strict_json
     if not args.out or len(args.scenarios) > 1:
         return
     try:
@@ -157,7 +157,7 @@ def _estimate_error(args, path, scenario, results, folder):
     """--estimate-error: the base run again at h/2 (into FOLDER/half-step) and the estimate of
     the base run's coupling error per recorded variable; the summary's "error_estimate"."""
     from cosim_master import BASE_RUN, ResultFolder, load_scenario, run
-    from cosim_master.error_estimate import estimate, plot
+    from cosim_master.results.error_estimate import estimate, plot
     base = results.get(BASE_RUN)
     if base is None or not base.completed:
         return {"error_estimate": {"error": "the base run did not complete; nothing to estimate"}}
@@ -183,7 +183,7 @@ def _estimate_error(args, path, scenario, results, folder):
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError
-    from cosim_master.sweep import sweep
+    from cosim_master.studies.sweep import sweep
     grid = {}
     for item in args.set or []:
         key, sep, values = item.partition("=")
@@ -219,7 +219,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError, load_scenario
-    from cosim_master.export import write_osp, write_ssp
+    from cosim_master.interop.export import write_osp, write_ssp
     if not args.ssp and not args.osp:
         print("error: give --ssp FILE and/or --osp DIR", file=sys.stderr)
         return 2
@@ -237,7 +237,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_stability(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError
-    from cosim_master.stability import load_study, run_study, write_report
+    from cosim_master.studies.stability import load_study, run_study, write_report
     if not processes_ok(args):
         return 2
     try:
@@ -261,7 +261,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 def cmd_describe(args: argparse.Namespace) -> int:
-    from cosim_master.describe import has_block, tables, update_readme
+    from cosim_master.interop.describe import has_block, tables, update_readme
     from .fmus import FMUS, SOURCE
     if args.update_readmes:
         built = Path(args.fmu or "build/fmus")

@@ -9,10 +9,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim_master import ScenarioError, load_scenario
-from cosim_master.execution import variable_units
-from cosim_master.scenario import Validation
-from cosim_master.stability import long_run
-from cosim_master.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
+from cosim_master.running.execution import variable_units
+from cosim_master.scenario.model import Validation
+from cosim_master.studies.stability import long_run
+from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                      read_reference, run_ladder, study_report)
 
 from .options import parse_settings, processes_ok, report, report_folder
@@ -31,8 +31,8 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
     than linear (stability.classify): of its energy balance when an energy is declared, else of
     its largest difference to the next finer run, counted only once that difference exceeds the
     tolerance (a tiny error may grow harmlessly)."""
-    from cosim_master.stability import classify
-    from cosim_master.validation import _by_variant, _on_grid
+    from cosim_master.studies.stability import classify
+    from cosim_master.studies.validation import _by_variant, _on_grid
     for items in _by_variant(runs).values():
         items = [r for r in items if r.data is not None and len(r.data) > 2]
         for i, r in enumerate(items):

@@ -1,5 +1,5 @@
 """A minimal fmpy driver for tests of single FMUs (the master is tested elsewhere)."""
-from cosim_master.slave import FmuSlave
+from cosim_master.fmi.fmi2_slave import FmuSlave
 
 
 def instance(path, name="unit", parameters=None, inputs=None, initialize=True):

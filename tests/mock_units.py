@@ -3,7 +3,7 @@ their inputs held, so the only error left is the coupling's."""
 import numpy as np
 from scipy.linalg import expm
 
-from cosim_master.scenario import Connection
+from cosim_master.scenario.model import Connection
 
 
 class LinearUnit:

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosim_master.algorithms import GaussSeidel, Iterative, Jacobi
-from cosim_master.execution import recorded_reader, step_loop
-from cosim_master.recording import memory_recorder
-from cosim_master.scenario import Iteration, Simulation
-from cosim_master.system import CoupledSystem, lagrange
+from cosim_master.running.algorithms import GaussSeidel, Iterative, Jacobi
+from cosim_master.running.execution import recorded_reader, step_loop
+from cosim_master.results.recording import memory_recorder
+from cosim_master.scenario.model import Iteration, Simulation
+from cosim_master.running.system import CoupledSystem, lagrange
 from mock_units import two_mass_oscillator
 
 T = 2.0

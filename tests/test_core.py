@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cosim_master import load_scenario, run
-from cosim_master.core import Core, library
+from cosim_master.running.core import Core, library
 from conftest import REPOSITORY
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
@@ -20,8 +20,8 @@ def both(scenario, run_name="base"):
 
 def takes(scenario):
     """Whether the core takes the scenario's base run."""
-    from cosim_master.execution import initialized, recorded_reader
-    from cosim_master.schemes import make_algorithm
+    from cosim_master.running.execution import initialized, recorded_reader
+    from cosim_master.running.schemes import make_algorithm
     with initialized(scenario) as system:
         recorded_reader(system.slaves, scenario.outputs, system)
         return Core.eligible(system, make_algorithm(scenario.simulation, lambda message: None), scenario.outputs)

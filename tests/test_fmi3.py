@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cosim_master import load_scenario, run_scenario
-from cosim_master.export import write_ssp
+from cosim_master.interop.export import write_ssp
 from conftest import REPOSITORY
 from test_fmus import fmutool_check
 from test_interop import _has_tbb, _in_omsimulator, check_agreement
@@ -68,7 +68,7 @@ def test_bad_inputs_give_fmi3_error_and_a_message_naming_the_value(fmus3):
     """FMI 2.0 can only discard such a step; FMI 3.0 returns fmi3Error, and the master's error
     names the input. A step the physics refuses (cable slack) stays fmi3Discard."""
     from cosim_master.errors import SlaveError
-    from cosim_master.fmu import open_slave
+    from cosim_master.fmi.opening import open_slave
     slave = open_slave(fmus3["FlexibleFrame"], "frame3")
     try:
         slave.setup(0.0)
@@ -86,7 +86,7 @@ def test_fmi3_status_codes_for_bad_input_and_refused_step(fmus3):
     """The raw statuses: 3 (fmi3Error) for a non-finite input, 2 (fmi3Discard) for a cable
     gone slack, and the instance steps on afterwards."""
     from ctypes import byref, c_bool, c_double
-    from cosim_master.fmu import open_slave
+    from cosim_master.fmi.opening import open_slave
     slave = open_slave(fmus3["TrolleyPayload"], "payload3")
     flags = (c_bool(), c_bool(), c_bool(), c_double())
 
@@ -153,7 +153,7 @@ def test_ecos_runs_the_mixed_ssp_as_this_master_does(exported_mixed):
     if not _has_tbb():
         pytest.skip("ecos needs Debian's libtbb12")
     pytest.importorskip("ecospy")
-    from cosim_master.engines import run_ecos
+    from cosim_master.interop.engines import run_ecos
     check_agreement(run_ecos(exported_mixed["ssp"], VARIABLES, exported_mixed["steps"], exported_mixed["step"]),
                     exported_mixed)
 

@@ -319,7 +319,7 @@ def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, pyth
 def test_the_readme_tables_are_the_fmus_own_definitions(fmus, name):
     """Each FMU's README carries its variables as generated from the built FMU, so they cannot
     drift (regenerate with gantry-cosim describe --update-readmes)."""
-    from cosim_master.describe import END, MARK, tables
+    from cosim_master.interop.describe import END, MARK, tables
     from gantry_cosim.fmus import FMUS, SOURCE
     readme = ((SOURCE / FMUS[name][0]).parent / "README.md").read_text(encoding="utf-8")
     block = readme.split(MARK.format(name=name), 1)[1].split(END.format(name=name), 1)[0]

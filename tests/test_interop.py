@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cosim_master import load_scenario, run_scenario
-from cosim_master.export import write_osp, write_ssp
+from cosim_master.interop.export import write_osp, write_ssp
 from conftest import REPOSITORY
 
 pytestmark = pytest.mark.fmu
@@ -53,14 +53,14 @@ def test_the_closed_loop_runs_in_other_engines_as_under_this_master(exported_con
     if engine == "ecos" and not _has_tbb():
         pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12; make test installs it as root)")
     pytest.importorskip("libcosimpy" if engine == "libcosim" else "ecospy")
-    from cosim_master import engines
+    from cosim_master.interop import engines
     runner = engines.run_libcosim if engine == "libcosim" else engines.run_ecos
     check_agreement(runner(exported_control["ssp"], CONTROL_VARIABLES, exported_control["steps"],
                            exported_control["step"]), exported_control)
 
 
 def check_agreement(data, exported):
-    from cosim_master.engines import agreement
+    from cosim_master.interop.engines import agreement
     assert len(data) == exported["steps"]
     worst = agreement(data, exported["master"], exported.get("variables", VARIABLES))
     # max |a − b| / max |b| over the run; measured 7.4e-12 (libcosim), 5.7e-14 (ecos)
@@ -70,7 +70,7 @@ def check_agreement(data, exported):
 @pytest.mark.parametrize("kind", ["osp", "ssp"])
 def test_libcosim_reproduces_the_master_jacobi_run(exported, kind):
     pytest.importorskip("libcosimpy")
-    from cosim_master.engines import run_libcosim
+    from cosim_master.interop.engines import run_libcosim
     check_agreement(run_libcosim(exported[kind], VARIABLES, exported["steps"], exported["step"]), exported)
 
 
@@ -78,7 +78,7 @@ def test_ecos_reproduces_the_master_jacobi_run(exported):
     if not _has_tbb():
         pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12; make test installs it as root)")
     pytest.importorskip("ecospy")
-    from cosim_master.engines import run_ecos
+    from cosim_master.interop.engines import run_ecos
     check_agreement(run_ecos(exported["ssp"], VARIABLES, exported["steps"], exported["step"]), exported)
 
 
@@ -89,7 +89,7 @@ def _in_omsimulator(exported, variables):
     executable = os.environ.get("OMSIMULATOR")
     if not executable or not Path(executable).exists():
         pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
-    from cosim_master.engines import run_omsimulator
+    from cosim_master.interop.engines import run_omsimulator
     stop = exported["steps"] * exported["step"]
     data, log = run_omsimulator(exported["ssp"], variables, stop, executable)
     check_agreement(data, exported)

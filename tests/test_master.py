@@ -138,7 +138,7 @@ def test_failure_mid_run_keeps_partial_results_marked_incomplete(fmus, tmp_path)
 
 
 def test_iterative_algorithm_refuses_fmus_without_state_handling(fmus, tmp_path, monkeypatch):
-    from cosim_master.slave import FmuSlave
+    from cosim_master.fmi.fmi2_slave import FmuSlave
     monkeypatch.setattr(FmuSlave, "can_get_state", property(lambda self: False))
     with pytest.raises(ScenarioError, match="needs canGetAndSetFMUstate"):
         run_scenario(load_scenario(write(tmp_path, GOOD, fmus), algorithm="iterative"))

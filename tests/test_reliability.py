@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cosim_master import ScenarioError, load_scenario, parse_scenario, run_scenario
-from cosim_master.slave import FmuSlave
+from cosim_master.fmi.fmi2_slave import FmuSlave
 from conftest import REPOSITORY
 
 pytestmark = pytest.mark.fmu
@@ -99,7 +99,7 @@ def _rss_mb():
 
 CYCLES = """
 import gc, os, sys
-from cosim_master.slave import FmuSlave
+from cosim_master.fmi.fmi2_slave import FmuSlave
 def rss_kb():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
@@ -321,7 +321,7 @@ def test_a_connection_between_incompatible_units_is_refused(fmus, tmp_path):
 
 
 def test_same_unit_under_two_names_is_accepted_and_a_scale_factor_refused():
-    from cosim_master.scenario import unit_mismatch
+    from cosim_master.scenario.model import unit_mismatch
 
     def model(unit, kg=0, m=0, s=0, factor=1.0):
         base = type("Base", (), dict(kg=kg, m=m, s=s, A=0, K=0, mol=0, cd=0, rad=0, factor=factor, offset=0.0))

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from cosim_master.sweep import sweep
+from cosim_master.studies.sweep import sweep
 from conftest import REPOSITORY
 
 pytestmark = pytest.mark.fmu

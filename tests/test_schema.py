@@ -1,8 +1,8 @@
 """One function checks every table of a scenario against its dataclass (master/schema.py)."""
 import pytest
 
-from cosim_master.scenario import Adaptive, Iteration, Metric, Simulation, Validation
-from cosim_master.schema import read_table
+from cosim_master.scenario.model import Adaptive, Iteration, Metric, Simulation, Validation
+from cosim_master.scenario.schema import read_table
 
 
 def read(cls, table, where="t."):
@@ -50,7 +50,7 @@ def test_a_value_that_is_not_a_table_is_refused_by_name():
 
 
 def test_a_required_key_missing_or_refused_is_named_and_the_table_still_builds():
-    from cosim_master.scenario import Connection
+    from cosim_master.scenario.model import Connection
     c, problems = read(Connection, {"from": [], "extrapolation": 7})
     assert c.source is None and c.target is None
     assert problems == ["t.from = []: expected a string", "t.extrapolation = 7: expected one of 0, 1, 2", "t.to: required"]

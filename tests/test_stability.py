@@ -7,7 +7,7 @@ import pytest
 
 from conftest import REPOSITORY
 from cosim_master import ScenarioError, load_scenario
-from cosim_master.stability import classify, largest_stable_steps, load_study, run_study, write_report
+from cosim_master.studies.stability import classify, largest_stable_steps, load_study, run_study, write_report
 
 CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
 

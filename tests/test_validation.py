@@ -73,7 +73,7 @@ def test_bad_study_requests_fail_before_anything_runs(fmus, tmp_path, kwargs, me
 
 
 def test_iteration_needs_state_handling(fmus, tmp_path, monkeypatch):
-    from cosim_master.validation import Variant, check_study
+    from cosim_master.studies.validation import Variant, check_study
     scenario = load_scenario(TWO_MASS)
     monkeypatch.setattr(scenario.fmus["left"].model.coSimulation, "canGetAndSetFMUstate", False)
     with pytest.raises(ScenarioError, match="iterative needs FMU state rollback.*left"):
@@ -251,8 +251,8 @@ def test_a_difference_growing_exponentially_marks_the_run_unstable():
     """own_horizon_check on synthetic runs: y(h) − y(h/2) = 0.02 e^t grows past the 1 %
     tolerance, faster than linearly; a difference that only grows linearly is not flagged."""
     from gantry_cosim.validate import own_horizon_check
-    from cosim_master.scenario import Validation
-    from cosim_master.validation import LadderRun, Variant
+    from cosim_master.scenario.model import Validation
+    from cosim_master.studies.validation import LadderRun, Variant
     t = np.linspace(0.0, 5.0, 501)
 
     def ladder(extra):

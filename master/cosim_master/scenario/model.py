@@ -11,12 +11,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ScenarioError
-from .expressions import parse_expression
-from .limits import exceeded_limits, parse_limits
-from .schema import option, read_table
-from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
-from .slave import kind, read_model
+from cosim_master.errors import ScenarioError
+from cosim_master.scenario.expressions import parse_expression
+from cosim_master.scenario.limits import exceeded_limits, parse_limits
+from cosim_master.scenario.schema import option, read_table
+from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from cosim_master.fmi.fmi2_slave import kind, read_model
 
 BASE_RUN = "base"
 # where in a step [t, t + h] an FMU applies its held inputs, as a fraction of h

@@ -8,7 +8,7 @@ from typing import Sequence
 import fmpy
 from fmpy.fmi3 import FMU3Slave
 
-from .slave import FmuSlave, kind
+from cosim_master.fmi.fmi2_slave import FmuSlave, kind
 
 _SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
             "Boolean": "setBoolean", "String": "setString"}

@@ -20,7 +20,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.logging import addLoggerProxy
 
-from .errors import SlaveError
+from cosim_master.errors import SlaveError
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _LIVE = {}        # instance name → FmuSlave receiving its messages

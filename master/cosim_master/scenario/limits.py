@@ -16,12 +16,12 @@ step was found stable, ``unstable_down_to`` (the smallest step measured) replace
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from .expressions import parse_expression
-from .schema import option, read_table
-from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from cosim_master.scenario.expressions import parse_expression
+from cosim_master.scenario.schema import option, read_table
+from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 if TYPE_CHECKING:                 # scenario.py imports this module
-    from .scenario import Scenario
+    from cosim_master.scenario.model import Scenario
 
 
 @dataclass

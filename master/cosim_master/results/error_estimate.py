@@ -8,10 +8,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .results import chunks
+from cosim_master.results.folder import chunks
 
 if TYPE_CHECKING:
-    from .execution import RunResult
+    from cosim_master.running.execution import RunResult
 
 FACTOR = 2.0            # 2^p / (2^p − 1) for p = 1; an upper value for p ≥ 1
 

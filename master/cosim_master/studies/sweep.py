@@ -12,9 +12,9 @@ import math
 from pathlib import Path
 from typing import Callable
 
-from .results import atomic_write, strict_json
-from .runner import JobFailed, run_jobs
-from .scenario import BASE_RUN, load_scenario
+from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.studies.runner import JobFailed, run_jobs
+from cosim_master.scenario.model import BASE_RUN, load_scenario
 
 
 def _label(settings):
@@ -24,8 +24,8 @@ def _label(settings):
 
 def _sweep_job(path, settings, folder, plots, overwrite):
     """Worker: one combination, streamed into its own locked folder; returns its row."""
-    from .execution import run
-    from .results import ResultFolder, begin_results, metric_value, write_results
+    from cosim_master.running.execution import run
+    from cosim_master.results.folder import ResultFolder, begin_results, metric_value, write_results
     scenario = load_scenario(path, settings=settings)
     with ResultFolder(folder, overwrite) as place:
         begin_results(scenario, place.path)

@@ -20,12 +20,12 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import ScenarioError
-from .expressions import parse_expression
-from .results import atomic_write, strict_json
-from .runner import JobFailed, run_jobs
-from .scenario import BASE_RUN, load_scenario
-from .validation import Variant
+from cosim_master.errors import ScenarioError
+from cosim_master.scenario.expressions import parse_expression
+from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.studies.runner import JobFailed, run_jobs
+from cosim_master.scenario.model import BASE_RUN, load_scenario
+from cosim_master.studies.validation import Variant
 
 LINEAR_LIMIT = 2.5
 
@@ -115,7 +115,7 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
 def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float, horizon: float) -> dict:
     """Worker: one run of ``scenario`` (a path) to ``horizon`` with ``scheme`` at ``step``; returns
     its verdict (``classify``) and the energy balance error every 0.1 % of the horizon."""
-    from .execution import run
+    from cosim_master.running.execution import run
     sc = load_scenario(scenario, settings=settings, stop=horizon, step=step, algorithm=scheme.algorithm,
                        extrapolation=scheme.extrapolation, check_limits=False)
     result = run(sc, BASE_RUN)

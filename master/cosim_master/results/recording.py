@@ -15,7 +15,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from .errors import CosimError
+from cosim_master.errors import CosimError
 
 
 class Table:

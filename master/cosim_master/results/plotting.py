@@ -7,7 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .scenario import Scenario  # noqa: E402
+from cosim_master.scenario.model import Scenario  # noqa: E402
 
 
 def plot_recorded(scenario: Scenario, results: dict, folder: Path) -> list:

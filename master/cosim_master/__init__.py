@@ -11,10 +11,10 @@ System description (scenario), algorithm (algorithms, adaptive), execution and r
 from pathlib import Path
 from typing import Callable
 
-from .errors import CosimError, Interrupted, ScenarioError, SlaveError
-from .execution import RunResult, run
-from .results import ResultFolder, begin_results, output_folder, read_csv, write_results
-from .scenario import BASE_RUN, Scenario, load_scenario, parse_scenario
+from cosim_master.errors import CosimError, Interrupted, ScenarioError, SlaveError
+from cosim_master.running.execution import RunResult, run
+from cosim_master.results.folder import ResultFolder, begin_results, output_folder, read_csv, write_results
+from cosim_master.scenario.model import BASE_RUN, Scenario, load_scenario, parse_scenario
 
 
 def run_scenario(scenario: Scenario, runs: list | None = None, progress: Callable | None = None,

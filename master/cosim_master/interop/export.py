@@ -17,9 +17,9 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
-from .execution import coupled_initial_inputs
-from .scenario import BASE_RUN, Scenario
-from .slave import kind
+from cosim_master.running.execution import coupled_initial_inputs
+from cosim_master.scenario.model import BASE_RUN, Scenario
+from cosim_master.fmi.fmi2_slave import kind
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

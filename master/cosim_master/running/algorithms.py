@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .system import CoupledSystem
+from cosim_master.running.system import CoupledSystem
 
 
 

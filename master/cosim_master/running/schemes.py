@@ -2,13 +2,13 @@
 the input extrapolation orders, and the algorithm object of a [simulation] table."""
 from typing import TYPE_CHECKING, Callable
 
-from .adaptive import AdaptiveStepping
-from .algorithms import GaussSeidel, Iterative, Jacobi
-from .errors import CosimError
-from .protocols import Algorithm
+from cosim_master.running.adaptive import AdaptiveStepping
+from cosim_master.running.algorithms import GaussSeidel, Iterative, Jacobi
+from cosim_master.errors import CosimError
+from cosim_master.protocols import Algorithm
 
 if TYPE_CHECKING:                 # scenario.py imports this module
-    from .scenario import Simulation
+    from cosim_master.scenario.model import Simulation
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
 EXTRAPOLATION_ORDERS = (0, 1, 2)

@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
-from .errors import CosimError
-from .recording import CsvStream, Thinned, header, read_chunks
-from .scenario import BASE_RUN, Metric, Scenario
+from cosim_master.errors import CosimError
+from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks
+from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 if TYPE_CHECKING:                 # execution.py imports this module
-    from .execution import RunResult
+    from cosim_master.running.execution import RunResult
 
 
 RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp")
@@ -264,7 +264,7 @@ def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool =
     derived = write_derived(scenario, results, folder)
     figures = []
     if plots:
-        from .plotting import plot_figures, plot_recorded
+        from cosim_master.results.plotting import plot_figures, plot_recorded
         figures = plot_recorded(scenario, results, folder) + plot_figures(scenario, results, derived, folder)
     summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
                "completed": all(r.completed for r in results.values()),

@@ -15,12 +15,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .errors import ScenarioError
-from .execution import run
-from .results import atomic_write, strict_json
-from .runner import JobFailed, run_jobs
-from .scenario import Scenario, load_scenario
-from .schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from cosim_master.errors import ScenarioError
+from cosim_master.running.execution import run
+from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.studies.runner import JobFailed, run_jobs
+from cosim_master.scenario.model import Scenario, load_scenario
+from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 # An estimate must be this far within the tolerance: the Richardson estimate assumes the order
 # observed between neighbours, which varies by up to ±0.5 where it counts as settled; on the

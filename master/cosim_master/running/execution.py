@@ -14,16 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .core import CHUNK, Core
-from .core import library as core_library
-from .errors import CosimError, Interrupted, ScenarioError
-from .fmu import open_slave
-from .protocols import Algorithm
-from .recording import CsvStream, Recorder, Table, Thinned, structured
-from .results import csv_name
-from .scenario import BASE_RUN, INPUTS_AT, Scenario, Simulation
-from .schemes import make_algorithm
-from .system import CoupledSystem
+from cosim_master.running.core import CHUNK, Core
+from cosim_master.running.core import library as core_library
+from cosim_master.errors import CosimError, Interrupted, ScenarioError
+from cosim_master.fmi.opening import open_slave
+from cosim_master.protocols import Algorithm
+from cosim_master.results.recording import CsvStream, Recorder, Table, Thinned, structured
+from cosim_master.results.folder import csv_name
+from cosim_master.scenario.model import BASE_RUN, INPUTS_AT, Scenario, Simulation
+from cosim_master.running.schemes import make_algorithm
+from cosim_master.running.system import CoupledSystem
 
 
 @dataclass

@@ -11,8 +11,8 @@ step taken); the step loop advances time by it and ends the last step exactly at
 """
 import numpy as np
 
-from .algorithms import GaussSeidel, StepInfo
-from .system import CoupledSystem
+from cosim_master.running.algorithms import GaussSeidel, StepInfo
+from cosim_master.running.system import CoupledSystem
 
 
 class AdaptiveStepping:

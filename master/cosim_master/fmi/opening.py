@@ -3,8 +3,8 @@
 from pathlib import Path
 from typing import Callable
 
-from .fmi3 import Fmu3Slave
-from .slave import FmuSlave, read_model
+from cosim_master.fmi.fmi3_slave import Fmu3Slave
+from cosim_master.fmi.fmi2_slave import FmuSlave, read_model
 
 
 def open_slave(path: Path | str, name: str, model: object = None, log: Callable | None = None) -> FmuSlave:

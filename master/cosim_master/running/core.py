@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .slave import FmuSlave
-from .system import CoupledSystem
+from cosim_master.fmi.fmi2_slave import FmuSlave
+from cosim_master.running.system import CoupledSystem
 
 SOURCE = Path(__file__).with_name("core.c")
 CHUNK = 256                     # steps per call: Ctrl-C and progress answer within a fraction of a second
