@@ -30,14 +30,14 @@ def peak_mb() -> float:
 def built_fmus() -> Path:
     """The folder of the native FMUs the benchmark runs: $COSIM_FMU_DIR (a test session's), else
     the repository's build/fmus."""
-    from cosim_master.scenario.model import FMU_DIR_VARIABLE
+    from cosim_master.scenario.reader import FMU_DIR_VARIABLE
     return Path(os.environ.get(FMU_DIR_VARIABLE) or Path(__file__).resolve().parent.parent / "build" / "fmus")
 
 
 def _scenario(algorithm, stop, fmus=None):
     """The benchmark's scenario; ``fmus``: a folder to take its FMUs from (the pythonfmu builds)."""
     from cosim_master import load_scenario
-    from cosim_master.scenario.model import FMU_DIR_VARIABLE
+    from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
     from .bench import SCENARIO
     if fmus:
@@ -60,7 +60,7 @@ def raw(stop: float) -> dict:
     """Gauss–Seidel in the master's order, inputs held, the master's reads (coupling and
     recorded outputs in one getReal per FMU), nothing else: the floor a Python host on fmpy
     can reach with these FMUs."""
-    from cosim_master.running.execution import initialized, recorded_reader
+    from cosim_master.running.session import initialized, recorded_reader
     pin()
     scenario = _scenario("gauss-seidel", stop)
     h = scenario.simulation.step

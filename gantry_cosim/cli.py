@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
+from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 from .options import parse_settings, parse_value, processes_ok, report, report_folder
 

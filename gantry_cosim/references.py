@@ -14,7 +14,7 @@ from .monolithic import crane_run
 
 
 def instances_of(scenario: Scenario, model_name: str) -> list:
-    return [n for n, spec in scenario.fmus.items() if spec.model.modelName == model_name]
+    return [n for n, spec in scenario.fmus.items() if spec.interface.model.modelName == model_name]
 
 
 def parameter_values(scenario: Scenario, model_name: str) -> tuple:

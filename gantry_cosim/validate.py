@@ -9,7 +9,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim_master import ScenarioError, load_scenario
-from cosim_master.running.execution import variable_units
+from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
 from cosim_master.studies.stability import long_run
 from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,

@@ -5,7 +5,8 @@ import pytest
 from scipy.linalg import expm
 
 from cosim_master.running.algorithms import GaussSeidel, Iterative, Jacobi
-from cosim_master.running.execution import recorded_reader, step_loop
+from cosim_master.running.session import recorded_reader
+from cosim_master.running.stepping import StepLoop
 from cosim_master.results.recording import memory_recorder
 from cosim_master.scenario.model import Iteration, Simulation
 from cosim_master.running.system import CoupledSystem, lagrange
@@ -21,7 +22,9 @@ def simulate(algorithm, h, p, order=("a", "b")):
     recorder = memory_recorder(["a.x1", "b.x2"], recorded_reader(units, ["a.x1", "b.x2"]))
     recorder.record(0.0)
     sim = Simulation(start=0.0, stop=T, step=h)
-    iterations, _ = step_loop(system, algorithm, recorder, sim)
+    loop = StepLoop(system, algorithm, recorder, sim)
+    loop.run()
+    iterations = loop.iterations
     data = recorder.result()
     exact = np.array([(expm(A * t) @ x0)[0] for t in data["time"]])
     return np.max(np.abs(data["a.x1"] - exact)), iterations
@@ -95,7 +98,7 @@ def test_a_connection_can_hold_its_input_while_the_others_extrapolate():
         system.commit(0.0, {n: system.read(n) for n in system.outputs})
         recorder = memory_recorder(["a.x1"], recorded_reader(units, ["a.x1"]))
         recorder.record(0.0)
-        step_loop(system, Jacobi(), recorder, Simulation(start=0.0, stop=T, step=h))
+        StepLoop(system, Jacobi(), recorder, Simulation(start=0.0, stop=T, step=h)).run()
         data = recorder.result()
         exact = np.array([(expm(A * t) @ x0)[0] for t in data["time"]])
         return np.max(np.abs(data["a.x1"] - exact))

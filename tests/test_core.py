@@ -20,7 +20,7 @@ def both(scenario, run_name="base"):
 
 def takes(scenario):
     """Whether the core takes the scenario's base run."""
-    from cosim_master.running.execution import initialized, recorded_reader
+    from cosim_master.running.session import initialized, recorded_reader
     from cosim_master.running.schemes import make_algorithm
     with initialized(scenario) as system:
         recorded_reader(system.slaves, scenario.outputs, system)

@@ -101,7 +101,7 @@ def test_model_structure_declares_what_the_fmu_does(fmus, name):
     outputs = sorted(step_mode)
     slave = instance(fmus[name], parameters=parameters, inputs=inputs, initialize=False)
     try:
-        input_names = [v.name for v in slave.model.modelVariables if v.causality == "input"]
+        input_names = [v.name for v in slave.interface.of("input")]
         observed = observed_dependencies(slave, input_names, outputs)
         assert all(observed[o] <= initial[o] for o in outputs), {o: observed[o] - initial[o] for o in outputs}
         unobserved = {(o, i) for o in outputs for i in initial[o] - observed[o]}
@@ -196,7 +196,7 @@ def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, messag
     before that step (fmi2Discard: the state stays at the step's start)."""
     slave = instance(fmus[name], inputs={"x_T": 6.0} if name == "FlexibleFrame" else None)
     drive(slave, 2)
-    outputs = [v.variable.name for v in slave.model.outputs]
+    outputs = [v.variable.name for v in slave.interface.model.outputs]
     with pytest.raises(SlaveError) as caught:
         for k in range(200):
             before = reals(slave, outputs)

@@ -198,7 +198,7 @@ def test_crane_jacobi_with_linear_extrapolation_is_stable(fmus):
 def test_without_an_output_table_every_real_output_is_recorded(fmus, tmp_path):
     text = GOOD.replace('[output]\nvariables = ["cart.x", "pendulum.theta"]\n', "")
     scenario = load_scenario(write(tmp_path, text, fmus))
-    expected = [f"{n}.{v.name}" for n, spec in scenario.fmus.items() for v in spec.model.modelVariables
+    expected = [f"{n}.{v.name}" for n, spec in scenario.fmus.items() for v in spec.interface.model.modelVariables
                 if v.causality == "output"]
     assert scenario.outputs == expected and "cart.energy" in expected and "pendulum.theta" in expected
     integer = '[simulation]\nstop = 1.0\nstep = 0.01\n[fmus.payload]\npath = "{payload}"\n' \

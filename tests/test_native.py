@@ -14,7 +14,7 @@ import pytest
 
 from conftest import REPOSITORY
 from cosim_master import load_scenario, parse_scenario, run_scenario
-from cosim_master.scenario.model import FMU_DIR_VARIABLE
+from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
 pytestmark = pytest.mark.fmu
 NAMES = ["FlexibleFrame", "TrolleyPayload", "AntiSwayController", "MassSpringDamper", "Pendulum"]

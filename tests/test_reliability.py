@@ -321,13 +321,14 @@ def test_a_connection_between_incompatible_units_is_refused(fmus, tmp_path):
 
 
 def test_same_unit_under_two_names_is_accepted_and_a_scale_factor_refused():
-    from cosim_master.scenario.model import unit_mismatch
+    from cosim_master.fmi.interface import FmuInterface, unit_mismatch
 
     def model(unit, kg=0, m=0, s=0, factor=1.0):
         base = type("Base", (), dict(kg=kg, m=m, s=s, A=0, K=0, mol=0, cd=0, rad=0, factor=factor, offset=0.0))
-        variable = type("V", (), dict(name="v", unit=unit, declaredType=None))
-        return type("M", (), dict(modelVariables=[variable], unitDefinitions=[type("U", (), dict(
-            name=unit, baseUnit=base))]))
+        variable = type("V", (), dict(name="v", unit=unit, declaredType=None, type="Real", causality="input",
+                                      variability="continuous", valueReference=0, start=None, description=""))
+        return FmuInterface(type("M", (), dict(fmiVersion="2.0", modelVariables=[variable], outputs=[],
+                                               unitDefinitions=[type("U", (), dict(name=unit, baseUnit=base))])))
     assert unit_mismatch(model("N", kg=1, m=1, s=-2), "v", model("kg.m/s2", kg=1, m=1, s=-2), "v") is None
     assert "different scales" in unit_mismatch(model("mm", m=1, factor=1e-3), "v", model("m", m=1), "v")
     assert unit_mismatch(model(""), "v", model("m", m=1), "v") is None

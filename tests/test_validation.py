@@ -75,7 +75,7 @@ def test_bad_study_requests_fail_before_anything_runs(fmus, tmp_path, kwargs, me
 def test_iteration_needs_state_handling(fmus, tmp_path, monkeypatch):
     from cosim_master.studies.validation import Variant, check_study
     scenario = load_scenario(TWO_MASS)
-    monkeypatch.setattr(scenario.fmus["left"].model.coSimulation, "canGetAndSetFMUstate", False)
+    monkeypatch.setattr(scenario.fmus["left"].interface.model.coSimulation, "canGetAndSetFMUstate", False)
     with pytest.raises(ScenarioError, match="iterative needs FMU state rollback.*left"):
         check_study((0.004, 0.002, 0.001), [Variant("iterative")], 0.01, scenario)
 

@@ -12,9 +12,12 @@ from pathlib import Path
 from typing import Callable
 
 from cosim_master.errors import CosimError, Interrupted, ScenarioError, SlaveError
-from cosim_master.running.execution import RunResult, run
+from cosim_master.results.run_result import RunResult
+from cosim_master.running.execution import run
 from cosim_master.results.folder import ResultFolder, begin_results, output_folder, read_csv, write_results
-from cosim_master.scenario.model import BASE_RUN, Scenario, load_scenario, parse_scenario
+from cosim_master.scenario.model import BASE_RUN, Scenario
+from cosim_master.scenario.reader import load_scenario
+from cosim_master.scenario.checks import parse_scenario
 
 
 def run_scenario(scenario: Scenario, runs: list | None = None, progress: Callable | None = None,

@@ -1,5 +1,5 @@
 """The two roles the master's parts play, as protocols: what an algorithm needs of a slave,
-and what the step loop needs of an algorithm. ``slave.FmuSlave`` is the FMU implementation;
+and what the step loop needs of an algorithm. ``fmi.fmi2_slave.FmuSlave`` is the FMU implementation;
 the tests' mock slaves implement the same few methods."""
 from typing import Any, Protocol, Sequence
 
@@ -30,5 +30,7 @@ class Algorithm(Protocol):
     name: str
     needs_state: bool      # it rolls slaves back (get/set state)
     fixed_step: bool       # it always takes h; else StepInfo.step and next_step say what it did
+    compiled_core: bool    # the compiled core (running.core) can run it; it then also says
+                           # ``sequential``: later slaves take the earlier ones' outputs at t + h
 
     def step(self, system: Any, t: float, h: float) -> Any: ...

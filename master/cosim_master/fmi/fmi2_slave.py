@@ -5,13 +5,9 @@ Every call's status is checked here; the FMU's log messages are collected per in
 that an error names what the FMU said. After fmi2Fatal nothing more is called on the
 instance (FMI 2.0 §2.1.3), not even terminate or free.
 """
-import atexit
-import ctypes
-import os
-import shutil
 from ctypes import byref, c_double, c_uint
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, NamedTuple, NoReturn, Sequence
 
 import fmpy
 import numpy as np
@@ -21,6 +17,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.logging import addLoggerProxy
 
 from cosim_master.errors import SlaveError
+from cosim_master.fmi.interface import FmuInterface
+from cosim_master.fmi.unpacked import unloadable, unpacked
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _LIVE = {}        # instance name → FmuSlave receiving its messages
@@ -41,85 +39,17 @@ _CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 addLoggerProxy(byref(_CALLBACKS))
 
 
-_EXTRACTED = {}   # FMU file → (its modification time and size, the folder it is unpacked in)
-
-
-def _extracted(path):
-    """The folder ``path`` is unpacked in, once per process and file version: instances share
-    it (one shared library loaded, not one per instance); removed when the process exits."""
-    stat = os.stat(path)
-    key = (stat.st_mtime_ns, stat.st_size)
-    known = _EXTRACTED.get(path)
-    if known is None or known[0] != key:
-        _EXTRACTED[path] = (key, fmpy.extract(path))
-    return _EXTRACTED[path][1]
-
-
-@atexit.register
-def _at_exit():
-    _release_pythonfmu_libraries()
-    for _, folder in _EXTRACTED.values():
-        shutil.rmtree(folder, ignore_errors=True)
-
-
-def _release_pythonfmu_libraries():
-    """Work around an exit crash in pythonfmu 0.7.0's wrapper ("corrupted double-linked
-    list", rc 134). Its library cannot be unloaded (C++ unique symbols), so it stays until the
-    process exits; the C++ exit handlers then destroy its static ``pyState`` pointer, and
-    afterwards the library's destructor (``finalizePythonInterpreter``) resets that destroyed
-    pointer and frees its object a second time (found with valgrind). Calling
-    ``finalizePythonInterpreter`` here, while Python still runs and no instance is left,
-    empties the pointer first (an instance still alive holds its own reference), so both later
-    steps find nothing to free. Only libraries still
-    loaded are touched (RTLD_NOLOAD)."""
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as maps:
-            paths = {line.split(None, 5)[5].strip() for line in maps if len(line.split(None, 5)) == 6}
-    except OSError:
-        return
-    for path in sorted(p for p in paths if p.endswith(fmpy.sharedLibraryExtension) and "/binaries/" in p):
-        try:
-            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
-        except OSError:
-            continue
-        if hasattr(library, "finalizePythonInterpreter"):
-            library.finalizePythonInterpreter()
-
-
-def read_model(path: Path | str) -> "fmpy.model_description.ModelDescription":
-    """fmpy's model description of an FMU (FMI 2.0 or 3.0)."""
-    return fmpy.read_model_description(str(path))
-
-
-def kind(variable: object) -> str:
-    """A variable's type as one of the master's four kinds, FMI 2.0's names: Real, Integer,
-    Boolean, String (FMI 3.0's Float64 is Real, its integer types are Integer)."""
-    return _KINDS.get(variable.type, variable.type)
-
-
-_KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
-          "Integer": "Integer", "Enumeration": "Integer", "Int64": "Integer", "Int32": "Integer", "Int16": "Integer",
-          "Int8": "Integer", "UInt64": "Integer", "UInt32": "Integer", "UInt16": "Integer", "UInt8": "Integer"}
-
-
-def _unloadable(folder, identifier, platform=fmpy.platform):
-    """Why the unpacked FMU in ``folder`` cannot be loaded safely here, or None: no binary for
-    this platform, or a pythonfmu FMU without the Python module its wrapper runs (the wrapper
-    then dereferences a null class and crashes the host)."""
-    folder = Path(folder)
-    binary = folder / "binaries" / platform / (identifier + fmpy.sharedLibraryExtension)
-    if not binary.is_file():
-        platforms = sorted(p.name for p in (folder / "binaries").iterdir()) if (folder / "binaries").is_dir() else []
-        fix = "compile one from the C sources it carries (fmpy compile FILE.fmu)" \
-            if any((folder / "sources").glob("*.c")) else f"rebuild it for {platform}"
-        return f"has no binary for this platform ({platform}; it has {', '.join(platforms) or 'none'}): {fix}"
-    module = folder / "resources" / "slavemodule.txt"
-    if module.is_file():
-        name = module.read_text(encoding="utf-8").strip()
-        if not (folder / "resources" / f"{name}.py").is_file():
-            return (f"is a pythonfmu FMU whose module resources/{name}.py is missing (named in "
-                    "resources/slavemodule.txt): rebuild it")
-    return None
+class FastPort(NamedTuple):
+    """What a caller that drives the hot path itself (the compiled core) needs of an instance:
+    the FMI component, the raw get-Real, set-Real and doStep functions, their FMI names in
+    that order, and whether they take FMI 3.0's arguments. A status above warning that such a
+    caller gets goes back through ``FmuSlave.fail``."""
+    component: object
+    get: object
+    set: object
+    step: object
+    calls: tuple
+    fmi3: bool
 
 
 class Refs:
@@ -135,9 +65,9 @@ class Refs:
 
 
 class FmuSlave:
-    """One instance of an FMI 2.0 FMU (``fmi3.Fmu3Slave``: FMI 3.0). ``model`` is fmpy's
-    ModelDescription; values are set and read by variable name. ``log`` receives (instance,
-    status, message) of every FMU message."""
+    """One instance of an FMI 2.0 FMU (``fmi3_slave.Fmu3Slave``: FMI 3.0). ``interface`` is the
+    FMU's FmuInterface (read from the file when not given); values are set and read by
+    variable name. ``log`` receives (instance, status, message) of every FMU message."""
     PLATFORM = fmpy.platform
     FMI3 = False
     RAW = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")     # the hot path's FMI functions, called directly
@@ -147,18 +77,18 @@ class FmuSlave:
                    "serialize": ("fmi2SerializeFMUstate", "serializeFMUstate"),
                    "deserialize": ("fmi2DeSerializeFMUstate", "deSerializeFMUstate")}
 
-    def __init__(self, path, name, model=None, log=None):
+    def __init__(self, path: Path | str, name: str, interface: FmuInterface | None = None,
+                 log: Callable | None = None):
         self.path, self.name = str(path), name
-        self.model = model or read_model(self.path)
-        if self.model.coSimulation is None:
+        self.interface = interface or FmuInterface.read(self.path)
+        self.capabilities = self.interface.model.coSimulation
+        if self.capabilities is None:
             raise SlaveError(name, "load", None, [f"{path} is not a co-simulation FMU"])
-        self.variables = {v.name: v for v in self.model.modelVariables}
-        self.capabilities = self.model.coSimulation
         self.messages = []
         self.dead = False
         self._log = log
-        self._unzipped = _extracted(self.path)
-        problem = _unloadable(self._unzipped, self.capabilities.modelIdentifier, self.PLATFORM)
+        self._unzipped = unpacked(self.path)
+        problem = unloadable(self._unzipped, self.capabilities.modelIdentifier, self.PLATFORM)
         if problem:
             raise SlaveError(name, "load", None, [f"{path} {problem}"])
         _LIVE[name] = self
@@ -174,8 +104,15 @@ class FmuSlave:
         self._reported = len(self.messages)
         self._component = self._fmu.component
 
+    @property
+    def fast_port(self) -> FastPort | None:
+        """The raw hot-path functions (None when this fmpy gives none)."""
+        if None in self._raw:
+            return None
+        return FastPort(self._component, *self._raw, self.RAW, self.FMI3)
+
     def _instantiate(self):
-        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
+        self._fmu = FMU2Slave(guid=self.interface.model.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
         self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
@@ -199,16 +136,16 @@ class FmuSlave:
         try:
             result = function(*args, **kwargs)
         except FMICallException as error:
-            self._fail(call, time, error.status, str(error))
+            self.fail(call, time, error.status, str(error))
         except Exception as error:             # instantiate raises a plain Exception
             said = [m.removeprefix(f"{self.name}: ") for _, m in self.messages[logged:]]
             raise SlaveError(self.name, call, time, said or [str(error)]) from None
         if any(status >= 3 for status, _ in self.messages[logged:]):
-            self._fail(call, time, 3)
+            self.fail(call, time, 3)
         return result
 
-    def _fail(self, call, time, status, detail=None):
-        """Raise the SlaveError of a call that returned ``status`` (> warning)."""
+    def fail(self, call: str, time: float | None, status: int, detail: str | None = None) -> NoReturn:
+        """Raise the SlaveError of ``call`` that returned ``status`` (> warning), with what the FMU said."""
         fatal = status >= 4
         self.dead = self.dead or fatal
         recent = self.messages[self._reported:]
@@ -224,26 +161,26 @@ class FmuSlave:
         key = tuple(names)
         refs = self._refs.get(key)
         if refs is None:
-            refs = self._refs[key] = Refs([self.variables[n].valueReference for n in names])
+            refs = self._refs[key] = Refs([self.interface[n].value_reference for n in names])
         return refs
 
     def set_start_values(self, values: dict, time: float | None = None) -> None:
         """Set parameters or inputs of any type by name (before or during initialisation)."""
         for name, value in values.items():
-            v = self.variables[name]
+            v = self.interface[name]
             setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
                       "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
             value = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[v.type](value)
-            self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
+            self._call(f"set {name} = {value!r}", time, setter, [v.value_reference], [value])
 
     def get_values(self, names: Sequence[str]) -> dict:
         """Values of any type by name, as a dict."""
         out = {}
         for name in names:
-            v = self.variables[name]
+            v = self.interface[name]
             getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
                       "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[v.type]
-            out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
+            out[name] = self._call(f"get {name}", None, getter, [v.value_reference])[0]
         return out
 
     def set_real(self, refs: Refs, values: Sequence[float], time: float | None = None) -> None:
@@ -254,7 +191,7 @@ class FmuSlave:
             refs.view[:] = values
         status = self._transfer(1, refs, time)
         if status > 1:
-            self._fail(self.RAW[1], time, status)
+            self.fail(self.RAW[1], time, status)
 
     def get_real(self, refs: Refs, time: float | None = None) -> np.ndarray:
         """Values (a new array) of the Real variables of a ``refs`` handle."""
@@ -262,7 +199,7 @@ class FmuSlave:
             self._alive(self.RAW[0], time)
         status = self._transfer(0, refs, time)
         if status > 1:
-            self._fail(self.RAW[0], time, status)
+            self.fail(self.RAW[0], time, status)
         return refs.view.copy()
 
     def _transfer(self, which, refs, time):
@@ -301,7 +238,7 @@ class FmuSlave:
             return self._call("fmi2DoStep", t, self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
         status = step(self._component, t, h, 1)
         if status > 1:
-            self._fail("fmi2DoStep", t, status)
+            self.fail("fmi2DoStep", t, status)
 
     @property
     def can_get_state(self) -> bool:

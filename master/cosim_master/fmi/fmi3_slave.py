@@ -8,7 +8,7 @@ from typing import Sequence
 import fmpy
 from fmpy.fmi3 import FMU3Slave
 
-from cosim_master.fmi.fmi2_slave import FmuSlave, kind
+from cosim_master.fmi.fmi2_slave import FmuSlave
 
 _SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
             "Boolean": "setBoolean", "String": "setString"}
@@ -26,7 +26,7 @@ class Fmu3Slave(FmuSlave):
                    "deserialize": ("fmi3DeserializeFMUState", "deserializeFMUState")}
 
     def _instantiate(self):
-        self._fmu = FMU3Slave(guid=self.model.guid, unzipDirectory=self._unzipped,
+        self._fmu = FMU3Slave(guid=self.interface.model.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
         self._call("fmi3InstantiateCoSimulation", None, self._fmu.instantiate, loggingOn=True,
                    logMessage=lambda environment, status, category, message: self.receive(
@@ -37,17 +37,17 @@ class Fmu3Slave(FmuSlave):
 
     def set_start_values(self, values: dict, time: float | None = None) -> None:
         for name, value in values.items():
-            v = self.variables[name]
+            v = self.interface[name]
             setter = getattr(self._fmu, _SETTERS[v.type])
-            value = _CONVERT[kind(v)](value)
-            self._call(f"set {name} = {value!r}", time, setter, [v.valueReference], [value])
+            value = _CONVERT[v.kind](value)
+            self._call(f"set {name} = {value!r}", time, setter, [v.value_reference], [value])
 
     def get_values(self, names: Sequence[str]) -> dict:
         out = {}
         for name in names:
-            v = self.variables[name]
+            v = self.interface[name]
             getter = getattr(self._fmu, "get" + _SETTERS[v.type][3:])
-            out[name] = self._call(f"get {name}", None, getter, [v.valueReference])[0]
+            out[name] = self._call(f"get {name}", None, getter, [v.value_reference])[0]
         return out
 
     def _transfer(self, which, refs, time):
@@ -69,6 +69,6 @@ class Fmu3Slave(FmuSlave):
         status = self._raw[2](self._component, t, h, True, byref(event), byref(terminate), byref(early),
                               byref(last))
         if status > 1:
-            self._fail("fmi3DoStep", t, status)
+            self.fail("fmi3DoStep", t, status)
         if terminate.value:
-            self._fail("fmi3DoStep", t, 3, "the FMU asked to terminate the simulation")
+            self.fail("fmi3DoStep", t, 3, "the FMU asked to terminate the simulation")

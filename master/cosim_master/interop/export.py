@@ -17,9 +17,9 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
-from cosim_master.running.execution import coupled_initial_inputs
+from cosim_master.running.session import coupled_initial_inputs
 from cosim_master.scenario.model import BASE_RUN, Scenario
-from cosim_master.fmi.fmi2_slave import kind
+from cosim_master.fmi.interface import BASE_UNITS
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -27,7 +27,6 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 PARAMETER_SET = "scenario"
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 def identifier(name: str) -> str:
@@ -45,15 +44,15 @@ def start_values(scenario: Scenario, run: str = BASE_RUN) -> dict:
     return values
 
 
-def _typed(model, name, value):
-    found = next(kind(v) for v in model.modelVariables if v.name == name)
+def _typed(interface, name, value):
+    found = interface[name].kind
     text = repr(float(value)) if found == "Real" else (str(bool(value)).lower() if found == "Boolean"
                                                        else str(int(value)) if found == "Integer" else str(value))
     return found, text
 
 
 def _fmu_file(spec):
-    return f"{spec.model.modelName}.fmu"
+    return f"{spec.interface.model.modelName}.fmu"
 
 
 def write_ssp(scenario: Scenario, path: Path | str, run: str = BASE_RUN) -> Path:
@@ -72,16 +71,16 @@ def write_ssp(scenario: Scenario, path: Path | str, run: str = BASE_RUN) -> Path
         component = SubElement(elements, "ssd:Component", name=name, source=f"resources/{_fmu_file(spec)}",
                                type="application/x-fmu-sharedlibrary")
         connectors = SubElement(component, "ssd:Connectors")
-        for v in spec.model.modelVariables:
+        for v in spec.interface.variables.values():
             if (name, v.name) in used or name + "." + v.name in scenario.outputs:
                 connector = SubElement(connectors, "ssd:Connector", name=v.name, kind=v.causality)
-                SubElement(connector, f"ssc:{kind(v)}", {"unit": v.unit} if v.unit else {})
+                SubElement(connector, f"ssc:{v.kind}", {"unit": v.unit} if v.unit else {})
         bindings = SubElement(component, "ssd:ParameterBindings")
         parameter_set = SubElement(SubElement(SubElement(bindings, "ssd:ParameterBinding"), "ssd:ParameterValues"),
                                    "ssv:ParameterSet", version="1.0", name=PARAMETER_SET)
         parameters = SubElement(parameter_set, "ssv:Parameters")
         for key, value in values[name].items():
-            found, text = _typed(spec.model, key, value)
+            found, text = _typed(spec.interface, key, value)
             SubElement(SubElement(parameters, "ssv:Parameter", name=key), f"ssv:{found}", value=text)
     connections = SubElement(system, "ssd:Connections")
     for c in scenario.connections:
@@ -111,13 +110,17 @@ def _units(root, scenario):
     names = sorted({e.get("unit") for e in root.iter("ssc:Real") if e.get("unit")})
     if not names:
         return
-    definitions = {u.name: u for spec in scenario.fmus.values() for u in spec.model.unitDefinitions}
+    definitions = {}
+    for spec in scenario.fmus.values():
+        for v in spec.interface.variables.values():
+            if v.unit and v.unit not in definitions:
+                definitions[v.unit] = spec.interface.unit_definition(v.name)
     units = SubElement(root, "ssd:Units")
     for unit in names:
-        base = definitions[unit].baseUnit if unit in definitions else None
-        exponents = {k: str(getattr(base, k)) for k in _BASE_UNITS if base is not None and getattr(base, k)}
-        if base is not None and base.factor != 1.0:
-            exponents["factor"] = repr(base.factor)
+        definition = definitions.get(unit)
+        exponents = {} if definition is None else {k: str(e) for k, e in zip(BASE_UNITS, definition[0]) if e}
+        if definition is not None and definition[1] != 1.0:
+            exponents["factor"] = repr(definition[1])
         SubElement(SubElement(units, "ssc:Unit", name=unit), "ssc:BaseUnit", exponents)
 
 
@@ -137,7 +140,7 @@ def write_osp(scenario: Scenario, folder: Path | str, run: str = BASE_RUN) -> Pa
         simulator = SubElement(simulators, "Simulator", name=name, source=_fmu_file(spec), stepSize=repr(sim.step))
         initial = SubElement(simulator, "InitialValues")
         for key, value in values[name].items():
-            found, text = _typed(spec.model, key, value)
+            found, text = _typed(spec.interface, key, value)
             SubElement(SubElement(initial, "InitialValue", variable=key), found, value=text)
     connections = SubElement(root, "Connections")
     for c in scenario.connections:

@@ -4,19 +4,17 @@ first-order schemes of this master (p = 1) the factor is 2, and it is at most 2 
 p ≥ 1, so 2 |y_h − y_{h/2}| is the estimate reported.
 """
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cosim_master.results.folder import chunks
+from cosim_master.results.run_result import RunResult
 
-if TYPE_CHECKING:
-    from cosim_master.running.execution import RunResult
 
 FACTOR = 2.0            # 2^p / (2^p − 1) for p = 1; an upper value for p ≥ 1
 
 
-def estimate(result: "RunResult", half: "RunResult", variables: list, rows: int = 8192) -> tuple:
+def estimate(result: RunResult, half: RunResult, variables: list, rows: int = 8192) -> tuple:
     """{variable: {max, relative, at_time, scale}} of the estimated error of ``result`` (step
     h) from ``half`` (the same run at h/2), compared at the points of ``result``; and the
     thinned time series of the estimate (time, one column per variable) for a figure."""

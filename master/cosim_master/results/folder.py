@@ -9,16 +9,15 @@ import fcntl
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterator
+from typing import Iterator
 
 import numpy as np
 
 from cosim_master.errors import CosimError
 from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks
+from cosim_master.results.run_result import RunResult
 from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
-if TYPE_CHECKING:                 # execution.py imports this module
-    from cosim_master.running.execution import RunResult
 
 
 RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp")
@@ -164,7 +163,7 @@ def _runs_of(expression):
     return {column.rpartition(":")[0] or BASE_RUN for column in expression.columns}
 
 
-def chunks(result: "RunResult", rows: int = 8192) -> Iterator[np.ndarray]:
+def chunks(result: RunResult, rows: int = 8192) -> Iterator[np.ndarray]:
     """A run's rows in record-array chunks: read from its CSV when it streamed to disk (every
     row, in bounded memory), else sliced from ``data``."""
     if result.file is not None and Path(result.file).exists():
@@ -174,7 +173,7 @@ def chunks(result: "RunResult", rows: int = 8192) -> Iterator[np.ndarray]:
             yield result.data[i:i + rows]
 
 
-def metric_value(metric: Metric, result: "RunResult") -> float:
+def metric_value(metric: Metric, result: RunResult) -> float:
     """A [[metrics]] entry's value for one run, over every row (read in chunks from disk when
     the run streamed there); NaN for a run without rows after ``metric.after``."""
     low, high, total, count, last, peak = np.inf, -np.inf, 0.0, 0, np.nan, 0.0

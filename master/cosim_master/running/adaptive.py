@@ -19,6 +19,7 @@ class AdaptiveStepping:
     name = "adaptive"
     needs_state = True
     fixed_step = False
+    compiled_core = False
     order = 1
 
     def __init__(self, options, warn=None):

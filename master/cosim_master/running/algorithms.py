@@ -31,6 +31,8 @@ class Jacobi:
     name = "jacobi"
     needs_state = False
     fixed_step = True
+    sequential = False
+    compiled_core = True
 
     def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         for name in system.order:
@@ -46,6 +48,8 @@ class GaussSeidel:
     name = "gauss-seidel"
     needs_state = False
     fixed_step = True
+    sequential = True
+    compiled_core = True
 
     def step(self, system: CoupledSystem, t: float, h: float) -> StepInfo:
         pending = {}
@@ -70,6 +74,7 @@ class Iterative:
     name = "iterative"
     needs_state = True
     fixed_step = True
+    compiled_core = False
 
     def __init__(self, options, warn=None):
         self.options = options

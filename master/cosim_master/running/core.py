@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim_master.fmi.fmi2_slave import FmuSlave
 from cosim_master.running.system import CoupledSystem
 
 SOURCE = Path(__file__).with_name("core.c")
@@ -77,18 +76,16 @@ class Core:
         self.names = names
         self.units = (_Unit * len(names))()
         self._keep = []                     # the ctypes arrays the structures point into
-        point_zero = algorithm.name == "jacobi"
         for u, name in enumerate(names):
-            slave, unit = system.slaves[name], self.units[u]
-            get, set_, step = slave._raw
-            unit.component, unit.fmi3 = slave._component, int(slave.FMI3)
-            unit.get, unit.set, unit.step = (ctypes.cast(f, c_void_p).value for f in (get, set_, step))
+            port, unit = system.slaves[name].fast_port, self.units[u]
+            unit.component, unit.fmi3 = port.component, int(port.fmi3)
+            unit.get, unit.set, unit.step = (ctypes.cast(f, c_void_p).value for f in (port.get, port.set, port.step))
             inputs, outputs = system.input_refs[name], system.output_refs.get(name)
             sources, indices = [], []
             for source, index, _, _ in system.feeds[name]:
                 sources += [names.index(source)] * len(index)
                 indices += [int(i) for i in index]
-            latest = [0 if point_zero or system.inputs_at[name] == 0.0 else 1] * len(sources)
+            latest = [int(algorithm.sequential and system.inputs_at[name] != 0.0)] * len(sources)
             arrays = [_ints(sources), _ints(indices), _ints(latest)]
             out_start = (c_double * max(outputs.n if outputs else 0, 1))()
             self._keep += arrays + [out_start]
@@ -109,13 +106,13 @@ class Core:
 
     @staticmethod
     def eligible(system: CoupledSystem, algorithm: object, recorded: list) -> bool:
-        """Fixed-step Jacobi or Gauss–Seidel, every input held, every slave an FMU with raw
-        FMI functions, every recorded variable read with its FMU's coupling outputs."""
-        if algorithm.name not in ("jacobi", "gauss-seidel") or system.extrapolation != 0:
+        """An algorithm the core can run (``compiled_core``), every input held, every slave an
+        FMU with a fast port, every recorded variable read with its FMU's coupling outputs."""
+        if not getattr(algorithm, "compiled_core", False) or system.extrapolation != 0:
             return False
         if any(order != 0 for feeds in system.feeds.values() for _, _, _, order in feeds):
             return False
-        if not all(isinstance(s, FmuSlave) and None not in s._raw for s in system.slaves.values()):
+        if not all(getattr(s, "fast_port", None) is not None for s in system.slaves.values()):
             return False
         return all(r.split(".", 1)[0] in system.recorded for r in recorded)
 
@@ -130,7 +127,7 @@ class Core:
         if done == n:
             return self.rows[:done], None
         name = self.names[failed.value]
-        get, set_, step = self.system.slaves[name].RAW
+        get, set_, step = self.system.slaves[name].fast_port.calls
         return self.rows[:done], (name, (set_, step, get)[call.value], status.value)
 
     def commit(self, t: float) -> None:

@@ -1,27 +1,20 @@
-"""The one registry of coupling schemes: the names a scenario, the CLI and the studies accept,
-the input extrapolation orders, and the algorithm object of a [simulation] table."""
-from typing import TYPE_CHECKING, Callable
+"""The coupling scheme of a scenario's [simulation] table: one factory per name of
+``scenario.ALGORITHMS`` (the names a scenario, the CLI and the studies accept)."""
+from typing import Callable
 
+from cosim_master.protocols import Algorithm
 from cosim_master.running.adaptive import AdaptiveStepping
 from cosim_master.running.algorithms import GaussSeidel, Iterative, Jacobi
-from cosim_master.errors import CosimError
-from cosim_master.protocols import Algorithm
+from cosim_master.scenario.model import ALGORITHMS, Simulation
 
-if TYPE_CHECKING:                 # scenario.py imports this module
-    from cosim_master.scenario.model import Simulation
+SCHEMES = {
+    "jacobi": lambda simulation, warn: Jacobi(),
+    "gauss-seidel": lambda simulation, warn: GaussSeidel(),
+    "iterative": lambda simulation, warn: Iterative(simulation.iteration, warn),
+    "adaptive": lambda simulation, warn: AdaptiveStepping(simulation.adaptive, warn),
+}
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "adaptive")
-EXTRAPOLATION_ORDERS = (0, 1, 2)
 
-
-def make_algorithm(simulation: "Simulation", warn: Callable | None = None) -> Algorithm:
-    """The algorithm named in a scenario's [simulation] table."""
-    if simulation.algorithm == "jacobi":
-        return Jacobi()
-    if simulation.algorithm == "gauss-seidel":
-        return GaussSeidel()
-    if simulation.algorithm == "iterative":
-        return Iterative(simulation.iteration, warn)
-    if simulation.algorithm == "adaptive":
-        return AdaptiveStepping(simulation.adaptive, warn)
-    raise CosimError(f"unknown algorithm {simulation.algorithm!r}")
+def make_algorithm(simulation: Simulation, warn: Callable | None = None) -> Algorithm:
+    """The algorithm named in a scenario's [simulation] table (checked when it was read)."""
+    return SCHEMES[simulation.algorithm](simulation, warn)

@@ -14,14 +14,11 @@ step was found stable, ``unstable_down_to`` (the smallest step measured) replace
 ``max_step``, and every step is refused.
 """
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Callable
 
 from cosim_master.scenario.expressions import parse_expression
+from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS, Simulation
 from cosim_master.scenario.schema import option, read_table
-from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
-
-if TYPE_CHECKING:                 # scenario.py imports this module
-    from cosim_master.scenario.model import Scenario
 
 
 @dataclass
@@ -37,14 +34,13 @@ class Limit:
     source: str = option("", kind=str)
 
 
-def parse_limits(problems: list, raw: dict, scenario: "Scenario") -> list:
-    """The [[limits]] of ``raw`` (scenario.fmus must be parsed); problems name key and value."""
+def parse_limits(problems: list, raw: dict, known: set) -> list:
+    """The [[limits]] of ``raw``, their conditions on the parameters ``known`` ("instance.variable");
+    problems name key and value."""
     items = raw.get("limits", [])
     if not isinstance(items, list):
         problems.append(f"limits = {items!r}: expected an array of tables [[limits]]")
         return []
-    known = {f"{inst}.{v.name}" for inst, spec in scenario.fmus.items() if spec.model is not None
-             for v in spec.model.modelVariables if v.causality == "parameter"}
     limits = []
     for i, item in enumerate(items):
         where = f"limits[{i}]."
@@ -65,11 +61,11 @@ def parse_limits(problems: list, raw: dict, scenario: "Scenario") -> list:
     return limits
 
 
-def exceeded_limits(scenario: "Scenario") -> list:
-    """Messages for every declared limit the scenario's run would exceed."""
-    sim = scenario.simulation
+def exceeded_limits(limits: list, sim: Simulation, parameters: Callable) -> list:
+    """Messages for every limit of ``limits`` a run of ``sim`` would exceed; ``parameters``:
+    instance → {parameter: value} of the run."""
     out = []
-    for limit in scenario.limits:
+    for limit in limits:
         if limit.algorithm != sim.algorithm or (limit.extrapolation is not None
                                                 and limit.extrapolation != sim.extrapolation):
             continue
@@ -79,7 +75,7 @@ def exceeded_limits(scenario: "Scenario") -> list:
             values = {}
             for name in limit.when.columns:
                 inst, var = name.split(".", 1)
-                values[name] = scenario.instance_values(inst)[var]
+                values[name] = parameters(inst)[var]
             if not limit.when.evaluate(values.__getitem__):
                 continue
         scheme = f"{sim.algorithm} (extrapolation {sim.extrapolation})"

@@ -24,7 +24,8 @@ from cosim_master.errors import ScenarioError
 from cosim_master.scenario.expressions import parse_expression
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.studies.runner import JobFailed, run_jobs
-from cosim_master.scenario.model import BASE_RUN, load_scenario
+from cosim_master.scenario.model import BASE_RUN
+from cosim_master.scenario.reader import load_scenario
 from cosim_master.studies.validation import Variant
 
 LINEAR_LIMIT = 2.5

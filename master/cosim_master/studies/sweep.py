@@ -14,7 +14,8 @@ from typing import Callable
 
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.studies.runner import JobFailed, run_jobs
-from cosim_master.scenario.model import BASE_RUN, load_scenario
+from cosim_master.scenario.model import BASE_RUN
+from cosim_master.scenario.reader import load_scenario
 
 
 def _label(settings):

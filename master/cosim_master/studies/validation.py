@@ -16,11 +16,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim_master.errors import ScenarioError
-from cosim_master.running.execution import run
 from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.running.execution import run
+from cosim_master.running.schemes import make_algorithm
+from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS, Scenario, Simulation
+from cosim_master.scenario.reader import load_scenario
 from cosim_master.studies.runner import JobFailed, run_jobs
-from cosim_master.scenario.model import Scenario, load_scenario
-from cosim_master.running.schemes import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 # An estimate must be this far within the tolerance: the Richardson estimate assumes the order
 # observed between neighbours, which varies by up to ±0.5 where it counts as settled; on the
@@ -71,9 +72,9 @@ def check_study(steps: Sequence[float], variants: list, tolerance: float, scenar
             problems.append(f"--algorithms: unknown algorithm {v.algorithm!r} ({', '.join(ALGORITHMS)})")
         if v.extrapolation not in EXTRAPOLATION_ORDERS:
             problems.append(f"--extrapolation: {v.extrapolation!r} must be 0, 1 or 2")
-        if v.algorithm in ("iterative", "adaptive"):
+        if v.algorithm in ALGORITHMS and make_algorithm(Simulation(algorithm=v.algorithm)).needs_state:
             lacking = [n for n, f in scenario.fmus.items()
-                       if f.model is not None and not f.model.coSimulation.canGetAndSetFMUstate]
+                       if f.interface is not None and not f.interface.model.coSimulation.canGetAndSetFMUstate]
             if lacking:
                 problems.append(f"--algorithms: {v.algorithm} needs FMU state rollback, which "
                                 f"{', '.join(lacking)} cannot do (canGetAndSetFMUstate=false)")
