@@ -18,7 +18,6 @@ from typing import Callable
 from . import bench_cases as cases
 from .bench_report import figure, markdown
 
-SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper" / "bang-bang-12m.toml"
 MESHES = ((24, 8), (96, 32), (400, 150))          # 56, 224, 1000 elements
 SET_UP = ((24, 8, 0), (400, 150, 40))              # the default frame; 1000 elements, 40 modes
 REDUCED = (20, 40, 80)
@@ -34,7 +33,7 @@ def _kernels(folder):
     from crane_frame import kernel as frame_kernel
     from crane_payload import kernel as payload_kernel
 
-    from .fmus import compile_kernel
+    from .fmu_builder import compile_kernel
     out = {}
     for name, module in (("frame", frame_kernel), ("payload", payload_kernel)):
         target = Path(folder) / f"{name}.so"
@@ -48,7 +47,7 @@ def _kernels(folder):
 def _host(folder):
     """The C host compiled into ``folder``, or None without a C compiler."""
     from .fmi_host import compile_host
-    from .native import NativeBuildError
+    from .native_builder import NativeBuildError
     try:
         return compile_host(Path(folder))
     except NativeBuildError:
@@ -73,11 +72,11 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
     """Run every case; returns the report dict."""
     from cosim_master import load_scenario
     from cosim_master.interop.export import write_ssp
-    report = {"scenario": str(SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats, "core": 0}
+    report = {"scenario": str(cases.SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats, "core": 0}
     with tempfile.TemporaryDirectory() as tmp:
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
-        ssp = write_ssp(load_scenario(SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
+        ssp = write_ssp(load_scenario(cases.SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
         python_fmus = str(cases.built_fmus() / "python")
         stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
                     ("master_pythonfmu_gauss_seidel", cases.master, ("gauss-seidel", stop, True, python_fmus)),
@@ -160,7 +159,7 @@ def _ladder():
     steps = (0.01, 0.005, 0.004, 0.0025, 0.002)
     out = {}
     for processes in (1, 2):
-        _, _, wall = run_ladder(SCENARIO, steps, [Variant("gauss-seidel")], stop=20.0, processes=processes)
+        _, _, wall = run_ladder(cases.SCENARIO, steps, [Variant("gauss-seidel")], stop=20.0, processes=processes)
         out[f"processes_{processes}_s"] = wall
     out["speedup"] = out["processes_1_s"] / out["processes_2_s"]
     out["steps"] = list(steps)

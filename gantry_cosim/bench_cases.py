@@ -3,7 +3,7 @@
 Every case steps the 20 s, 12 m bang-bang flexible scenario at 5 ms (or the time given) and
 returns its stepping wall time [s], the steps and its peak memory [MB]:
   master       the two FMUs under this master (the product path, recording included), its
-               step loop compiled (master/core.c) or in Python;
+               step loop compiled (master/cosim_master/running/core.c) or in Python;
   raw          the same FMUs and the same exchange in a bare loop of fmpy's raw FMI calls;
   c_host       the native FMUs in the plain C host (gantry_cosim/fmi_host.c): the floor of any host;
   direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 SCENARIO_NAME = "bang-bang-12m"
+SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper" / f"{SCENARIO_NAME}.toml"
 
 
 def pin(core: int = 0) -> None:
@@ -39,14 +40,13 @@ def _scenario(algorithm, stop, fmus=None):
     from cosim_master import load_scenario
     from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
-    from .bench import SCENARIO
     if fmus:
         os.environ[FMU_DIR_VARIABLE] = str(fmus)
     return load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
 
 
 def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None = None) -> dict:
-    """``compiled``: the step loop in the compiled core (master/core.py), else in Python;
+    """``compiled``: the step loop in the compiled core (master/cosim_master/running/core.py), else in Python;
     ``fmus``: the folder of the FMUs (default: the scenario's, the native builds)."""
     from cosim_master import run
     pin()
@@ -99,7 +99,7 @@ def direct(stop: float, libraries: dict | None) -> dict:
     from crane_payload import kernel as payload_kernel
     from crane_payload import payload_from_parameters
 
-    from .direct import DirectCrane
+    from .crane import DirectCrane
     from .references import parameter_values
     pin()
     scenario = _scenario("gauss-seidel", stop)
@@ -184,7 +184,7 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
     from crane_payload import kernel as payload_kernel
     from crane_payload import payload_from_parameters
 
-    from .direct import DirectCrane
+    from .crane import DirectCrane
     from .references import parameter_values
     pin()
     scenario = _scenario("gauss-seidel", stop)

@@ -1,97 +1,17 @@
 """gantry-cosim: build the FMUs, inspect the frame, run scenarios (see README.md)."""
 import argparse
-import json
 import os
 import sys
-import time
 from pathlib import Path
 
 from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS
 
-from .options import parse_settings, parse_value, processes_ok, report, report_folder
-
-REPOSITORY = Path(__file__).resolve().parent.parent
-SCENARIOS = REPOSITORY / "scenarios"
-
-
-class Progress:
-    """A one-line progress bar on stderr (a line per 10 % when not a terminal)."""
-
-    def __init__(self, stream=sys.stderr):
-        self.stream = stream
-        self.tty = stream.isatty()
-        self.last = -1
-        self.started = time.perf_counter()
-
-    def __call__(self, run, fraction, t):
-        if self.tty:
-            bar = "#" * int(30 * fraction)
-            self.stream.write(f"\r  {run:<10} [{bar:<30}] {100 * fraction:5.1f} %  t = {t:8.3f} s")
-            if fraction >= 1:
-                self.stream.write("\n")
-            self.stream.flush()
-        elif int(10 * fraction) != self.last:
-            self.last = int(10 * fraction)
-            self.stream.write(f"  {run}: {100 * fraction:.0f} % (t = {t:.3f} s)\n")
-
-
-def _log(instance, status, message):
-    if status in ("discard", "error", "fatal"):
-        sys.stderr.write(f"\n  {instance} [{status}] {message}\n")
-
+from . import commands
+from .options import Progress, log_message, parse_settings, report
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    from .fmus import build_all
+    from .fmu_builder import build_all
     build_all(args.out)
-    return 0
-
-
-def cmd_frame_info(args: argparse.Namespace) -> int:
-    import numpy as np
-    from crane_frame import FrameModel, GantryGeometry
-
-    geometry = GantryGeometry(n_girder=args.n_girder, n_leg=args.n_leg)
-    model = FrameModel(geometry.mesh(), m_T=args.m_T)
-    mesh = model.mesh
-    load = (args.m_T + args.m_p) * 9.81
-    deflection = model.static_deflection(geometry.span / 2, [0.0, -load, 0.0])
-    lengths = model.matrices.length
-    mass = sum(mesh.sections[s].rho * mesh.sections[s].A * L for s, L in zip(mesh.section, lengths))
-    freqs = model.frequencies_hz(10)
-    print(f"nodes {len(mesh.nodes)}, elements {len(mesh.elements)} ({geometry.n_girder} girder, "
-          f"{4 * geometry.n_leg} legs), free DOFs {model.n_modes}, frame mass {mass:.1f} kg")
-    print("first natural frequencies [Hz]: " + ", ".join(f"{f:.3f}" for f in freqs))
-    print(f"static midpoint deflection under m_T + m_p = {args.m_T + args.m_p:g} kg at midspan: "
-          f"v = {deflection[1] * 1e3:.4f} mm")
-    if args.json:
-        data = mesh.to_json(frequencies_hz=freqs)
-        data["static_midpoint_deflection"] = {"load_N": [0.0, -load, 0.0], "at_x": geometry.span / 2,
-                                              "v_m": float(deflection[1])}
-        try:
-            Path(args.json).write_text(json.dumps(data, indent=1))
-        except OSError as error:
-            print(f"error: cannot write {args.json}: {error.strerror}", file=sys.stderr)
-            return 2
-        print(f"mesh written to {args.json}")
-    return 0 if np.isfinite(freqs).all() else 1
-
-
-def cmd_list(args: argparse.Namespace) -> int:
-    from cosim_master import ScenarioError, load_scenario
-    from cosim_master.studies.stability import load_study
-    for path in sorted(SCENARIOS.rglob("*.toml")):
-        try:
-            if path.parent.name == "studies":
-                study = load_study(path)
-                detail = (f"stability study: {len(study.cases)} cases × {len(study.schemes)} schemes × "
-                          f"{len(study.steps)} steps over {study.horizon:g} s (gantry-cosim stability {path.name})")
-            else:
-                s = load_scenario(path)
-                detail = (f"{s.description}  [{s.simulation.algorithm}, h = {s.simulation.step:g} s, "
-                          f"runs: {', '.join(s.runs())}]")
-        except ScenarioError as error:
-            detail = f"(not runnable: {error.problems[0]})"
-        print(f"{path.relative_to(REPOSITORY)}\n    {detail}")
     return 0
 
 
@@ -118,7 +38,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"{scenario.simulation.steps} steps, runs {', '.join(scenario.runs())} -> {folder.path}")
             try:
                 begin_results(scenario, folder.path)
-                results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=_log,
+                results = run_scenario(scenario, progress=None if args.quiet else Progress(), log=log_message,
                                        folder=folder.path)
                 extra = _estimate_error(args, path, scenario, results, folder.path) if args.estimate_error else None
                 summary = write_results(scenario, results, folder.path, plots=not args.no_plots, extra=extra)
@@ -167,7 +87,7 @@ def _estimate_error(args, path, scenario, results, folder):
     print(f"  estimating the coupling error: the base run again at h/2 = {h / 2:g} s")
     with ResultFolder(Path(folder) / "half-step", overwrite=True) as place:
         fine = run(half, BASE_RUN, progress=None if args.quiet else (lambda f, t: Progress()("h/2", f, t)),
-                   log=_log, folder=place.path)
+                   log=log_message, folder=place.path)
     if not fine.completed:
         return {"error_estimate": {"step": h, "error": f"the run at h/2 failed: {fine.error}"}}
     shown = scenario.validation.variables or list(scenario.outputs)     # the compared ones, if declared
@@ -179,126 +99,6 @@ def _estimate_error(args, path, scenario, results, folder):
               f"at t = {e['at_time']:.4g} s")
     return {"error_estimate": {"step": h, "method": "2 |y(h) - y(h/2)| (Richardson, order >= 1)",
                                "variables": table}}
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from cosim_master import ScenarioError
-    from cosim_master.studies.sweep import sweep
-    grid = {}
-    for item in args.set or []:
-        key, sep, values = item.partition("=")
-        if not sep or not values:
-            print(f"error: --set {item!r}: expected instance.variable=v1,v2,...", file=sys.stderr)
-            return 2
-        grid[key.strip()] = [parse_value(v) for v in values.split(",")]
-    if not grid:
-        print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
-        return 2
-    if not processes_ok(args):
-        return 2
-    folder = report_folder(args, "sweep")
-    if folder is None:
-        return 2
-    total = 1
-    for values in grid.values():
-        total *= len(values)
-    with folder:
-        out = folder.path
-        print(f"{args.scenario}: {total} runs " + ("on the Dask scheduler " + args.dask if args.dask
-                                                  else f"on {args.processes} processes") + f" -> {out}")
-        try:
-            rows = sweep(args.scenario, grid, out, processes=args.processes, dask=args.dask, plots=args.plots,
-                         progress=lambda done, n, key: print(f"  [{done}/{n}]", flush=True),
-                         overwrite=args.overwrite)
-        except ScenarioError as error:
-            report(error)
-            return 2
-    print((out / "sweep.md").read_text())
-    return 0 if all(r.get("completed") for r in rows) else 1
-
-
-def cmd_export(args: argparse.Namespace) -> int:
-    from cosim_master import ScenarioError, load_scenario
-    from cosim_master.interop.export import write_osp, write_ssp
-    if not args.ssp and not args.osp:
-        print("error: give --ssp FILE and/or --osp DIR", file=sys.stderr)
-        return 2
-    try:
-        scenario = load_scenario(args.scenario, step=args.step, settings=parse_settings(args.set))
-    except ScenarioError as error:
-        report(error)
-        return 2
-    if args.ssp:
-        print(f"wrote {write_ssp(scenario, args.ssp)} (parameter set '{'scenario'}')")
-    if args.osp:
-        print(f"wrote {write_osp(scenario, args.osp)} and the FMUs beside it")
-    return 0
-
-
-def cmd_stability(args: argparse.Namespace) -> int:
-    from cosim_master import ScenarioError
-    from cosim_master.studies.stability import load_study, run_study, write_report
-    if not processes_ok(args):
-        return 2
-    try:
-        study = load_study(args.study)
-    except ScenarioError as error:
-        report(error)
-        return 2
-    folder = report_folder(args, "stability", args.study)
-    if folder is None:
-        return 2
-    with folder:
-        out = folder.path
-        total = len(study.cases) * len(study.schemes) * len(study.steps)
-        print(f"{args.study}: {total} runs of {study.horizon:g} s on {args.processes} processes -> {out}")
-        rows = run_study(study, processes=args.processes,
-                         progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, "
-                                                             f"{key[2] * 1e3:g} ms", flush=True))
-        write_report(study, rows, out)
-    print((out / "stability.md").read_text())
-    return 0
-
-
-def cmd_describe(args: argparse.Namespace) -> int:
-    from cosim_master.interop.describe import has_block, tables, update_readme
-    from .fmus import FMUS, SOURCE
-    if args.update_readmes:
-        built = Path(args.fmu or "build/fmus")
-        for name, (adapter, _) in FMUS.items():
-            readme = (SOURCE / adapter).parent / "README.md"
-            fmu = built / f"{name}.fmu"
-            if not fmu.exists():
-                print(f"error: {fmu} not found: gantry-cosim build-fmus first", file=sys.stderr)
-                return 2
-            if has_block(readme, name):
-                print(f"{readme} ({name}): {'updated' if update_readme(readme, name, fmu) else 'up to date'}")
-        return 0
-    if not args.fmu or not Path(args.fmu).is_file():
-        print(f"error: {args.fmu!r}: give an FMU file (e.g. build/fmus/TrolleyPayload.fmu)", file=sys.stderr)
-        return 2
-    try:
-        print(tables(args.fmu), end="")
-    except Exception as error:                 # not an FMU, or a broken model description
-        print(f"error: {args.fmu}: not a readable FMU ({error})", file=sys.stderr)
-        return 2
-    return 0
-
-
-def cmd_host_env(args: argparse.Namespace) -> int:
-    from .fmus import host_environment
-    for name, value in host_environment().items():
-        print(f"export {name}={value}")
-    return 0
-
-
-def cmd_paper_figures(args: argparse.Namespace) -> int:
-    from .paper import paper_figures
-    paths = paper_figures(args.results, args.out)
-    if not paths:
-        print(f"error: no paper scenario results under {args.results}", file=sys.stderr)
-        return 2
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -316,10 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-leg", type=int, default=8)
     p.add_argument("--m-T", type=float, default=50.0, dest="m_T", help="trolley mass [kg]")
     p.add_argument("--m-p", type=float, default=1200.0, dest="m_p", help="payload mass [kg]")
-    p.set_defaults(func=cmd_frame_info)
+    p.set_defaults(func=commands.cmd_frame_info)
 
     p = sub.add_parser("list", help="show the shipped scenarios")
-    p.set_defaults(func=cmd_list)
+    p.set_defaults(func=commands.cmd_list)
 
     p = sub.add_parser("run", help="run scenario files; write CSV, JSON summary and plots")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files")
@@ -348,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.add_argument("--out", help="report folder (default results/validation/NAME, never overwritten)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
-    p.set_defaults(func=lambda args: __import__("gantry_cosim.validate", fromlist=["x"]).main_validate(args))
+    p.set_defaults(func=lambda args: __import__("gantry_cosim.step_study", fromlist=["x"]).main_validate(args))
 
     p = sub.add_parser("stability", help="long runs of coupling schemes: bounded energy balance or not, "
                                          "largest stable step (a study file, e.g. scenarios/studies/)")
@@ -356,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--processes", type=int, default=2)
     p.add_argument("--out", help="report folder (default results/stability/NAME, never overwritten)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
-    p.set_defaults(func=cmd_stability)
+    p.set_defaults(func=commands.cmd_stability)
 
     p = sub.add_parser("sweep", help="run the product of parameter values, tabulate the scenario's metrics")
     p.add_argument("scenario")
@@ -366,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plots", action="store_true", help="write each run's plots too")
     p.add_argument("--out", help="folder (default results/sweep/NAME, never overwritten)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results in a non-empty --out")
-    p.set_defaults(func=cmd_sweep)
+    p.set_defaults(func=commands.cmd_sweep)
 
     p = sub.add_parser("export", help="write the scenario as an SSP archive and/or an OSP system structure")
     p.add_argument("scenario")
@@ -374,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--osp", help="folder for OspSystemStructure.xml and copies of the FMUs")
     p.add_argument("--step", type=float, help="communication step [s]")
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
-    p.set_defaults(func=cmd_export)
+    p.set_defaults(func=commands.cmd_export)
 
     p = sub.add_parser("bench", help="benchmark: the master against a bare fmpy loop, the direct models, ecos and "
                        "libcosim; frame step against mesh size (full, reduced); memory; parallel ladder")
@@ -387,17 +187,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("fmu", nargs="?", help="FMU file (with --update-readmes: the folder of built FMUs)")
     p.add_argument("--update-readmes", action="store_true",
                    help="rewrite the generated parameter tables in fmus/*/README.md from the built FMUs")
-    p.set_defaults(func=cmd_describe)
+    p.set_defaults(func=commands.cmd_describe)
 
     p = sub.add_parser("host-env", help="print the LD_PRELOAD and PYTHONPATH lines a non-Python host "
                                         "(OMSimulator, C++ engines) needs for the pythonfmu builds (build/fmus/python; "
                                         "the native FMUs need nothing)")
-    p.set_defaults(func=cmd_host_env)
+    p.set_defaults(func=commands.cmd_host_env)
 
     p = sub.add_parser("paper-figures", help="draw the paper's Figs 6-16 from the paper scenarios' results")
     p.add_argument("results", help="folder holding one result folder per paper scenario")
     p.add_argument("--out", help="figure folder (default RESULTS/figures)")
-    p.set_defaults(func=cmd_paper_figures)
+    p.set_defaults(func=commands.cmd_paper_figures)
     return parser
 
 

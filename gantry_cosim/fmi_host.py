@@ -6,7 +6,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from .native import COMMON, compile_c
+from .native_builder import COMMON, compile_c
 
 SOURCE = Path(__file__).with_name("fmi_host.c")
 

@@ -1,9 +1,42 @@
-"""Command-line values shared by the commands: --set overrides and study report folders."""
+"""What the commands share: the repository's folders, the progress bar and message line, --set
+overrides, worker counts, study report folders and the one-line error report."""
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from cosim_master import CosimError, output_folder
+
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+SCENARIOS = REPOSITORY / "scenarios"
+
+
+class Progress:
+    """A one-line progress bar on stderr (a line per 10 % when not a terminal)."""
+
+    def __init__(self, stream=sys.stderr):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.last = -1
+        self.started = time.perf_counter()
+
+    def __call__(self, run, fraction, t):
+        if self.tty:
+            bar = "#" * int(30 * fraction)
+            self.stream.write(f"\r  {run:<10} [{bar:<30}] {100 * fraction:5.1f} %  t = {t:8.3f} s")
+            if fraction >= 1:
+                self.stream.write("\n")
+            self.stream.flush()
+        elif int(10 * fraction) != self.last:
+            self.last = int(10 * fraction)
+            self.stream.write(f"  {run}: {100 * fraction:.0f} % (t = {t:.3f} s)\n")
+
+
+def log_message(instance: str, status: str, message: str) -> None:
+    """An FMU's message above warning, on its own line of stderr."""
+    if status in ("discard", "error", "fatal"):
+        sys.stderr.write(f"\n  {instance} [{status}] {message}\n")
 
 
 def parse_value(text: str) -> object:

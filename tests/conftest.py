@@ -15,7 +15,7 @@ REPOSITORY = Path(__file__).resolve().parent.parent
 def built(tmp_path_factory):
     """Every FMU (FMI 2.0 and 3.0), built from the sources at session start."""
     from cosim_master.scenario.reader import FMU_DIR_VARIABLE
-    from gantry_cosim.fmus import build_all
+    from gantry_cosim.fmu_builder import build_all
     folder = tmp_path_factory.mktemp("fmus")
     paths = build_all(folder, log=lambda message: None)
     os.environ[FMU_DIR_VARIABLE] = str(folder)

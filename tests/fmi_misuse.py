@@ -12,7 +12,7 @@ import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-import cosim_master.fmi.fmi2_slave as master_slave   # one process-wide logger (see master/slave.py)
+import cosim_master.fmi.fmi2_slave as master_slave   # one process-wide logger (see master/cosim_master/fmi/fmi2_slave.py)
 
 MESSAGES = []
 

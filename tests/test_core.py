@@ -1,4 +1,4 @@
-"""The compiled stepping core (master/core.c) against the Python step loop: the same rows, bit
+"""The compiled stepping core (master/cosim_master/running/core.c) against the Python step loop: the same rows, bit
 for bit, for Jacobi and Gauss–Seidel, FMI 2.0 and mixed systems, through a failure mid-chunk,
 and the same error."""
 import shutil

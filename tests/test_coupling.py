@@ -6,7 +6,7 @@ import pytest
 
 from crane_frame import FrameModel, GantryGeometry
 from crane_payload import PayloadModel, PayloadParameters
-from gantry_cosim.direct import DirectCrane
+from gantry_cosim.crane import DirectCrane
 
 MESH = GantryGeometry().mesh()
 
@@ -32,3 +32,35 @@ def test_parked_trolley_energy_drifts_at_most_linearly(algorithm, bound):
     e = energy_history(algorithm, 60.0, profile=0, x_T0=6.0)
     assert e.max() < bound, e.max()
     assert e[59] <= 2.5 * max(e[29], 1e-3), (e[29], e[59])
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_the_in_process_coupling_is_the_two_fmu_run(fmus, algorithm):
+    """DirectCrane (the numpy models with the exchange of gantry_cosim.crane, the one copy the
+    monolithic reference and the benchmark use) against the two native FMUs under the master,
+    the paper's 12 m case, 20 s at 5 ms: every compared column within 1e-10 of its range. The
+    two differ only in summation order (C against numpy/BLAS): test_native.py and
+    test_kernels.py measure 1e-12–7e-11 of range for that, so 1e-10 leaves room for nothing else."""
+    from cosim_master import load_scenario, run
+    from crane_frame import frame_from_parameters
+    from crane_payload import payload_from_parameters
+    from gantry_cosim.options import SCENARIOS
+    from gantry_cosim.references import parameter_values
+
+    scenario = load_scenario(SCENARIOS / "paper" / "bang-bang-12m.toml", algorithm=algorithm)
+    result = run(scenario)
+    assert result.completed, result.error
+    _, fv = parameter_values(scenario, "FlexibleFrame")
+    _, pv = parameter_values(scenario, "TrolleyPayload")
+    crane = DirectCrane(frame_from_parameters(fv), payload_from_parameters(pv), algorithm, fv["undeformed_start"])
+    sim = scenario.simulation
+    rows = [[crane.payload.y[1], crane.payload.y[2], crane.payload.y[0], crane.frame.midpoint(crane.state)[1]]]
+    for k in range(sim.steps):
+        crane.step(sim.start + k * sim.step, sim.step)
+        rows.append([crane.payload.y[1], crane.payload.y[2], crane.payload.y[0], crane.frame.midpoint(crane.state)[1]])
+    direct = np.array(rows)
+    for i, column in enumerate(("payload.theta", "payload.phi", "payload.x_T", "frame.cp_v")):
+        master = result.data[column]
+        scale = np.ptp(master)
+        worst = np.max(np.abs(direct[:, i] - master)) / scale
+        assert worst <= 1e-10, (column, worst)

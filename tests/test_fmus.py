@@ -320,7 +320,7 @@ def test_the_readme_tables_are_the_fmus_own_definitions(fmus, name):
     """Each FMU's README carries its variables as generated from the built FMU, so they cannot
     drift (regenerate with gantry-cosim describe --update-readmes)."""
     from cosim_master.interop.describe import END, MARK, tables
-    from gantry_cosim.fmus import FMUS, SOURCE
+    from gantry_cosim.fmu_builder import FMUS, SOURCE
     readme = ((SOURCE / FMUS[name][0]).parent / "README.md").read_text(encoding="utf-8")
     block = readme.split(MARK.format(name=name), 1)[1].split(END.format(name=name), 1)[0]
     assert block.strip() == tables(fmus[name]).strip()

@@ -11,8 +11,8 @@ from crane_frame import FrameModel, GantryGeometry, riding_load
 from crane_frame import kernel as frame_kernel
 from crane_payload import GirderPoint, PayloadModel, PayloadParameters
 from crane_payload import kernel as payload_kernel
-from gantry_cosim.fmus import compile_kernel
-from gantry_cosim.native import COMPILER, LIBRARY_FLAGS, compile_c
+from gantry_cosim.fmu_builder import compile_kernel
+from gantry_cosim.native_builder import COMPILER, LIBRARY_FLAGS, compile_c
 
 pytestmark = pytest.mark.skipif(shutil.which(COMPILER) is None, reason="no C compiler")
 MESH = GantryGeometry().mesh()
@@ -154,7 +154,7 @@ class _Frame(ctypes.Structure):       # setup.h's Frame, field for field
 
 @pytest.fixture(scope="module")
 def setup_library(tmp_path_factory):
-    from gantry_cosim.native import SOURCE
+    from gantry_cosim.native_builder import SOURCE
     target = tmp_path_factory.mktemp("setup") / "setup.so"
     folder = SOURCE / "frame" / "crane_frame"
     compile_c([folder / n for n in ("setup.c", "eigen.c", "skyline.c", "beam.c")], target, LIBRARY_FLAGS)

@@ -148,7 +148,7 @@ def test_each_native_unit_standalone_equals_its_reference(fmus, fmus3, name):
 def host(tmp_path_factory):
     """gantry_cosim/fmi_host.c compiled with the FMI headers the FMUs ship."""
     from gantry_cosim.fmi_host import compile_host
-    from gantry_cosim.native import COMPILER
+    from gantry_cosim.native_builder import COMPILER
     if shutil.which(COMPILER) is None:
         pytest.skip("no C compiler")
     return compile_host(tmp_path_factory.mktemp("host"))

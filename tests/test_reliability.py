@@ -147,7 +147,7 @@ def test_every_fmu_instantiates_and_frees_1000_times_within_2_5_kb_per_cycle(pyt
 
 def test_the_fmu_module_keeps_its_references_balanced_across_instances(python_fmus):
     """pythonfmu 0.7.0 drops a reference to the entry module's dict per instance that it never
-    took; the entry module holds one per run to balance it (gantry_cosim/fmus.py). Unbalanced,
+    took; the entry module holds one per run to balance it (gantry_cosim/fmu_builder.py). Unbalanced,
     the count drifts by one per instance and the dict is freed while in use (heap corruption;
     seen as 'corrupted double-linked list' at exit)."""
     counts = []

@@ -1,4 +1,4 @@
-"""One function checks every table of a scenario against its dataclass (master/schema.py)."""
+"""One function checks every table of a scenario against its dataclass (master/cosim_master/scenario/schema.py)."""
 import pytest
 
 from cosim_master.scenario.model import Adaptive, Iteration, Metric, Simulation, Validation

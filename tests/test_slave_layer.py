@@ -42,8 +42,8 @@ class Counter(ModelSlave):
 
 
 def fmi3_class(slave):
-    from fmu_support.fmi3 import Binding
-    return type(slave.__name__, (slave, Binding), {})
+    from fmu_support.fmi3 import slave_class as fmi3_slave_class
+    return fmi3_slave_class(slave)
 
 
 def started(compose=slave_class):

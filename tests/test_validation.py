@@ -11,7 +11,7 @@ from cosim_master import ScenarioError, load_scenario, run_scenario
 from conftest import REPOSITORY
 from gantry_cosim.references import parameter_values
 from gantry_cosim.monolithic import crane_run
-from gantry_cosim.validate import validate_steps
+from gantry_cosim.step_study import validate_steps
 
 pytestmark = pytest.mark.fmu
 TWO_MASS = REPOSITORY / "scenarios" / "two-mass.toml"
@@ -250,7 +250,7 @@ def test_without_a_horizon_each_run_is_checked_for_growth_over_its_own_length(fm
 def test_a_difference_growing_exponentially_marks_the_run_unstable():
     """own_horizon_check on synthetic runs: y(h) − y(h/2) = 0.02 e^t grows past the 1 %
     tolerance, faster than linearly; a difference that only grows linearly is not flagged."""
-    from gantry_cosim.validate import own_horizon_check
+    from gantry_cosim.step_study import own_horizon_check
     from cosim_master.scenario.model import Validation
     from cosim_master.studies.validation import LadderRun, Variant
     t = np.linspace(0.0, 5.0, 501)

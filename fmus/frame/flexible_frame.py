@@ -10,9 +10,10 @@ from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missin
 
 try:
     import numpy as np
-    from crane_frame import frame_from_parameters, kernel, riding_load
+    from crane_frame import RHO_INF, frame_from_parameters, kernel, riding_load
 except ImportError as error:            # reported with the fix when initialisation ends
     np, kernel, frame_from_parameters = None, None, missing("FlexibleFrame", error)
+    RHO_INF = math.nan                  # never used: the unit cannot run without its model
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _REFERENCE = ("s_ref_v", "s_ref_w")
@@ -22,14 +23,6 @@ _AT_REST = ("x_T", "load_x", "load_y", "load_z")
 _MOVING = _AT_REST + ("xd_T",)
 _ACCELERATING = _MOVING + ("xdd_T",)
 _FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
-# the trolley-point interface as FMI 3.0 terminals (TrolleyPayload declares the same members)
-TERMINALS = {
-    "girderPoint": ("the girder point under the trolley: s, sd, a0, slope (frame to trolley unit)",
-                    [f"{p}_{c}" for p in ("s", "sd", "a0", "slope") for c in "uvw"]),
-    "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
-                    ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "K_yy", "K_yz", "K_zz", "s_ref_v",
-                     "s_ref_w"]),
-}
 
 
 def _vector(prefix, unit, description, depends=_AT_REST):
@@ -68,7 +61,7 @@ class FlexibleFrame(ModelSlave):
         Var("leg_J", "m4", 1.539e-5, "leg torsion constant"),
         Var("clamped_feet", start=False, description="feet clamped (else pinned)", kind=bool),
         Var("zeta", "1", 0.0, "Rayleigh damping ratio at the first two natural frequencies"),
-        Var("rho_inf", "1", 0.9, "integrator's spectral radius at infinite frequency (generalized-alpha): 1 is the "
+        Var("rho_inf", "1", RHO_INF, "integrator's spectral radius at infinite frequency (generalized-alpha): 1 is the "
             "paper's Newmark-beta (beta = 1/4, gamma = 1/2); below 1 damps modes the step does not resolve"),
         Var("m_T", "kg", 50.0, "trolley mass riding on the girder"),
         Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
@@ -106,7 +99,6 @@ class FlexibleFrame(ModelSlave):
                        for name in _FOOT_OUTPUTS))
 
     ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
-    TERMINALS = TERMINALS
 
     def build(self) -> None:
         key = self._snapshot(self.PARAMETERS)

@@ -44,19 +44,12 @@ _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")   # through xdd_T and a0_x
 
 
-# the trolley-point interface as FMI 3.0 terminals (FlexibleFrame declares the same members)
-TERMINALS = {
-    "girderPoint": ("the girder point under the trolley: s, sd, a0, slope (frame to trolley unit)", list(_GIRDER)),
-    "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
-                    ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", *_STIFFNESS, "s_ref_v", "s_ref_w"]),
-}
 
 
 class TrolleyPayload(ModelSlave):
     """Trolley on the girder, elastic cable and payload swinging in two angles."""
 
     description = "Gantry crane trolley, elastic hoist cable and 3D payload on a moving girder point (RK4)"
-    TERMINALS = TERMINALS
     author = "gantry-cosim"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=0.005)
 

@@ -1,12 +1,13 @@
 """The FMI 2.0 binding (pythonfmu 0.7.0): variables as Real/Integer/Boolean, units and the
-ModelStructure written into the model description. An FMU class is ``slave_class(Slave)``."""
+ModelStructure written into the model description. An FMU class is ``slave_class(Slave)``, as for FMI 3.0."""
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real
 
-from . import UNITS, ModelSlave
+from .semantics import ModelSlave, compose
+from .variables import UNITS
 
 _CAUSALITY = {"parameter": (Fmi2Causality.parameter, Fmi2Variability.fixed),
               "input": (Fmi2Causality.input, Fmi2Variability.continuous),
@@ -15,7 +16,6 @@ _CAUSALITY = {"parameter": (Fmi2Causality.parameter, Fmi2Variability.fixed),
 _STATUS = {"ok": Fmi2Status.ok, "warning": Fmi2Status.warning, "discard": Fmi2Status.discard,
            "bad input": Fmi2Status.discard, "error": Fmi2Status.error}
 _KINDS = {Real: "Real", Integer: "Integer", Boolean: "Boolean"}
-_CLASSES = {}
 
 
 class Binding(ModelSlave, Fmi2Slave):
@@ -70,15 +70,5 @@ class Binding(ModelSlave, Fmi2Slave):
 
 
 def slave_class(slave: type) -> type:
-    """The FMI 2.0 FMU class of ``slave`` (a direct ModelSlave subclass), made once per
-    process: pythonfmu 0.7.0 runs the FMU's entry module again for every instance, and a class
-    made each time would be a new class per instance (gantry_cosim/fmus.py). The slave's
-    attributes go into a Binding subclass, so the MRO is one class shorter than with the slave
-    as a base: the wrapper leaks a little of every MRO it inspects, per instance."""
-    made = _CLASSES.get(slave)
-    if made is None:
-        if slave.__bases__ != (ModelSlave,):
-            raise TypeError(f"{slave.__name__} must subclass ModelSlave directly")
-        attributes = {k: v for k, v in vars(slave).items() if k not in ("__dict__", "__weakref__")}
-        made = _CLASSES[slave] = type(slave.__name__, (Binding,), attributes)
-    return made
+    """The FMI 2.0 FMU class of ``slave`` (``semantics.compose``)."""
+    return compose(slave, Binding)

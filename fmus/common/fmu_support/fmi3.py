@@ -1,7 +1,8 @@
 """The FMI 3.0 binding (pythonfmu3 0.3.4): variables as Float64/Int32/Boolean with their
 units, the independent variable ``time``, fmi3Error from doStep for bad inputs and misuse
-(FMI 2.0 can only discard). An FMU class is ``class Name(Slave, Fmi3Slave)`` with this
-module's ``Binding`` imported as Fmi3Slave: pythonfmu3 finds the class by that pattern."""
+(FMI 2.0 can only discard). An FMU class is ``slave_class(Slave)``, as for FMI 2.0; the entry
+module names it in a ``class Name(slave_class(Slave), Fmi3Slave)`` line with this module's
+``Binding`` imported as Fmi3Slave, the pattern by which pythonfmu3 finds the class."""
 from typing import Sequence
 
 from pythonfmu3 import Fmi3Slave
@@ -10,7 +11,8 @@ from pythonfmu3.fmi3slave import Fmi3StepResult
 from pythonfmu3.unit import Unit
 from pythonfmu3.variables import Boolean, Float64, Int32
 
-from . import UNITS, ModelSlave
+from .semantics import ModelSlave, compose
+from .variables import UNITS
 
 _CAUSALITY = {"parameter": (Fmi3Causality.parameter, Fmi3Variability.fixed),
               "input": (Fmi3Causality.input, Fmi3Variability.continuous),
@@ -90,3 +92,8 @@ class Binding(ModelSlave, Fmi3Slave):
 
     def set_int64(self, vrs: Sequence[int], values: Sequence[int]) -> None:
         self.set_integer(vrs, values)
+
+
+def slave_class(slave: type) -> type:
+    """The FMI 3.0 FMU class of ``slave`` (``semantics.compose``)."""
+    return compose(slave, Binding)

@@ -1,6 +1,6 @@
 /* The frame's communication step compiled: MovingMassIntegrator.step of newmark.py with the
  * point shapes of FrameModel.shapes and the trolley point of FrameModel._point. newmark.py is
- * the reference; tests/test_kernels.py holds the two equal to 1e-12.
+ * the reference; tests/test_kernels.py holds the two within 2e-11 of each quantity's range (summation order).
  *
  * The point shapes are N = P(xi) Phi_e, with Phi_e the modal rows of the girder element's
  * twelve DOFs and P the element's point interpolation (9 x 12: N, N', N'' for u, v, w). Every

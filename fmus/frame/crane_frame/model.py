@@ -13,7 +13,7 @@ import numpy as np
 from .assembly import assemble, modes, rayleigh
 from .beam import shape_functions
 from .kernel import CompiledStep
-from .newmark import GRAVITY, ModalState, MovingMassIntegrator
+from .newmark import GRAVITY, RHO_INF, ModalState, MovingMassIntegrator
 from .reduction import ResidualFlexibility, truncated_modes
 
 _I3, _ZERO3 = np.eye(3), np.zeros(3)
@@ -42,7 +42,7 @@ class FrameModel:
     (reduction.py; 0: every mode, no correction).
     """
 
-    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=0.9, library=None, n_modes=0):
+    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=RHO_INF, library=None, n_modes=0):
         if not m_T >= 0 or not np.isfinite(m_T):
             raise ValueError(f"m_T = {m_T!r} must be ≥ 0")
         if not 0 <= zeta < 1:

@@ -31,6 +31,11 @@ _I3 = np.eye(3)
 _RIDING = np.array([0.0, 1.0, 1.0])              # the trolley's mass moves with the girder in v, w
 
 
+# the default spectral radius at infinite frequency: 1 is the paper's Newmark-β; 0.9 damps the
+# modes a step does not resolve (docs/model.md)
+RHO_INF = 0.9
+
+
 def generalized_alpha(rho_inf: float) -> tuple:
     """(α_m, α_f, β, γ) of the generalized-α method for spectral radius ρ∞ ∈ [0, 1]."""
     alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
@@ -97,7 +102,7 @@ class MovingMassIntegrator:
     Point shapes ``shapes`` are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
     """
 
-    def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=1.0):
+    def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=RHO_INF):
         if not 0.0 <= rho_inf <= 1.0:
             raise ValueError(f"rho_inf = {rho_inf!r} must be in [0, 1]")
         self.omega2 = np.asarray(omega, float) ** 2

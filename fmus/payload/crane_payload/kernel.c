@@ -1,6 +1,6 @@
 /* One classical RK4 step of the trolley-payload state compiled: integrator.rk4 with
  * dynamics.derivatives in the same order of operations. dynamics.py is the reference;
- * tests/test_kernels.py holds the two equal to 1e-12.
+ * tests/test_kernels.py holds the two states equal bit for bit over a run.
  *
  *   p      [m_T, m_p, l_p, k, g, x_min, x_max, k_b, c_b]
  *   y      the 10-entry state x, theta, phi, delta, their rates, drive work, buffer work

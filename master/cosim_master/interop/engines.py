@@ -7,7 +7,6 @@ t0 + h to the end (libcosim's observers hold no value before the first step). Re
 (pip install -e '.[interop]'); ecos also needs Debian's libtbb12.
 """
 import csv
-import os
 import subprocess
 from pathlib import Path
 

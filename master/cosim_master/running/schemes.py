@@ -5,7 +5,7 @@ from typing import Callable
 from cosim_master.protocols import Algorithm
 from cosim_master.running.adaptive import AdaptiveStepping
 from cosim_master.running.algorithms import GaussSeidel, Iterative, Jacobi
-from cosim_master.scenario.model import ALGORITHMS, Simulation
+from cosim_master.scenario.model import Simulation
 
 SCHEMES = {
     "jacobi": lambda simulation, warn: Jacobi(),

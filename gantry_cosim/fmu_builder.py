@@ -1,5 +1,5 @@
 """Build the project's FMUs (sources under fmus/): native (C, no Python on the host) FMI 2.0 into
-build/fmus/ and FMI 3.0 into build/fmus/fmi3/ (gantry_cosim/native.py), and the readable
+build/fmus/ and FMI 3.0 into build/fmus/fmi3/ (gantry_cosim/native_builder.py), and the readable
 reference builds from the same slaves with pythonfmu and pythonfmu3 into build/fmus/python/ and
 build/fmus/python/fmi3/."""
 import shutil
@@ -12,7 +12,7 @@ from typing import Callable
 from fmu_support import COMPILED
 from pythonfmu.builder import FmuBuilder
 
-from .native import LIBRARY_FLAGS, NativeBuildError, build_native, compile_c
+from .native_builder import LIBRARY_FLAGS, NativeBuildError, build_native, compile_c
 
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 DEFAULT_OUT = Path("build") / "fmus"
@@ -35,7 +35,7 @@ FMUS = {
 # only imports the class (Python imports the adapter once) and holds one reference to its own
 # dict per run, which balances the one the wrapper drops.
 ENTRY = '''"""Entry module of the {name} FMI 2.0 FMU (written by gantry-cosim build-fmus; the slave is in
-{module}.py). See gantry_cosim/fmus.py for why it is this small."""
+{module}.py). See gantry_cosim/fmu_builder.py for why it is this small."""
 from fmu_support.fmi2 import slave_class as _fmu_class
 from {module} import {name} as _slave
 
@@ -50,10 +50,13 @@ globals().setdefault("_held_by_the_wrapper", []).append(globals())
 ENTRY3 = '''"""Entry module of the {name} FMI 3.0 FMU (written by gantry-cosim build-fmus; the slave is in
 {module}.py, the FMI 3.0 binding in fmu_support/fmi3.py)."""
 from fmu_support.fmi3 import Binding as Fmi3Slave
+from fmu_support.fmi3 import slave_class as _fmu_class
 from {module} import {name} as _Slave
 
+_Composed = _fmu_class(_Slave)
 
-class {name}(_Slave, Fmi3Slave):
+
+class {name}(_Composed, Fmi3Slave):
     __doc__ = _Slave.__doc__
 '''
 FMI3_FOLDER = "fmi3"
@@ -148,9 +151,21 @@ def slave_class(name: str) -> type:
             sys.path.remove(folder)
 
 
+# the trolley-point interface of the two crane units as FMI 3.0 terminals (terminalsAndIcons.xml);
+# both units carry the same two terminals, so a tool can plug one into the other
+TROLLEY_POINT = {
+    "girderPoint": ("the girder point under the trolley: s, sd, a0, slope (frame to trolley unit)",
+                    [f"{p}_{c}" for p in ("s", "sd", "a0", "slope") for c in "uvw"]),
+    "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
+                    ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "K_yy", "K_yz", "K_zz", "s_ref_v",
+                     "s_ref_w"]),
+}
+TERMINALS = {"FlexibleFrame": TROLLEY_POINT, "TrolleyPayload": TROLLEY_POINT}
+
+
 def _terminals(name):
-    """The terminalsAndIcons.xml text of an FMU whose slave declares TERMINALS, else None."""
-    terminals = getattr(slave_class(name), "TERMINALS", None)
+    """The terminalsAndIcons.xml text of an FMU with TERMINALS, else None."""
+    terminals = TERMINALS.get(name)
     if not terminals:
         return None
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<fmiTerminalsAndIcons fmiVersion="3.0">', "  <Terminals>"]

@@ -13,7 +13,8 @@ from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
 from cosim_master.studies.stability import long_run
 from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
-                                     read_reference, run_ladder, study_report)
+                                             read_reference, run_ladder)
+from cosim_master.studies.validation_report import study_report
 
 from .options import parse_settings, processes_ok, report, report_folder
 from .references import REFERENCES
