@@ -18,8 +18,8 @@ from xml.etree import ElementTree
 SOURCE = Path(__file__).resolve().parent.parent / "fmus"
 COMMON = SOURCE / "common" / "native"
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3Functions.h",
-           "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "model.h", "LICENSE-FMI-headers.txt")
-LAYER = {2: ("instance.c", "fmi2.c"), 3: ("instance.c", "fmi3.c")}
+           "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "fmi3glue.h", "model.h", "LICENSE-FMI-headers.txt")
+LAYER = {2: ("instance.c", "state.c", "fmi2.c"), 3: ("instance.c", "state.c", "fmi3.c", "fmi3refused.c")}
 BINARIES = {2: "linux64", 3: "x86_64-linux"}
 COMPILER = "cc"
 # a shared library of C99 sources: the native FMUs (exporting only the fmi2*/fmi3* functions)
@@ -31,6 +31,8 @@ GENERATION_TOOL = "gantry-cosim (native C)"
 # FMU name → its C sources (and headers) under fmus/: the model source first, then the physics it uses
 SOURCES = {
     "FlexibleFrame": ["frame/flexible_frame.c", "frame/crane_frame/setup.c", "frame/crane_frame/setup.h",
+                      "frame/crane_frame/mesh.c", "frame/crane_frame/mesh.h", "frame/crane_frame/reduction.c",
+                      "frame/crane_frame/reduction.h",
                       "frame/crane_frame/beam.c", "frame/crane_frame/beam.h",
                       "frame/crane_frame/eigen.c", "frame/crane_frame/eigen.h", "frame/crane_frame/skyline.c",
                       "frame/crane_frame/skyline.h", "frame/crane_frame/kernel.c",

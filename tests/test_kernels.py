@@ -131,7 +131,7 @@ def test_a_reduced_frame_asks_for_a_sensible_number_of_modes():
         FrameModel(MESH, n_modes=400)
 
 
-# --- the frame's set-up in C (crane_frame/setup.c, eigen.c: the native FMU's) ---------------
+# --- the frame's set-up in C (crane_frame/setup.c and the physics it uses: the native FMU's) ---
 _D, _I, _P = ctypes.c_double, ctypes.c_int, ctypes.POINTER(ctypes.c_double)
 
 
@@ -154,10 +154,10 @@ class _Frame(ctypes.Structure):       # setup.h's Frame, field for field
 
 @pytest.fixture(scope="module")
 def setup_library(tmp_path_factory):
-    from gantry_cosim.native_builder import SOURCE
+    from gantry_cosim.native_builder import SOURCE, SOURCES
     target = tmp_path_factory.mktemp("setup") / "setup.so"
-    folder = SOURCE / "frame" / "crane_frame"
-    compile_c([folder / n for n in ("setup.c", "eigen.c", "skyline.c", "beam.c")], target, LIBRARY_FLAGS)
+    physics = [SOURCE / s for s in SOURCES["FlexibleFrame"] if s.startswith("frame/crane_frame/") and s.endswith(".c")]
+    compile_c(physics, target, LIBRARY_FLAGS)
     library = ctypes.CDLL(str(target))
     library.frame_new.restype = ctypes.POINTER(_Frame)
     library.frame_free.argtypes = [ctypes.POINTER(_Frame)]

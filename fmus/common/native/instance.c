@@ -1,6 +1,6 @@
 /* The FMI semantics shared by FMI 2.0 and 3.0 (fmi2.c, fmi3.c only translate types and
  * statuses): modes, variable access with its checks, outputs that follow the parameters and
- * inputs during initialisation, the step's checks, and the FMU state. The same rules as the
+ * inputs during initialisation and the step's checks (the FMU state: state.c). The same rules as the
  * Python slaves' fmu_support, but with the FMI standard's statuses: misuse is logged and
  * refused with STATUS_ERROR, a physical refusal of a step is STATUS_DISCARD.
  * No global state: everything lives in the Instance.
@@ -141,7 +141,7 @@ static void remember(Instance *inst, Role role)
             inst->built_from[i] = inst->values[i];
 }
 
-static Status refuse_set_up(Instance *inst)
+Status instance_refuse_set_up(Instance *inst)
 {
     report(inst, STATUS_ERROR, "%s", inst->problems);
     memcpy(inst->reported, inst->problems, sizeof inst->reported);
@@ -163,7 +163,7 @@ Status instance_prepare(Instance *inst)
         if (!inst->model) {
             if (!inst->problems[0])
                 problem(inst, "out of memory");
-            return refuse_set_up(inst);
+            return instance_refuse_set_up(inst);
         }
         remember(inst, ROLE_PARAMETER);
         inst->built = 1;
@@ -172,7 +172,7 @@ Status instance_prepare(Instance *inst)
         inst->initialized = 0;
         not_finite(inst, ROLE_INPUT);
         if (inst->problems[0] || model_initialize(inst->model, inst))
-            return refuse_set_up(inst);
+            return instance_refuse_set_up(inst);
         remember(inst, ROLE_INPUT);
         inst->initialized = 1;
         model_outputs(inst->model, inst);
@@ -328,140 +328,5 @@ Status instance_set_derivatives(Instance *inst, const unsigned int *vr, size_t n
     }
     for (size_t i = 0; i < n; i++)
         inst->derivative[vr[i]][order[i] - 1] = values[i];
-    return STATUS_OK;
-}
-
-/* --- FMU state ------------------------------------------------------------------------ */
-#define MAGIC 0x47435331u          /* "GCS1" */
-typedef struct {
-    unsigned int magic, n_variables;
-    size_t size;                   /* doubles in the model state */
-    int phase, built, initialized, has_model;
-    double time, start_time;
-    double values[N_VARIABLES], built_from[N_VARIABLES];
-    char failed[512];
-    double model[];                /* the model state */
-} Snapshot;
-
-Status instance_get_state(Instance *inst, void **state)
-{
-    if (!state)
-        return misuse(inst, "getFMUstate: NULL state pointer");
-    instance_free_state(state);               /* a state to reuse: replaced */
-    size_t size = inst->model ? model_state_size(inst->model) : 0;
-    Snapshot *s = calloc(1, sizeof *s + size * sizeof(double));
-    if (!s)
-        return misuse(inst, "getFMUstate: out of memory");
-    s->magic = MAGIC;
-    s->n_variables = N_VARIABLES;
-    s->size = size;
-    s->phase = (int)inst->phase;
-    s->built = inst->built;
-    s->initialized = inst->initialized;
-    s->has_model = inst->model != NULL;
-    s->time = inst->time;
-    s->start_time = inst->start_time;
-    memcpy(s->values, inst->values, sizeof s->values);
-    memcpy(s->built_from, inst->built_from, sizeof s->built_from);
-    if (inst->failed)
-        snprintf(s->failed, sizeof s->failed, "%s", inst->failed);
-    if (inst->model)
-        model_get_state(inst->model, s->model);
-    *state = s;
-    return STATUS_OK;
-}
-
-Status instance_set_state(Instance *inst, const void *state)
-{
-    const Snapshot *s = state;
-    if (!s || s->magic != MAGIC || s->n_variables != N_VARIABLES)
-        return misuse(inst, "setFMUstate: the state was not made by this FMU");
-    if (s->has_model) {
-        int same = inst->model != NULL;
-        for (int i = 0; same && i < N_VARIABLES; i++)
-            if (VARIABLES[i].role == ROLE_PARAMETER && memcmp(&s->built_from[i], &inst->built_from[i], sizeof(double)))
-                same = 0;
-        if (!same) {                 /* a state of other parameters: build their model */
-            if (inst->model)
-                model_free(inst->model);
-            memcpy(inst->values, s->built_from, sizeof inst->values);
-            inst->problems[0] = '\0';
-            inst->model = model_new(inst);
-            if (!inst->model) {
-                inst->built = inst->initialized = 0;
-                return refuse_set_up(inst);
-            }
-        }
-        if (model_state_size(inst->model) != s->size)
-            return misuse(inst, "setFMUstate: the state holds %zu values, this model %zu", s->size,
-                          model_state_size(inst->model));
-        model_set_state(inst->model, s->model);
-    } else if (inst->model) {
-        model_free(inst->model);
-        inst->model = NULL;
-    }
-    inst->stale = 1;
-    inst->phase = (Phase)s->phase;
-    inst->built = s->built;
-    inst->initialized = s->initialized;
-    inst->time = s->time;
-    inst->start_time = s->start_time;
-    memcpy(inst->values, s->values, sizeof inst->values);
-    memcpy(inst->built_from, s->built_from, sizeof inst->built_from);
-    free(inst->failed);
-    inst->failed = NULL;
-    if (s->failed[0]) {
-        inst->failed = malloc(strlen(s->failed) + 1);
-        if (inst->failed)
-            strcpy(inst->failed, s->failed);
-    }
-    return STATUS_OK;
-}
-
-void instance_free_state(void **state)
-{
-    if (state && *state) {
-        free(*state);
-        *state = NULL;
-    }
-}
-
-static size_t serialized_size(const Snapshot *s)
-{
-    return sizeof *s + s->size * sizeof(double);
-}
-
-Status instance_serialized_size(Instance *inst, const void *state, size_t *size)
-{
-    if (!state || !size)
-        return misuse(inst, "serializedFMUstateSize: NULL argument");
-    *size = serialized_size(state);
-    return STATUS_OK;
-}
-
-Status instance_serialize(Instance *inst, const void *state, char *bytes, size_t size)
-{
-    if (!state || !bytes || size < serialized_size(state))
-        return misuse(inst, "serializeFMUstate: %zu bytes given, %zu needed", size, state ? serialized_size(state) : 0);
-    memcpy(bytes, state, serialized_size(state));
-    return STATUS_OK;
-}
-
-Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void **state)
-{
-    Snapshot header;
-    if (!bytes || !state)
-        return misuse(inst, "deSerializeFMUstate: NULL argument");
-    if (size < sizeof header)
-        return misuse(inst, "deSerializeFMUstate: %zu bytes are too few for a state of this FMU", size);
-    memcpy(&header, bytes, sizeof header);
-    if (header.magic != MAGIC || header.n_variables != N_VARIABLES || size != serialized_size(&header))
-        return misuse(inst, "deSerializeFMUstate: the %zu bytes are not a state of this FMU", size);
-    void *made = malloc(size);
-    if (!made)
-        return misuse(inst, "deSerializeFMUstate: out of memory");
-    memcpy(made, bytes, size);
-    instance_free_state(state);
-    *state = made;
     return STATUS_OK;
 }

@@ -110,5 +110,7 @@ Status instance_serialized_size(Instance *inst, const void *state, size_t *size)
 Status instance_serialize(Instance *inst, const void *state, char *bytes, size_t size);
 Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void **state);
 Status misuse(Instance *inst, const char *format, ...);
+/* Log the set-up's problems as an error (once) and return STATUS_ERROR. */
+Status instance_refuse_set_up(Instance *inst);
 
 #endif

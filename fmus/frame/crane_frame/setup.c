@@ -1,6 +1,6 @@
-/* The frame's set-up (setup.h): mesh, assembly of the elements (beam.c), supports, modes, the
- * girder's point interpolation, the reduced frame's residual flexibility and the support-force
- * rows. K and M are assembled in profile storage on the free DOFs (skyline.c); the full frame's
+/* The frame's set-up (setup.h): assembly of the elements (beam.c) on the mesh (mesh.c),
+ * supports, modes, the girder's point interpolation, the reduced frame's residual flexibility
+ * (reduction.c) and the support-force rows. K and M are assembled in profile storage on the free DOFs (skyline.c); the full frame's
  * modes come from the dense problem (eigen.c; 330 DOFs for the default gantry), the reduced
  * frame's from shift-invert Lanczos on the profile. */
 #include <math.h>
@@ -10,78 +10,14 @@
 
 #include "beam.h"
 #include "eigen.h"
+#include "mesh.h"
+#include "reduction.h"
 #include "setup.h"
 #include "skyline.h"
 
 /* free DOFs the full frame's dense eigenproblem takes (every mode): 3000 need 0.2 GB and about
  * a minute; the reduced frame (n_modes > 0) works on the profile alone, for any mesh */
 #define MAX_DENSE 3000
-
-typedef struct {
-    int n_nodes, n_elements;
-    double (*nodes)[3];
-    int (*elements)[2];
-    double (*vecxz)[3];
-    int *section;                    /* 0 girder, 1 leg */
-    unsigned char (*fixed)[6];
-} Mesh;
-
-static void mesh_free(Mesh *m)
-{
-    free(m->nodes), free(m->elements), free(m->vecxz), free(m->section), free(m->fixed);
-}
-
-/* mesh.GantryGeometry.mesh: girder (0, H, 0)-(L, H, 0), an A-frame of two legs at each end */
-static int gantry_mesh(const FrameParameters *p, Mesh *m)
-{
-    const int ng = p->n_girder, nl = p->n_leg;
-    m->n_nodes = ng + 1 + 4 * nl;
-    m->n_elements = ng + 4 * nl;
-    m->nodes = calloc((size_t)m->n_nodes, sizeof *m->nodes);
-    m->fixed = calloc((size_t)m->n_nodes, sizeof *m->fixed);
-    m->elements = calloc((size_t)m->n_elements, sizeof *m->elements);
-    m->vecxz = calloc((size_t)m->n_elements, sizeof *m->vecxz);
-    m->section = calloc((size_t)m->n_elements, sizeof *m->section);
-    if (!m->nodes || !m->fixed || !m->elements || !m->vecxz || !m->section)
-        return 1;
-    const double step = p->span / ng;          /* numpy.linspace: i * step, the last exactly span */
-    for (int i = 0; i <= ng; i++) {
-        m->nodes[i][0] = i == ng ? p->span : i * step;
-        m->nodes[i][1] = p->height;
-    }
-    for (int e = 0; e < ng; e++) {
-        m->elements[e][0] = e, m->elements[e][1] = e + 1;
-        m->vecxz[e][2] = 1.0;
-    }
-    int node = ng + 1, element = ng;
-    const int tops[2] = {0, ng};
-    for (int t = 0; t < 2; t++)
-        for (int side = -1; side <= 1; side += 2) {
-            const double *start = m->nodes[tops[t]];
-            const double foot[3] = {start[0], 0.0, side * p->base / 2};
-            double d[3], axis[3];
-            for (int k = 0; k < 3; k++)
-                d[k] = foot[k] - start[k];
-            const double norm = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            for (int k = 0; k < 3; k++)
-                axis[k] = d[k] / norm;
-            /* local z in the A-frame plane, so local y = +-x: Iz resists sway along x */
-            const double vecxz[3] = {0.0, axis[2], -axis[1]};          /* axis x (1, 0, 0) */
-            int previous = tops[t];
-            for (int k = 1; k <= nl; k++, node++, element++) {
-                for (int c = 0; c < 3; c++)
-                    m->nodes[node][c] = start[c] + d[c] * k / nl;
-                if (k == nl)
-                    for (int c = 0; c < 6; c++)
-                        m->fixed[node][c] = c < 3 || p->clamped_feet;
-                m->elements[element][0] = previous, m->elements[element][1] = node;
-                memcpy(m->vecxz[element], vecxz, sizeof vecxz);
-                m->section[element] = 1;
-                previous = node;
-            }
-        }
-    return 0;
-}
 
 void frame_local(const Frame *f, double x, int *element, double *xi)
 {
@@ -124,83 +60,6 @@ void frame_free(Frame *f)
     free(f->omega2), free(f->c), free(f->phi), free(f->poly), free(f->x0), free(f->length), free(f->EIz);
     free(f->cp), free(f->cp_curvature), free(f->R), free(f->Rm), free(f->feet), free(f->frequencies_hz);
     free(f);
-}
-
-/* reduction.ResidualFlexibility: K^-1 - Phi Omega^-2 Phi^T on the girder elements' DOFs, as
- * 12 x 12 blocks per element and 4 x 12 rows to the midpoint's u, v, w, v''; U: K's Cholesky
- * factor; modes: the n mode shapes, one row of n_free each. 0, or 1 (out of memory). */
-static int residual_flexibility(Frame *f, const Skyline *U, const double *modes, const int *dofs)
-{
-    const int nf = f->n_free, ne = f->elements, n = f->n;
-    int *local = malloc(sizeof(int) * nf), *girder = malloc(sizeof(int) * nf), count = 0;
-    double *x = malloc(sizeof(double) * nf);
-    if (!local || !girder || !x) {
-        free(local), free(girder), free(x);
-        return 1;
-    }
-    for (int i = 0; i < nf; i++)
-        local[i] = -1;
-    for (int e = 0; e < ne; e++)
-        for (int k = 0; k < 12; k++)
-            if (dofs[12 * e + k] >= 0)
-                local[dofs[12 * e + k]] = 0;
-    for (int i = 0; i < nf; i++)                        /* the girder DOFs numbered in order */
-        if (local[i] == 0) {
-            girder[count] = i;
-            local[i] = count++;
-        }
-    double *residual = malloc(sizeof(double) * count * count);
-    if (!residual) {
-        free(local), free(girder), free(x);
-        return 1;
-    }
-    for (int c = 0; c < count; c++) {                   /* K^-1 e_c on the girder DOFs, less the modes' part */
-        memset(x, 0, sizeof(double) * nf);
-        x[girder[c]] = 1.0;
-        skyline_solve(U, x);
-        for (int r = 0; r < count; r++) {
-            double modal = 0.0;
-            for (int m = 0; m < n; m++)
-                modal += modes[(size_t)m * nf + girder[r]] / f->omega2[m] * modes[(size_t)m * nf + girder[c]];
-            residual[(size_t)r * count + c] = x[girder[r]] - modal;
-        }
-    }
-    for (int a = 0; a < count; a++)
-        for (int b = a + 1; b < count; b++) {
-            const double s = 0.5 * (residual[(size_t)a * count + b] + residual[(size_t)b * count + a]);
-            residual[(size_t)a * count + b] = residual[(size_t)b * count + a] = s;
-        }
-    f->R = calloc((size_t)ne * 144, sizeof(double));
-    f->Rm = calloc((size_t)ne * 48, sizeof(double));
-    if (!f->R || !f->Rm) {
-        free(local), free(girder), free(x), free(residual);
-        return 1;
-    }
-    int c;
-    double xi_c, P_c[108];
-    frame_local(f, f->span / 2, &c, &xi_c);
-    frame_interpolation(f, c, xi_c, P_c);
-    static const int rows[4] = {0, 1, 2, 7};
-    for (int e = 0; e < ne; e++)
-        for (int k = 0; k < 12; k++) {
-            const int de = dofs[12 * e + k];
-            for (int l = 0; l < 12; l++) {
-                const int dl = dofs[12 * e + l];
-                f->R[(size_t)e * 144 + 12 * k + l] =
-                    de >= 0 && dl >= 0 ? residual[(size_t)local[de] * count + local[dl]] : 0.0;
-            }
-            for (int r = 0; r < 4; r++) {                 /* P_c rows against cross = R[c's DOFs, e's DOFs] */
-                double s = 0.0;
-                for (int q = 0; q < 12; q++) {
-                    const int dq = dofs[12 * c + q];
-                    if (dq >= 0 && de >= 0)
-                        s += P_c[12 * rows[r] + q] * residual[(size_t)local[dq] * count + local[de]];
-                }
-                f->Rm[(size_t)e * 48 + 12 * r + k] = s;
-            }
-        }
-    free(local), free(girder), free(x), free(residual);
-    return 0;
 }
 
 /* the element's global DOF of its local DOF a */
@@ -425,7 +284,7 @@ Frame *frame_new(const FrameParameters *p, char *problem)
             f->feet[(size_t)row * 3 * n + 2 * n + i] = mq;
         }
     }
-    if (reduced && residual_flexibility(f, &Ks, modes, dofs))
+    if (reduced && frame_residual_flexibility(f, &Ks, modes, dofs))
         goto out_of_memory;
     free(Kc), free(Mc), free(K_ff), free(M_ff), free(w), free(modes), free(free_index), free(fixed), free(dofs);
     free(first), skyline_free(&Ks), skyline_free(&Ms);
