@@ -30,7 +30,8 @@ GENERATION_TOOL = "gantry-cosim (native C)"
 
 # FMU name → its C sources (and headers) under fmus/: the model source first, then the physics it uses
 SOURCES = {
-    "FlexibleFrame": ["frame/flexible_frame.c", "frame/crane_frame/setup.c", "frame/crane_frame/setup.h",
+    "FlexibleFrame": ["frame/flexible_frame.c", "frame/crane_frame/frame.h", "frame/crane_frame/setup.c",
+                      "frame/crane_frame/setup.h", "frame/crane_frame/girder.c", "frame/crane_frame/girder.h",
                       "frame/crane_frame/mesh.c", "frame/crane_frame/mesh.h", "frame/crane_frame/reduction.c",
                       "frame/crane_frame/reduction.h",
                       "frame/crane_frame/beam.c", "frame/crane_frame/beam.h",

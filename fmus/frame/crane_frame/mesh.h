@@ -3,7 +3,7 @@
 #ifndef CRANE_FRAME_MESH_H
 #define CRANE_FRAME_MESH_H
 
-#include "setup.h"
+#include "frame.h"
 
 typedef struct {
     int n_nodes, n_elements;

@@ -2,6 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "girder.h"
 #include "reduction.h"
 
 /* reduction.ResidualFlexibility: K^-1 - Phi Omega^-2 Phi^T on the girder elements' DOFs, as

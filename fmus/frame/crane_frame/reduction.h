@@ -2,7 +2,7 @@
 #ifndef CRANE_FRAME_REDUCTION_H
 #define CRANE_FRAME_REDUCTION_H
 
-#include "setup.h"
+#include "frame.h"
 #include "skyline.h"
 
 /* f->R, f->Rm of the reduced frame ``f``: K^-1 - Phi Omega^-2 Phi^T on the girder elements'
