@@ -70,13 +70,12 @@ def _engines(ssp, stop, step):
 def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, reduced: tuple = REDUCED,
               memory_stops: tuple = (25.0, 100.0, 400.0), ladder: bool = True, log: Callable = print) -> dict:
     """Run every case; returns the report dict."""
-    from cosim_master import load_scenario
     from cosim_master.interop.export import write_ssp
     report = {"scenario": str(cases.SCENARIO), "simulated_s": stop, "step_s": 0.005, "repeats": repeats, "core": 0}
     with tempfile.TemporaryDirectory() as tmp:
         libraries = _kernels(tmp)
         report["compiled"] = libraries is not None
-        ssp = write_ssp(load_scenario(cases.SCENARIO, algorithm="jacobi", stop=stop), Path(tmp) / "crane.ssp")
+        ssp = write_ssp(cases.bench_scenario("jacobi", stop), Path(tmp) / "crane.ssp")
         python_fmus = str(cases.built_fmus() / "python")
         stepping = [("master_gauss_seidel", cases.master, ("gauss-seidel", stop)),
                     ("master_pythonfmu_gauss_seidel", cases.master, ("gauss-seidel", stop, True, python_fmus)),

@@ -9,6 +9,7 @@ returns its stepping wall time [s], the steps and its peak memory [MB]:
   direct       the same models called in-process, compiled steps or numpy (gantry_cosim.direct);
   ecos, libcosim  the exported SSP (Jacobi) in those engines, stepping only.
 """
+import copy
 import ctypes
 import os
 import resource
@@ -35,14 +36,20 @@ def built_fmus() -> Path:
     return Path(os.environ.get(FMU_DIR_VARIABLE) or Path(__file__).resolve().parent.parent / "build" / "fmus")
 
 
-def _scenario(algorithm, stop, fmus=None):
-    """The benchmark's scenario; ``fmus``: a folder to take its FMUs from (the pythonfmu builds)."""
-    from cosim_master import load_scenario
+def bench_scenario(algorithm: str, stop: float, fmus: str | None = None) -> object:
+    """The benchmark's scenario, recording the paper's columns (the girder stations the
+    animation needs left out, so the figures compare with earlier rounds'; recording them costs
+    docs/performance.md's "recording the girder's shape"); ``fmus``: a folder to take its FMUs
+    from (the pythonfmu builds)."""
+    from cosim_master import load_scenario, parse_scenario
     from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
     if fmus:
         os.environ[FMU_DIR_VARIABLE] = str(fmus)
-    return load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
+    scenario = load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
+    raw = copy.deepcopy(scenario.raw)
+    raw["output"]["variables"] = [v for v in raw["output"]["variables"] if ".girder_" not in v]
+    return parse_scenario(raw, scenario.source)
 
 
 def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None = None) -> dict:
@@ -50,7 +57,7 @@ def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None 
     ``fmus``: the folder of the FMUs (default: the scenario's, the native builds)."""
     from cosim_master import run
     pin()
-    result = run(_scenario(algorithm, stop, fmus), "base", compiled=compiled)
+    result = run(bench_scenario(algorithm, stop, fmus), "base", compiled=compiled)
     if not result.completed:
         raise RuntimeError(result.error)
     return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}
@@ -62,7 +69,7 @@ def raw(stop: float) -> dict:
     can reach with these FMUs."""
     from cosim_master.running.session import initialized, recorded_reader
     pin()
-    scenario = _scenario("gauss-seidel", stop)
+    scenario = bench_scenario("gauss-seidel", stop)
     h = scenario.simulation.step
     with initialized(scenario) as system:
         recorded_reader(system.slaves, scenario.outputs, system)
@@ -102,7 +109,7 @@ def direct(stop: float, libraries: dict | None) -> dict:
     from .crane import DirectCrane
     from .references import parameter_values
     pin()
-    scenario = _scenario("gauss-seidel", stop)
+    scenario = bench_scenario("gauss-seidel", stop)
     frame_values = parameter_values(scenario, "FlexibleFrame")[1]
     payload_values = parameter_values(scenario, "TrolleyPayload")[1]
     frame_library = frame_kernel.declare(ctypes.PyDLL(libraries["frame"])) if libraries else None
@@ -142,7 +149,7 @@ def streaming(stop: float, folder: str) -> dict:
     """The master streaming its rows to ``folder`` (the CLI's run): peak memory against stop time."""
     from cosim_master import run
     pin()
-    result = run(_scenario("gauss-seidel", stop), "base", folder=folder)
+    result = run(bench_scenario("gauss-seidel", stop), "base", folder=folder)
     if not result.completed:
         raise RuntimeError(result.error)
     return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}
@@ -187,7 +194,7 @@ def reduced_accuracy(n_girder: int, n_leg: int, counts: tuple, libraries: dict, 
     from .crane import DirectCrane
     from .references import parameter_values
     pin()
-    scenario = _scenario("gauss-seidel", stop)
+    scenario = bench_scenario("gauss-seidel", stop)
     frame_values = dict(parameter_values(scenario, "FlexibleFrame")[1], n_girder=n_girder, n_leg=n_leg)
     payload_values = parameter_values(scenario, "TrolleyPayload")[1]
     frame_library = frame_kernel.declare(ctypes.PyDLL(libraries["frame"]))
@@ -219,7 +226,7 @@ def c_host(stop: float, program: str, folder: str) -> dict:
     """Gauss–Seidel in the scenario's order through the C host; its own clock around the steps."""
     from .fmi_host import run_host
     pin()
-    steps, seconds, _ = run_host(program, _scenario("gauss-seidel", stop), [], folder)
+    steps, seconds, _ = run_host(program, bench_scenario("gauss-seidel", stop), [], folder)
     return {"stepping_s": seconds, "steps": steps, "peak_mb": 0.0}
 
 

@@ -69,6 +69,7 @@ ACTIVE = {"FlexibleFrame": ({}, {"x_T": 5.3, "xd_T": 0.4, "xdd_T": 0.3, "load_x"
 # ones), an axial load moves nothing laterally, and the feet's forces from the riding trolley's
 # speed and acceleration cancel in some components at this state
 STRUCTURAL_ZEROS = {"FlexibleFrame": {(o, "load_z") for o in ("s_v", "cp_v", "M_cp", "M_trolley")}
+                    | {(f"girder_v_{k}", "load_z") for k in range(1, 6)}
                     | {("sd_w", "load_x")}
                     | {(f"R{k}_{c}", i) for k in range(1, 5) for c in "yz" for i in ("xd_T", "xdd_T")}}
 

@@ -47,8 +47,9 @@ def test_the_binaries_link_only_libc_and_libm_and_export_only_fmi_functions(fmus
 
 
 def _family(column: str) -> str:
-    """The quantity a column is a component of (payload.F_c_x → payload.F_c, frame.R3_y → frame.R)."""
-    return re.sub(r"_[uvwxyz]$", "", re.sub(r"\d", "", column))
+    """The quantity a column is a component of (payload.F_c_x → payload.F_c, frame.R3_y → frame.R,
+    frame.girder_w_2 → frame.girder)."""
+    return re.sub(r"_[uvwxyz]_?$", "", re.sub(r"\d", "", column))
 
 
 def deviations(native: np.ndarray, reference: np.ndarray) -> dict:

@@ -11,6 +11,7 @@
 #include "setup.h"
 
 #define GRAVITY 9.81
+#define STATIONS 5               /* crane_frame.model.STATIONS: x = k L_b / 4 */
 
 struct Model {
     Frame *frame;
@@ -19,6 +20,7 @@ struct Model {
     double *next;                /* the step's new x, balance and point (the same size: the two swap) */
     double h;                    /* the step size d_inv and M_e are for (0: none yet) */
     double *d_inv, *M_e;         /* (n), (elements, 12, 12) */
+    double *stations;            /* (STATIONS, 3, n): rows of the girder's u, v, w at the stations */
 };
 
 /* the state's parts */
@@ -63,7 +65,7 @@ void model_free(Model *m)
     if (!m)
         return;
     frame_free(m->frame);
-    free(m->state), free(m->next), free(m->d_inv), free(m->M_e);
+    free(m->state), free(m->next), free(m->d_inv), free(m->M_e), free(m->stations);
     free(m);
 }
 
@@ -94,10 +96,18 @@ Model *model_new(Instance *inst)
     m->next = calloc((size_t)4 * m->n + 26, sizeof(double));
     m->d_inv = malloc(sizeof(double) * m->n);
     m->M_e = malloc(sizeof(double) * 144 * m->frame->elements);
-    if (!m->state || !m->next || !m->d_inv || !m->M_e) {
+    m->stations = malloc(sizeof(double) * STATIONS * 3 * (m->n ? m->n : 1));
+    double *S = malloc(sizeof(double) * 9 * (m->n ? m->n : 1));
+    if (!m->state || !m->next || !m->d_inv || !m->M_e || !m->stations || !S) {
+        free(S);
         model_free(m);
         return NULL;
     }
+    for (int k = 0; k < STATIONS; k++) {      /* rows 0-2 of the shapes: N^T for u, v, w */
+        frame_shapes(m->frame, k * m->frame->span / (STATIONS - 1), S);
+        memcpy(m->stations + (size_t)k * 3 * m->n, S, sizeof(double) * 3 * m->n);
+    }
+    free(S);
     return m;
 }
 
@@ -306,7 +316,7 @@ void model_outputs(Model *m, Instance *inst)
     v[VR_dissipated] = DISSIPATED(m);
 }
 
-/* the bending moments and the support forces (flexible_frame.py's ON_DEMAND) */
+/* the bending moments, the support forces and the girder stations (flexible_frame.py's ON_DEMAND) */
 void model_on_demand(Model *m, Instance *inst)
 {
     double *v = inst->values;
@@ -315,12 +325,19 @@ void model_on_demand(Model *m, Instance *inst)
     const double *point = POINT(m), *eta = X(m);
     const int feet[] = {VR_R1_x, VR_R1_y, VR_R1_z, VR_R2_x, VR_R2_y, VR_R2_z, VR_R3_x, VR_R3_y, VR_R3_z,
                         VR_R4_x, VR_R4_y, VR_R4_z};
+    const int stations[STATIONS * 3] = {VR_girder_u_1, VR_girder_v_1, VR_girder_w_1, VR_girder_u_2, VR_girder_v_2,
+                                        VR_girder_w_2, VR_girder_u_3, VR_girder_v_3, VR_girder_w_3, VR_girder_u_4,
+                                        VR_girder_v_4, VR_girder_w_4, VR_girder_u_5, VR_girder_v_5, VR_girder_w_5};
     if (fr->rigid) {
         v[VR_M_cp] = v[VR_M_trolley] = 0.0;
         for (int i = 0; i < 12; i++)
             v[feet[i]] = 0.0;
+        for (int i = 0; i < STATIONS * 3; i++)
+            v[stations[i]] = 0.0;
         return;
     }
+    for (int i = 0; i < STATIONS * 3; i++)
+        v[stations[i]] = dot(n, m->stations + (size_t)i * n, eta);
     v[VR_M_cp] = fr->cp_EIz * (dot(n, fr->cp_curvature, eta) + (fr->R ? point[23] : 0.0));
     int e;
     double xi;

@@ -23,6 +23,8 @@ _AT_REST = ("x_T", "load_x", "load_y", "load_z")
 _MOVING = _AT_REST + ("xd_T",)
 _ACCELERATING = _MOVING + ("xdd_T",)
 _FOOT_OUTPUTS = [f"R{k}_{c}" for k in range(1, 5) for c in "xyz"]
+# the girder's displacement at crane_frame.model.STATIONS = 5 stations, x = (k - 1) L_b / 4
+_STATION_OUTPUTS = [f"girder_{c}_{k}" for k in range(1, 6) for c in "uvw"]
 
 
 def _vector(prefix, unit, description, depends=_AT_REST):
@@ -96,9 +98,12 @@ class FlexibleFrame(ModelSlave):
                       depends=_AT_REST))
                + tuple(Var(name, "N", description=f"force of support {name[1]} on its foot ({name[-1]}); feet 1, 2 "
                            f"at x = 0, z = -base/2, +base/2; 3, 4 at x = L_b", depends=_ACCELERATING)
-                       for name in _FOOT_OUTPUTS))
+                       for name in _FOOT_OUTPUTS)
+               + tuple(Var(name, "m", description=f"girder displacement {name[7]} at station {name[-1]}, x = "
+                           f"{int(name[-1]) - 1}/4 L_b (modal part: the reduced frame's static correction, which s "
+                           "and cp carry, is left out)", depends=_AT_REST) for name in _STATION_OUTPUTS))
 
-    ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS)
+    ON_DEMAND = ("M_cp", "M_trolley") + tuple(_FOOT_OUTPUTS) + tuple(_STATION_OUTPUTS)
 
     def build(self) -> None:
         key = self._snapshot(self.PARAMETERS)
@@ -147,7 +152,8 @@ class FlexibleFrame(ModelSlave):
 
     def outputs_on_demand(self) -> Sequence[float]:
         return [*self.model.bending_moments(self.state, self.point, self.x),
-                *self.model.foot_forces(self.state).ravel().tolist()]
+                *self.model.foot_forces(self.state).ravel().tolist(),
+                *self.model.stations(self.state).ravel().tolist()]
 
     def model_state(self) -> object:
         return self.state.copy(), self.point, self.energy, self.x

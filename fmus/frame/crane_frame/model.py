@@ -18,6 +18,9 @@ from .reduction import ResidualFlexibility, truncated_modes
 
 _I3, _ZERO3 = np.eye(3), np.zeros(3)
 
+# girder stations whose displacement the frame reports (for drawing the girder's shape)
+STATIONS = 5
+
 
 @dataclass
 class GirderPoint:
@@ -70,6 +73,7 @@ class FrameModel:
         self.residual = None if not n_modes or self.rigid else ResidualFlexibility(
             self.matrices, self.omega, self.phi, girder_dofs, self._girder_poly, self._local(self.span / 2))
         self._cp_rows = self.point_rows(self.span / 2)
+        self._station_rows = np.concatenate([self.point_rows(x) for x in self.station_positions()])
         self._cp_curvature = self.shapes(self.span / 2)[7]                         # v'' row at c_p
         # support reactions R = K_cf q + C_cf q̇ + M_cf q̈ on the fixed DOFs, in modal form
         self.support_dofs = self.matrices.fixed
@@ -223,6 +227,18 @@ class FrameModel:
             return 0.0
         x = min(max(x, 0.0), self.span)
         return float(self._girder_EIz[self._element_at(x)] * (self.shapes(x)[7] @ state.eta))
+
+    def station_positions(self) -> np.ndarray:
+        """The girder stations x = k L_b / (STATIONS − 1), k = 0 … STATIONS − 1 [m]: both girder
+        ends (the legs' tops), the quarter points and the midpoint."""
+        return np.linspace(0.0, self.span, STATIONS)
+
+    def stations(self, state: ModalState) -> np.ndarray:
+        """(STATIONS, 3) girder displacement (u, v, w) [m] at the stations, from the modes (the
+        reduced frame's static correction, which s and c_p carry, is left out); zero when rigid."""
+        if self.rigid:
+            return np.zeros((STATIONS, 3))
+        return (self._station_rows @ state.eta).reshape(STATIONS, 3)
 
     def bending_moments(self, state: ModalState, point: GirderPoint, x: float) -> tuple:
         """(M at c_p, M under the trolley) [N m] from the step's trolley point (no shape evaluation)."""
