@@ -22,11 +22,12 @@ system-deps:
 	  else echo "note: ecos needs libtbb12 (sudo apt-get install -y libtbb12); its test is skipped without it"; fi; \
 	fi
 	@if ! command -v cc >/dev/null || ! command -v cmake >/dev/null || ! command -v valgrind >/dev/null \
-	     || ! command -v readelf >/dev/null; then \
+	     || ! command -v readelf >/dev/null || ! command -v chromedriver >/dev/null; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-	    apt-get update -qq && apt-get install -y -qq gcc binutils cmake valgrind >/dev/null; \
+	    apt-get update -qq && apt-get install -y -qq gcc binutils cmake valgrind chromium chromium-driver >/dev/null; \
 	  else echo "note: the native FMUs need a C compiler (sudo apt-get install -y gcc); their tests also use"; \
-	       echo "      cmake (a binary-less FMU compiled by fmpy), valgrind and binutils, and skip without them"; fi; \
+	       echo "      cmake (a binary-less FMU compiled by fmpy), valgrind and binutils, the report's test Chromium"; \
+	       echo "      (chromium chromium-driver), and skip without them"; fi; \
 	fi
 
 fmus: $(STAMP) system-deps
@@ -35,7 +36,9 @@ fmus: $(STAMP) system-deps
 demo: fmus
 	$(BIN)/gantry-cosim run scenarios/paper/*.toml --quiet --overwrite --estimate-error --out results/paper
 	$(BIN)/gantry-cosim paper-figures results/paper
-	@echo "results: results/paper/NAME/, the paper's figures: results/paper/figures/"
+	$(BIN)/gantry-cosim animate results/paper/bang-bang-12m
+	@echo "results: results/paper/NAME/ (open NAME/report.html first), the paper's figures: results/paper/figures/,"
+	@echo "the 12 m case moving: results/paper/bang-bang-12m/animation.gif"
 
 test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q

@@ -18,6 +18,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from cosim_master import (CosimError, ScenarioError, begin_results, load_scenario, output_folder, run_scenario,
                               write_results)
+    from cosim_master.results.report import write_run_report
     status = 0
     for path in args.scenarios:
         try:
@@ -42,6 +43,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                                        folder=folder.path)
                 extra = _estimate_error(args, path, scenario, results, folder.path) if args.estimate_error else None
                 summary = write_results(scenario, results, folder.path, plots=not args.no_plots, extra=extra)
+                page = write_run_report(folder.path)
             except CosimError as error:
                 report(error)
                 return 1
@@ -52,6 +54,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
                   f"{result.stepping_time:.3f} s ({speed}), {len(result.warnings)} warnings: {state}")
         print(f"  wrote {', '.join(summary['files'])}")
+        print(f"  report: {page}")
         if not summary["completed"]:
             status = 1
     return status
@@ -135,6 +138,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--estimate-error", action="store_true",
                    help="run the base run again at h/2 and report the estimated coupling error per variable")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("animate", help="an animation of a crane run from its folder: frame, trolley, cable, "
+                       "payload and a strip of theta, phi and the mid-girder deflection (GIF, or MP4 with ffmpeg)")
+    p.add_argument("folder", help="a run folder (results/NAME)")
+    p.add_argument("--out", help="output file, .gif or .mp4 (default FOLDER/animation.gif)")
+    p.add_argument("--scale", type=float, help="exaggeration of the frame's deflection (default: the largest "
+                   "drawn at 8 %% of the span)")
+    p.add_argument("--fps", type=float, default=15.0, help="frames per second of film (default 15)")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second of film (default 1)")
+    p.add_argument("--view", choices=("3d", "side", "top"), default="3d")
+    p.set_defaults(func=commands.cmd_animate)
+
     p = sub.add_parser("validate-steps", help="step-size study: errors, orders, cost, recommended step")
     p.add_argument("scenario")
     p.add_argument("--steps", help="comma-separated ladder [s] (default 0.04,...,0.000625)")

@@ -1,5 +1,5 @@
-"""The commands besides run and validate-steps: frame-info, list, sweep, export, stability,
-describe, host-env and paper-figures (each ``cmd_NAME(args) -> exit status``)."""
+"""The commands besides run and validate-steps: frame-info, list, animate, sweep, export,
+stability, describe, host-env and paper-figures (each ``cmd_NAME(args) -> exit status``)."""
 import argparse
 import json
 import sys
@@ -90,6 +90,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             report(error)
             return 2
     print((out / "sweep.md").read_text())
+    print(f"report: {out / 'report.html'}")
     return 0 if all(r.get("completed") for r in rows) else 1
 
 
@@ -133,6 +134,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
                                                              f"{key[2] * 1e3:g} ms", flush=True))
         write_report(study, rows, out)
     print((out / "stability.md").read_text())
+    print(f"report: {out / 'report.html'}")
     return 0
 
 
@@ -174,4 +176,25 @@ def cmd_paper_figures(args: argparse.Namespace) -> int:
     if not paths:
         print(f"error: no paper scenario results under {args.results}", file=sys.stderr)
         return 2
+    return 0
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .animation import AnimationError, animate
+
+    def progress(done, total):
+        if sys.stderr.isatty() or done == total or done % max(1, total // 10) == 0:
+            end = "\n" if done == total else ""
+            sys.stderr.write(f"\r  animate [{'#' * (30 * done // total):<30}] {done}/{total} frames{end}")
+            sys.stderr.flush()
+    try:
+        path, frames = animate(args.folder, args.out, args.scale, args.fps, args.speed, args.view, progress)
+    except AnimationError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"{frames} frames -> {path}")
+    folder = Path(args.folder)
+    if (folder / "report.html").exists() and Path(path).parent.resolve() == folder.resolve():
+        from cosim_master.results.report import write_run_report
+        print(f"report: {write_run_report(folder)}")     # now with the animation
     return 0

@@ -200,5 +200,6 @@ def main_validate(args: argparse.Namespace) -> int:
         except ScenarioError as error:
             report(error)
             return 2
-    print(f"report: {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
+    print(f"wrote {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
+    print(f"report: {out / 'report.html'}")
     return 0

@@ -20,7 +20,7 @@ from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 
 
-RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp")
+RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp", ".gif", ".html")
 LOCK = ".cosim.lock"
 
 
@@ -251,6 +251,20 @@ def write_derived(scenario: Scenario, results: dict, folder: Path) -> dict:
     return {name: rows[:, j] for j, name in enumerate(names)}
 
 
+def what_ran(scenario: Scenario) -> dict:
+    """{instance: its FMU file, model, FMI version, generating tool, parameter values of the
+    base run, and those that differ from the FMU's defaults}: what a report and an animation
+    need to know of a run's units."""
+    out = {}
+    for name, spec in scenario.fmus.items():
+        model, values = spec.interface.model, scenario.instance_values(name)
+        defaults = spec.interface.parameter_starts()
+        out[name] = {"file": str(spec.path), "model": model.modelName, "fmi_version": model.fmiVersion,
+                     "generation_tool": model.generationTool or "", "parameters": values,
+                     "changed": {k: v for k, v in values.items() if defaults.get(k) != v}}
+    return out
+
+
 def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool = True,
                   extra: dict | None = None) -> dict:
     """Write every run's CSV (unless it streamed there), derived.csv, summary.json (with the
@@ -266,7 +280,7 @@ def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool =
         from cosim_master.results.plotting import plot_figures, plot_recorded
         figures = plot_recorded(scenario, results, folder) + plot_figures(scenario, results, derived, folder)
     summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
-               "completed": all(r.completed for r in results.values()),
+               "completed": all(r.completed for r in results.values()), "fmus": what_ran(scenario),
                "runs": {run: r.summary() for run, r in results.items()},
                "files": sorted(p.name for p in folder.iterdir()
                                if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],

@@ -23,6 +23,7 @@ import numpy as np
 from cosim_master.errors import ScenarioError
 from cosim_master.scenario.expressions import parse_expression
 from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.studies.runner import JobFailed, run_jobs
 from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
@@ -185,6 +186,10 @@ def write_report(study: "Study", rows: list, out: Path) -> Path:
     md += [f"| {case} | {scheme} | {'none' if h is None else f'{h * 1e3:g}'} |" for (case, scheme), h in best.items()]
     atomic_write(out / "stability.md", "\n".join(md) + "\n")
     _plot(rows, out / "energy.png")
+    verdict = "; ".join(f"{case}, {scheme}: {'no stable step' if h is None else f'{h * 1e3:g} ms'}"
+                        for (case, scheme), h in best.items())
+    write_study_report(out, "Stability study", f"Largest stable step: {verdict}.",
+                       [(None, markdown_html("\n".join(md)))])
     return out
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.studies.runner import JobFailed, run_jobs
 from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
@@ -27,11 +28,13 @@ def _sweep_job(path, settings, folder, plots, overwrite):
     """Worker: one combination, streamed into its own locked folder; returns its row."""
     from cosim_master.running.execution import run
     from cosim_master.results.folder import ResultFolder, begin_results, metric_value, write_results
+    from cosim_master.results.report import write_run_report
     scenario = load_scenario(path, settings=settings)
     with ResultFolder(folder, overwrite) as place:
         begin_results(scenario, place.path)
         result = run(scenario, BASE_RUN, folder=place.path)
         write_results(scenario, {BASE_RUN: result}, place.path, plots=plots)
+        write_run_report(place.path)
     row = {"folder": str(folder), "completed": result.completed, "error": result.error,
            "stepping_s": result.stepping_time}
     for metric in scenario.metrics:
@@ -81,3 +84,6 @@ def _write_table(rows, keys, metrics, out):
         md += ["", "Failed runs:"] + [f"- {r['folder']}: {r.get('error')}" for r in failed]
     atomic_write(out / "sweep.md", "\n".join(md) + "\n")
     atomic_write(out / "sweep.json", strict_json(rows))
+    done = sum(1 for r in rows if r.get("completed"))
+    write_study_report(out, "Parameter sweep", f"{done} of {len(rows)} runs completed; each run's folder has its own "
+                       "report.html.", [(None, markdown_html("\n".join(md)))], figures=[])

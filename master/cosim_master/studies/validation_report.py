@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.scenario.model import Scenario
 from cosim_master.studies.validation import ESTIMATE_SAFETY, _by_variant, observed_orders, recommend, richardson
 
@@ -42,9 +43,25 @@ def study_report(scenario: Scenario, runs: list, variables: list, tolerance: flo
         "wall_time_parallel_s": wall_time, "wall_time_serial_sum_s": serial_time,
     }
     atomic_write(folder / "study.json", strict_json(result))
-    atomic_write(folder / "study.md", _markdown(result))
+    markdown = _markdown(result)
+    atomic_write(folder / "study.md", markdown)
     _plot(runs, variables, folder / "study.png", tolerance)
+    write_study_report(folder, f"Step-size study: {scenario.name}", recommendation(result),
+                       [(None, markdown_html(markdown))])
     return result
+
+
+def recommendation(result: dict) -> str:
+    """The study's answer in one sentence: the cheapest scheme and step that meet the tolerance."""
+    c = result["cheapest"]
+    if c is None:
+        return (f"No scheme and step of the ladder meets the tolerance {result['tolerance']:g}: try smaller steps "
+                "or another algorithm.")
+    others = [f"{label} {rec['step']:g} s" for label, rec in result["recommended"].items()
+              if rec is not None and label != c["variant"]]
+    return (f"Recommended: {c['variant']} at h = {c['step']:g} s, the cheapest way to meet the tolerance "
+            f"{result['tolerance']:g} ({c['wall_time_s']:.2f} s)."
+            + (f" Largest steps meeting it with the other schemes: {', '.join(others)}." if others else ""))
 
 
 def _markdown(result):
