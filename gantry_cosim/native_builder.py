@@ -109,11 +109,21 @@ def _dependencies(root: ElementTree.Element, depends: dict) -> None:
             node.set("dependencies", " ".join(refs[d] for d in depends[name]))
 
 
+def _project_version() -> str:
+    """This project's version (pyproject.toml), the native FMUs' model version."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("gantry-cosim")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def _description(root: ElementTree.Element, fmi_version: int, token: str, sources: list,
                  depends: dict, interpolates: bool) -> bytes:
     """The native model description: the pythonfmu one's variables with the native capabilities."""
     root.set("guid" if fmi_version == 2 else "instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
+    root.set("version", _project_version())
     cs = root.find("CoSimulation")
     capabilities = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                     "canBeInstantiatedOnlyOncePerProcess": "false"}

@@ -29,11 +29,15 @@ def test_every_file_the_architecture_page_names_exists():
 
 
 def test_import_names_are_folders_of_that_name():
-    import importlib
-    for name, folder in PACKAGES.items():
-        module = importlib.import_module(name)
-        assert Path(module.__file__).parent == folder, name
-        assert folder.name == name
+    """In a fresh interpreter (an FMU run in this one may have put its own copies on sys.path),
+    each package imports from the folder of its name, and pyproject.toml remaps none."""
+    import subprocess
+    import sys
+    code = "; ".join(f"import {name}; print({name}.__file__)" for name in PACKAGES)
+    files = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    for (name, folder), file in zip(PACKAGES.items(), files):
+        assert Path(file).parent == folder and folder.name == name, (name, file)
+    assert "package-dir" not in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
 
 
 def _imports(path: Path, package: str) -> set:
@@ -92,3 +96,23 @@ def test_every_algorithm_name_has_one_scheme():
     from cosim_master.running.schemes import SCHEMES
     from cosim_master.scenario.model import ALGORITHMS
     assert tuple(SCHEMES) == ALGORITHMS
+
+
+def test_the_previous_release_s_module_paths_still_import_with_a_warning():
+    """cosim_master.moved: every old path resolves to the union of its new modules."""
+    import importlib
+    import warnings
+
+    import gantry_cosim  # noqa: F401  (installs its own old paths)
+    from cosim_master.moved import MOVED
+    assert "gantry_cosim.fmus" in MOVED and len(MOVED) > 20
+    for old, new in MOVED.items():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            module = importlib.import_module(old)
+        for target in new:
+            public = [k for k in vars(importlib.import_module(target)) if not k.startswith("_")]
+            assert all(hasattr(module, k) for k in public), (old, target)
+    from cosim_master.execution import run as old_run
+    from cosim_master.running.execution import run
+    assert old_run is run

@@ -11,6 +11,7 @@ System description (scenario), algorithm (algorithms, adaptive), execution and r
 from pathlib import Path
 from typing import Callable
 
+from cosim_master import moved
 from cosim_master.errors import CosimError, Interrupted, ScenarioError, SlaveError
 from cosim_master.results.run_result import RunResult
 from cosim_master.running.execution import run
@@ -18,6 +19,8 @@ from cosim_master.results.folder import ResultFolder, begin_results, output_fold
 from cosim_master.scenario.model import BASE_RUN, Scenario
 from cosim_master.scenario.reader import load_scenario
 from cosim_master.scenario.checks import parse_scenario
+
+moved.install()          # the previous release's module paths (moved.MOVED)
 
 
 def run_scenario(scenario: Scenario, runs: list | None = None, progress: Callable | None = None,

@@ -252,15 +252,16 @@ def write_derived(scenario: Scenario, results: dict, folder: Path) -> dict:
 
 
 def what_ran(scenario: Scenario) -> dict:
-    """{instance: its FMU file, model, FMI version, generating tool, parameter values of the
-    base run, and those that differ from the FMU's defaults}: what a report and an animation
+    """{instance: its FMU file, model, model version, FMI version, generating tool and date,
+    parameter values of the base run, and those that differ from the FMU's defaults}: what a report and an animation
     need to know of a run's units."""
     out = {}
     for name, spec in scenario.fmus.items():
         model, values = spec.interface.model, scenario.instance_values(name)
         defaults = spec.interface.parameter_starts()
-        out[name] = {"file": str(spec.path), "model": model.modelName, "fmi_version": model.fmiVersion,
-                     "generation_tool": model.generationTool or "", "parameters": values,
+        out[name] = {"file": str(spec.path), "model": model.modelName, "version": model.version or "",
+                     "fmi_version": model.fmiVersion, "generation_tool": model.generationTool or "",
+                     "generated": model.generationDateAndTime or "", "parameters": values,
                      "changed": {k: v for k, v in values.items() if defaults.get(k) != v}}
     return out
 
