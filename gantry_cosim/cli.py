@@ -23,7 +23,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for path in args.scenarios:
         try:
             scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=parse_settings(args.set),
-                                     extrapolation=args.extrapolation)
+                                     extrapolation=args.extrapolation, stop=args.stop,
+                                     outputs=args.output.split(",") if args.output else None)
         except ScenarioError as error:
             report(error)
             _refused_summary(args, path, error)
@@ -86,7 +87,8 @@ def _estimate_error(args, path, scenario, results, folder):
         return {"error_estimate": {"error": "the base run did not complete; nothing to estimate"}}
     h = scenario.simulation.step
     half = load_scenario(path, step=h / 2, algorithm=args.algorithm, settings=parse_settings(args.set),
-                         extrapolation=args.extrapolation)
+                         extrapolation=args.extrapolation, stop=args.stop,
+                         outputs=args.output.split(",") if args.output else None)
     print(f"  estimating the coupling error: the base run again at h/2 = {h / 2:g} s")
     with ResultFolder(Path(folder) / "half-step", overwrite=True) as place:
         fine = run(half, BASE_RUN, progress=None if args.quiet else (lambda f, t: Progress()("h/2", f, t)),
@@ -124,9 +126,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="show the shipped scenarios")
     p.set_defaults(func=commands.cmd_list)
 
-    p = sub.add_parser("run", help="run scenario files; write CSV, JSON summary and plots")
-    p.add_argument("scenarios", nargs="+", help="scenario TOML files")
+    p = sub.add_parser("run", help="run scenario files or systems (SSP, OSP); write CSV, JSON summary and plots")
+    p.add_argument("scenarios", nargs="+", help="scenario TOML files, SSP archives (or folders with "
+                   "SystemStructure.ssd) or OspSystemStructure.xml files")
     p.add_argument("--step", type=float, help="communication step [s]")
+    p.add_argument("--stop", type=float, help="end time [s]")
+    p.add_argument("--output", metavar="INSTANCE.VAR,...", help="the recorded variables (default: the scenario's, "
+                   "for a system every Real output)")
     p.add_argument("--algorithm", choices=ALGORITHMS)
     p.add_argument("--extrapolation", type=int, choices=EXTRAPOLATION_ORDERS)
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",

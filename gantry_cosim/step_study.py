@@ -80,7 +80,9 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
                    settings: dict | None = None, log: Callable = print) -> dict:
     """Run the study and write its report into ``out``; returns the report dict."""
     out = Path(out)
-    scenario = load_scenario(path, stop=stop, settings=settings, check_limits=False)   # it measures them
+    smallest = min(steps) if steps and min(steps) > 0 else None    # a system (SSP, OSP) may give no step
+    scenario = load_scenario(path, stop=stop, step=smallest, settings=settings,
+                             check_limits=False)   # it measures them
     steps = sorted(steps, reverse=True)
     variants = variants_of(list(algorithms), list(extrapolations))
     check_study(steps, variants, tolerance, scenario)

@@ -8,12 +8,15 @@ from pathlib import Path
 from cosim_master.errors import ScenarioError
 from cosim_master.scenario.checks import parse_scenario
 from cosim_master.scenario.model import Scenario
+from cosim_master.scenario.systems import is_system, read_system
 
 # a folder to take every FMU from, by its folder and file name (fmi3/X.fmu) or file name alone,
 # instead of the folder a scenario names (when the file is there): for test sessions and
 # installations that build the FMUs elsewhere
 FMU_DIR_VARIABLE = "COSIM_FMU_DIR"
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
+_FROM_SYSTEM = "system read"          # a key _read adds to a document that holds a system file's contents
+_GAPS = {"step": ("communication step", "--step"), "stop": ("stop time", "--stop")}
 
 
 def load_scenario(path: Path | str, check_limits: bool = True, **overrides) -> Scenario:
@@ -27,16 +30,35 @@ def load_scenario(path: Path | str, check_limits: bool = True, **overrides) -> S
     measure them).
     """
     path = Path(path)
-    scenario = parse_scenario(_read(path, ()), path, check_limits and not overrides)
+    raw = _read(path, ())
+    if raw.pop(_FROM_SYSTEM, False):
+        _require_experiment(raw, path, overrides)
+    scenario = parse_scenario(raw, path, check_limits and not overrides)
     return with_overrides(scenario, check_limits=check_limits, **overrides) if overrides else scenario
+
+
+def _require_experiment(raw, path, overrides):
+    """A system (SSP, OSP) must get a step and a stop time from itself, the scenario or the caller."""
+    settings = overrides.get("settings") or {}
+    gaps = [k for k in _GAPS if k not in raw.get("simulation", {}) and overrides.get(k) is None
+            and f"simulation.{k}" not in settings]
+    if gaps:
+        raise ScenarioError([f"the system gives no {' and no '.join(_GAPS[k][0] for k in gaps)}: give "
+                             + " and ".join(_GAPS[k][1] for k in gaps) + " (or simulation."
+                             + " and simulation.".join(gaps) + " in a scenario file that says system = ...)"], path)
+    for key in gaps:                           # the override replaces it at once
+        raw.setdefault("simulation", {})[key] = overrides.get(key) or settings.get(f"simulation.{key}")
 
 
 def with_overrides(scenario: Scenario, step: float | None = None, algorithm: str | None = None,
                    settings: dict | None = None, stop: float | None = None, extrapolation: int | None = None,
-                   check_limits: bool = True) -> Scenario:
+                   outputs: list | None = None, check_limits: bool = True) -> Scenario:
     """A validated copy of ``scenario`` with CLI/API overrides; ``settings`` maps
-    "instance.variable", "simulation.key" or a shared parameter's name to values."""
+    "instance.variable", "simulation.key" or a shared parameter's name to values; ``outputs``:
+    the recorded variables ("instance.variable")."""
     raw = copy.deepcopy(scenario.raw)
+    if outputs is not None:
+        raw["output"] = {"variables": list(outputs)}
     sim = raw.setdefault("simulation", {})
     for key, value in (("step", step), ("algorithm", algorithm), ("stop", stop), ("extrapolation", extrapolation)):
         if value is not None:
@@ -56,6 +78,8 @@ def with_overrides(scenario: Scenario, step: float | None = None, algorithm: str
 
 
 def _read(path, chain):
+    if is_system(path):
+        return read_system(path) | {_FROM_SYSTEM: True}
     if path.resolve() in chain:
         raise ScenarioError([f"extends: circular chain {' -> '.join(str(p) for p in chain + (path,))}"], path)
     try:
@@ -78,6 +102,14 @@ def _read(path, chain):
     validation = raw.get("validation")
     if isinstance(validation, dict) and str(validation.get("reference", "")).endswith(".csv"):
         validation["reference"] = str((path.parent / validation["reference"]).resolve())
+    system = raw.pop("system", None)
+    if system is not None:
+        if not isinstance(system, str) or not is_system(path.parent / system):
+            raise ScenarioError([f"system = {system!r}: expected an SSP archive (.ssp), a folder with "
+                                 "SystemStructure.ssd or an OspSystemStructure.xml"], path)
+        if "extends" in raw:
+            raise ScenarioError(["system and extends: a scenario takes its FMUs from one of them"], path)
+        return _merge(read_system(path.parent / system), raw) | {_FROM_SYSTEM: True}
     base = raw.pop("extends", None)
     replace = raw.pop("replace", [])
     if base is None:

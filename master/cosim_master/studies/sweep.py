@@ -47,10 +47,11 @@ def sweep(path: Path | str, grid: dict, out: Path | str, processes: int = 2, das
     """Run every combination of ``grid`` ({"instance.variable": [values]}) into folders below
     ``out`` (which the caller has checked and locked; ``overwrite`` lets a run replace an earlier
     run's folder); returns the rows."""
-    scenario = load_scenario(path)                      # validated once, up front
+    fixed = {key: values[0] for key, values in grid.items() if len(values) == 1}   # e.g. simulation.step
+    scenario = load_scenario(path, settings=fixed)      # validated once, up front
     for key, values in grid.items():                   # every value checked before anything runs
         for value in values:
-            load_scenario(path, settings={key: value})
+            load_scenario(path, settings={**fixed, key: value})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
