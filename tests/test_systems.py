@@ -237,3 +237,18 @@ def test_an_ssp_that_omsimulator_writes_runs_here(fmus, tmp_path):
                     '[[connections]]\nfrom = "pendulum.F_x"\nto = "cart.F_ext"\n', encoding="utf-8")
     a, b = run(system), run(load_scenario(toml))
     assert a.completed and np.array_equal(a.data["cart.x"], b.data["cart.x"])
+
+
+def test_a_coupling_through_the_system_s_own_connector_is_followed(fmus, tmp_path):
+    """Wagen.a drives the system connector "a_out", which drives Pendel.a_pivot; the pendulum's
+    theta is also exposed at the boundary only: the same run as the direct connections."""
+    through = ('<ssd:Connection startElement="Wagen" startConnector="a" endConnector="a_out"/>'
+               '<ssd:Connection startConnector="a_out" endElement="Pendel" endConnector="a_pivot"/>'
+               '<ssd:Connection startElement="Pendel" startConnector="theta" endConnector="theta_out"/>'
+               '<ssd:Connection startElement="Pendel" startConnector="F_x" endElement="Wagen" endConnector="F_ext"/>')
+    direct = run(load_scenario(archive(tmp_path, fmus, ssd()), step=0.005, algorithm="jacobi"))
+    (tmp_path / "routed").mkdir()
+    routed = load_scenario(archive(tmp_path / "routed", fmus, ssd(connections=through)), step=0.005,
+                           algorithm="jacobi")
+    assert sorted(str(c) for c in routed.connections) == ["Pendel.F_x -> Wagen.F_ext", "Wagen.a -> Pendel.a_pivot"]
+    assert np.array_equal(run(routed).data["Wagen.x"], direct.data["Wagen.x"])

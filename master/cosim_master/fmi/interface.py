@@ -73,8 +73,17 @@ class FmuInterface:
         return [v for v in self.variables.values() if v.causality == causality and (kind is None or v.kind == kind)]
 
     def parameter_starts(self) -> dict:
-        """{parameter: start value} of every parameter, as a value of its kind."""
-        return {v.name: _CONVERT.get(v.kind, str)(v.start) for v in self.of("parameter")}
+        """{parameter: start value} of every parameter with one, as a value of its kind (a start
+        that is not one value of it, e.g. an FMI 3.0 array, stays its text)."""
+        out = {}
+        for v in self.of("parameter"):
+            if v.start is None:
+                continue
+            try:
+                out[v.name] = _CONVERT.get(v.kind, str)(v.start)
+            except (TypeError, ValueError):
+                out[v.name] = v.start
+        return out
 
     def unit_definition(self, name: str) -> tuple | None:
         """(SI exponents, factor, offset) of variable ``name``'s unit, None when undefined."""

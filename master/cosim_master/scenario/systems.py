@@ -3,7 +3,9 @@ unpacked folder with SystemStructure.ssd) and an OSP OspSystemStructure.xml. The
 same dict a scenario file parses into (``checks.parse_scenario`` then checks it against the
 FMUs), so every command and study takes a system as it takes a scenario.
 
-Read: components and their FMUs, connectors, connections, units, parameter bindings inline or in
+Read: components and their FMUs, connectors, connections (through the system's own connectors
+too: a component output that drives a system connector drives what that connector drives; one
+only exposed at the boundary carries no coupling), units, parameter bindings inline or in
 separate .ssv files (with ParameterMapping), DefaultExperiment, and the communication step of an
 OSP or OMSimulator annotation or the OSP file's base step. Refused, naming the file, the element
 and the value: nested systems, signal dictionaries, connections with a transformation (the
@@ -16,6 +18,7 @@ import shutil
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
+from urllib.parse import unquote
 from xml.etree import ElementTree
 
 from cosim_master.errors import ScenarioError
@@ -131,8 +134,9 @@ def _ssp(ssd: Path, source: Path) -> dict:
         if tag != "Component":
             problems.append(f"{where}: nested systems and signal dictionaries are not supported; flatten the system")
             continue
-        fmu = ssd.parent / (element.get("source") or "")
-        if not element.get("source") or not fmu.is_file():
+        source_text = unquote((element.get("source") or "").removeprefix("file:"))
+        fmu = ssd.parent / source_text
+        if not source_text or ".." in PurePosixPath(source_text).parts or not fmu.is_file():
             problems.append(f"{where}: source = {element.get('source')!r} is not in the archive")
             continue
         try:
@@ -158,8 +162,24 @@ def _ssp(ssd: Path, source: Path) -> dict:
                                 f"{component!r}")
             else:
                 raw["fmus"][component]["parameters"][variable] = value
+    through = {}                       # the system's own connector → the component output that drives it
+    outer = []
     for connection in system.iter(f"{SSD}Connection"):
-        _connection(connection, raw, interfaces, connectors, units, problems)
+        start, end = connection.get("startElement"), connection.get("endElement")
+        if start and end:
+            _connection(connection, raw, interfaces, connectors, units, problems)
+        elif start:
+            through[connection.get("endConnector")] = (start, connection.get("startConnector"))
+        else:
+            outer.append(connection)
+    for connection in outer:           # system connector → component: driven by what drives the connector
+        if end := connection.get("endElement"):
+            source = through.get(connection.get("startConnector"))
+            if source is not None:
+                routed = ElementTree.Element(f"{SSD}Connection", startElement=source[0], startConnector=source[1],
+                                             endElement=end, endConnector=connection.get("endConnector"))
+                routed.extend(list(connection))
+                _connection(routed, raw, interfaces, connectors, units, problems)
     experiment = root.find(f"{SSD}DefaultExperiment")
     if experiment is not None:
         for key, attribute in (("start", "startTime"), ("stop", "stopTime")):
@@ -203,9 +223,6 @@ def _connection(element, raw, interfaces, connectors, units, problems):
             (element.get("endElement"), element.get("endConnector"))]
     shown = " -> ".join(f"{c}.{v}" if c else v for c, v in ends)
     where = f"SystemStructure.ssd: Connection {shown}"
-    if any(c is None for c, _ in ends):
-        problems.append(f"{where}: a connection to the system's own connectors is not supported")
-        return
     for component, connector in ends:
         if component not in connectors:
             if component not in raw["fmus"]:
