@@ -20,6 +20,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                               write_results)
     from cosim_master.results.report import write_run_report
     status = 0
+    if args.out and len(args.scenarios) > 1 and not _distinct_names(args):
+        return 2
     for path in args.scenarios:
         try:
             scenario = load_scenario(path, step=args.step, algorithm=args.algorithm, settings=parse_settings(args.set),
@@ -59,6 +61,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not summary["completed"]:
             status = 1
     return status
+
+
+def _distinct_names(args) -> bool:
+    """Several scenarios into one --out go to --out/NAME each: refuse two that share a name."""
+    from cosim_master import ScenarioError, load_scenario
+    seen = {}
+    for path in args.scenarios:
+        try:
+            name = load_scenario(path, check_limits=False).name
+        except ScenarioError:
+            continue                        # reported when its turn comes
+        if name in seen:
+            print(f"error: {seen[name]} and {path} are both named {name!r}: their results would share "
+                  f"{Path(args.out) / name}; give one another name", file=sys.stderr)
+            return False
+        seen[name] = path
+    return True
 
 
 def _refused_summary(args, path, error):
@@ -192,6 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--ssp", help="SSP file to write (SystemStructure.ssd + resources/*.fmu)")
     p.add_argument("--osp", help="folder for OspSystemStructure.xml and copies of the FMUs")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing SSP file or OSP structure")
     p.add_argument("--step", type=float, help="communication step [s]")
     p.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter")
     p.set_defaults(func=commands.cmd_export)

@@ -105,6 +105,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     except ScenarioError as error:
         report(error)
         return 2
+    taken = [str(p) for p in ([Path(args.ssp)] if args.ssp else []) + ([Path(args.osp) / "OspSystemStructure.xml"]
+                                                                       if args.osp else []) if p.exists()]
+    if taken and not args.overwrite:
+        print(f"error: {', '.join(taken)} exists; choose another name or pass --overwrite", file=sys.stderr)
+        return 2
     if args.ssp:
         print(f"wrote {write_ssp(scenario, args.ssp)} (parameter set '{'scenario'}')")
     if args.osp:
@@ -194,7 +199,10 @@ def cmd_animate(args: argparse.Namespace) -> int:
         return 2
     print(f"{frames} frames -> {path}")
     folder = Path(args.folder)
-    if (folder / "report.html").exists() and Path(path).parent.resolve() == folder.resolve():
-        from cosim_master.results.report import write_run_report
-        print(f"report: {write_run_report(folder)}")     # now with the animation
+    if Path(path).parent.resolve() == folder.resolve():
+        from cosim_master.results.folder import remember
+        remember(folder, Path(path).name)            # --overwrite of the run removes it with the rest
+        if (folder / "report.html").exists():
+            from cosim_master.results.report import write_run_report
+            print(f"report: {write_run_report(folder)}")     # now with the animation
     return 0

@@ -292,7 +292,7 @@ def test_absurd_step_counts_are_refused_before_anything_loads(fmus, tmp_path):
         assert "more than the 1e+09 a run may take" in out.stderr
         summary = json.loads((tmp_path / "x" / "summary.json").read_text())     # --out: the refusal is kept
         assert summary["completed"] is False and "1e+09" in summary["error"]
-        assert [p.name for p in (tmp_path / "x").iterdir()] == ["summary.json"]
+        assert [p.name for p in (tmp_path / "x").iterdir() if p.name != ".cosim-written"] == ["summary.json"]
         (tmp_path / "x" / "summary.json").unlink()
 
 

@@ -52,7 +52,9 @@ def _typed(interface, name, value):
 
 
 def _fmu_file(spec):
-    return f"{spec.interface.model.modelName}.fmu"
+    """The FMU's file name in the archive or folder: its model name as an identifier (a model
+    name is the FMU's text, not a path)."""
+    return f"{identifier(spec.interface.model.modelName)}.fmu"
 
 
 def write_ssp(scenario: Scenario, path: Path | str, run: str = BASE_RUN) -> Path:

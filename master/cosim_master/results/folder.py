@@ -8,6 +8,7 @@ silently: ``output_folder`` picks a fresh one or refuses.
 import fcntl
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import Iterator
 
@@ -20,8 +21,8 @@ from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 
 
-RESULT_SUFFIXES = (".csv", ".json", ".png", ".md", ".tmp", ".gif", ".html")
 LOCK = ".cosim.lock"
+MANIFEST = ".cosim-written"         # the names this tool wrote into a folder: what --overwrite removes
 
 
 class FolderTaken(CosimError):
@@ -56,13 +57,15 @@ class ResultFolder:
         if previous and not overwrite:
             self._release()
             raise FolderTaken(f"{self.path} already holds results; choose another --out or pass --overwrite")
-        for entry in previous:               # --overwrite: the earlier results go first
-            if entry.is_file() and entry.suffix in RESULT_SUFFIXES:
-                entry.unlink()
+        ours = written(self.path)
+        for entry in previous:               # --overwrite: what this tool wrote goes first, nothing else
+            if entry.name in ours:
+                shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
+        self._kept = {e.name for e in self.entries()}      # the user's: never listed, never removed
 
     def entries(self) -> list:
-        """What the folder holds besides its lock."""
-        return [e for e in self.path.iterdir() if e.name != LOCK]
+        """What the folder holds besides its lock and manifest."""
+        return [e for e in self.path.iterdir() if e.name not in (LOCK, MANIFEST)]
 
     def _release(self, unlink: bool = True) -> None:
         if self._fd is not None:
@@ -77,6 +80,8 @@ class ResultFolder:
                     break
 
     def close(self) -> None:
+        if self._fd is not None:
+            remember(self.path, *(e.name for e in self.entries() if e.name not in self._kept))
         self._release()
 
     def __enter__(self):
@@ -84,6 +89,22 @@ class ResultFolder:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def written(folder: Path) -> set:
+    """The names this tool wrote into ``folder`` (its manifest)."""
+    try:
+        return set(json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8")))
+    except (OSError, ValueError):
+        return set()
+
+
+def remember(folder: Path, *names: str) -> None:
+    """Add ``names`` to ``folder``'s manifest of what this tool wrote there (of the names it
+    lists, those still there stay)."""
+    folder = Path(folder)
+    listed = {n for n in written(folder) | set(names) if (folder / n).exists() or n in names}
+    atomic_write(folder / MANIFEST, json.dumps(sorted(listed)))
 
 
 def output_folder(name: str, out: Path | str | None = None, overwrite: bool = False,
@@ -178,8 +199,10 @@ def metric_value(metric: Metric, result: RunResult) -> float:
     the run streamed there); NaN for a run without rows after ``metric.after``."""
     low, high, total, count, last, peak = np.inf, -np.inf, 0.0, 0, np.nan, 0.0
     settled, outside = np.nan, False          # "settle": the first time after the last excursion
+    first = None
     for chunk in chunks(result):
-        values = np.asarray(metric.tree.evaluate(lambda c: chunk[c]), float) * np.ones(len(chunk))
+        first = chunk[:1] if first is None else first          # initial(): the run's first row
+        values = np.asarray(metric.tree.evaluate(lambda c: chunk[c], lambda c: first[c]), float) * np.ones(len(chunk))
         times = chunk["time"]
         if metric.after is not None:
             keep = times >= metric.after - 1e-12
@@ -211,17 +234,19 @@ def _derived_rows(scenario, results):
     runs = sorted({BASE_RUN} | set().union(*(_runs_of(d.tree) for d in usable)))
 
     def generate():
+        first = None
         for parts in zip(*(chunks(results[r]) for r in runs)):
             tables = dict(zip(runs, parts))
+            first = first or {r: t[:1] for r, t in tables.items()}     # initial(): each run's first row
             n = min(len(t) for t in parts)
 
-            def lookup(column):
+            def lookup(column, rows=None):
                 run, _, name = column.rpartition(":")
-                return tables[run or BASE_RUN][name][:n]
+                return (rows or tables)[run or BASE_RUN][name][:n]
             block = np.empty((n, len(usable) + 1))
             block[:, 0] = tables[BASE_RUN]["time"][:n]
             for j, d in enumerate(usable):
-                block[:, j + 1] = np.asarray(d.tree.evaluate(lookup), float) * np.ones(n)
+                block[:, j + 1] = np.asarray(d.tree.evaluate(lookup, lambda c: lookup(c, first)), float) * np.ones(n)
             yield block                     # zip ends with the shortest run
     return usable, generate()
 

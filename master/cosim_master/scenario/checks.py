@@ -9,7 +9,7 @@ from cosim_master.fmi.interface import FmuInterface, unit_mismatch
 from cosim_master.scenario.columns import check as check_columns
 from cosim_master.scenario.limits import exceeded_limits, parse_limits
 from cosim_master.scenario.model import Adaptive, Connection, FmuSpec, Iteration, Scenario, SharedParameter, Simulation
-from cosim_master.scenario.problems import Problems, check_start_value, reference
+from cosim_master.scenario.problems import Problems, check_start_value, plain_name, reference
 from cosim_master.scenario.schema import read_table
 
 MAX_STEPS = 10 ** 9
@@ -27,6 +27,12 @@ def parse_scenario(raw: dict, source: Path | str, check_limits: bool = True) -> 
     fmus = _fmus(problems, raw, source.parent)
     scenario = Scenario(name=str(raw.get("name", source.stem)), source=source,
                         description=str(raw.get("description", "")), simulation=sim, fmus=fmus)
+    if not plain_name(scenario.name):
+        problems.append(f"name = {scenario.name!r}: a scenario's name is its results folder's name: a plain name, "
+                        "no path (no '/', '\\', leading '.')")
+    if sim.stop > sim.start and sim.step > 0 and not sim.start + sim.step > sim.start:
+        problems.append(f"simulation.step = {sim.step!r}: at start = {sim.start!r} it advances no time "
+                        "(below the resolution of a float there); a run would take no step")
     if sim.order is not None and sorted(sim.order) != sorted(fmus):
         problems.append(f"simulation.order = {sim.order!r}: must list every FMU instance once ({', '.join(fmus)})")
     _shared(problems, raw, scenario)

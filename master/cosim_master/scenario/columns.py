@@ -3,8 +3,12 @@
 here against the columns they may use."""
 from cosim_master.scenario.expressions import parse_expression
 from cosim_master.scenario.model import BASE_RUN, Derived, Figure, Metric, Output, RunParameters, Scenario, Series, Validation
-from cosim_master.scenario.problems import Problems, check_start_value, reference
+from cosim_master.scenario.problems import Problems, check_start_value, plain_name, reference
 from cosim_master.scenario.schema import read_table
+
+# the figures a run writes itself; a scenario's figure may not take their names
+RESERVED = {"recorded.png", "error_estimate.png"}
+
 
 
 def check(problems: Problems, raw: dict, scenario: Scenario) -> None:
@@ -80,6 +84,10 @@ def _figures(problems, raw, scenario, known):
             problems.append(f"{where} = {f!r}: expected a table with at least 'file' and [[figures.series]]")
             continue
         figure = read_table(problems, f, Figure, where + ".", skip=("series",))
+        if figure.file is not None and (not plain_name(figure.file) or not figure.file.lower().endswith(".png")
+                                        or figure.file in RESERVED):
+            problems.append(f"{where}.file = {figure.file!r}: a figure is a .png file name in the run's folder (no "
+                            f"path, not {' or '.join(sorted(RESERVED))})")
         series = f.get("series", [])
         for j, s in enumerate(series if isinstance(series, list) else [series]):
             if not isinstance(s, dict) or not isinstance(s.get("y"), str):

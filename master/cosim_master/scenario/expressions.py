@@ -1,9 +1,10 @@
 """Arithmetic on recorded columns for derived results, e.g. "unit.x - rigid:unit.x".
 
 A column is "instance.variable" (base run) or "run:instance.variable"; a derived column by its
-name. Allowed: numbers, + - * / **, unary minus, and the functions below (``initial(x)`` is
-the column's first value, e.g. for an energy drift ``E - initial(E)``). Nothing else is
-evaluated (no attribute access, no calls outside the list).
+name. Allowed: numbers, + - * / **, unary minus, and the functions below, each with its number
+of arguments (``initial(x)`` is x at the run's first row, however the rows are read, e.g. for an
+energy drift ``E - initial(E)``). Nothing else is evaluated (no attribute access, no calls
+outside the list), and every number is a float64, so no expression runs long (9**9**9 is inf).
 """
 import ast
 import re
@@ -12,8 +13,8 @@ from typing import Callable
 import numpy as np
 
 FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan": np.tan,
-             "arctan": np.arctan, "degrees": np.degrees, "hypot": np.hypot, "exp": np.exp,
-             "initial": lambda a: np.full_like(np.asarray(a, float), np.asarray(a, float)[0])}
+             "arctan": np.arctan, "degrees": np.degrees, "hypot": np.hypot, "exp": np.exp, "initial": None}
+ARGUMENTS = {name: 2 if name == "hypot" else 1 for name in FUNCTIONS}
 _COLUMN = re.compile(r"(?:[A-Za-z_]\w*:)?[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+")
 _ALLOWED = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
             ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
@@ -29,9 +30,13 @@ class Expression:
     def __init__(self, text, tree, columns):
         self.text, self._tree, self.columns = text, tree, columns
 
-    def evaluate(self, lookup: Callable) -> np.ndarray:
+    def evaluate(self, lookup: Callable, first: Callable | None = None) -> np.ndarray:
+        """The value over the rows ``lookup`` gives; ``first``: lookup of the run's first row
+        (for ``initial``; default: the first of these rows)."""
         names = {f"_c{i}": lookup(c) for i, c in enumerate(self.columns)}
-        return _eval(self._tree.body, names)
+        start = names if first is None else {f"_c{i}": first(c) for i, c in enumerate(self.columns)}
+        with np.errstate(all="ignore"):               # overflow and 0/0 give inf and NaN, as in a column
+            return _eval(self._tree.body, names, start)
 
 
 def parse_expression(text: str, known: set, condition: bool = False) -> "Expression":
@@ -57,8 +62,13 @@ def parse_expression(text: str, known: set, condition: bool = False) -> "Express
             raise ValueError(f"'{type(node).__name__}' is not allowed")
         if isinstance(node, ast.Name) and not (node.id.startswith("_c") or node.id in FUNCTIONS):
             raise ValueError(f"unknown name '{node.id}'")
-        if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
-            raise ValueError("only the functions " + ", ".join(FUNCTIONS) + " may be called")
+        if isinstance(node, ast.Call):
+            if not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
+                raise ValueError("only the functions " + ", ".join(FUNCTIONS) + " may be called")
+            wanted = ARGUMENTS[node.func.id]
+            if len(node.args) != wanted or node.keywords:
+                raise ValueError(f"{node.func.id}() takes {wanted} argument{'s' if wanted > 1 else ''}, "
+                                 f"got {len(node.args) + len(node.keywords)}")
         if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float)):
             raise ValueError(f"constant {node.value!r} is not a number")
     unknown = [c for c in columns if c not in known]
@@ -67,29 +77,36 @@ def parse_expression(text: str, known: set, condition: bool = False) -> "Express
     return Expression(text, tree, columns)
 
 
-def _eval(node, names):
+def _first(value):
+    return np.asarray(value, float).ravel()[0] if np.ndim(value) else float(value)
+
+
+def _eval(node, names, start):
+    """The value of ``node`` over the rows of ``names``; ``start``: the same at the run's first row."""
     if isinstance(node, ast.Constant):
-        return node.value
+        return np.float64(node.value)
     if isinstance(node, ast.Name):
         return names[node.id]
     if isinstance(node, ast.UnaryOp):
-        value = _eval(node.operand, names)
+        value = _eval(node.operand, names, start)
         if isinstance(node.op, ast.Not):
             return not value
         return -value if isinstance(node.op, ast.USub) else value
     if isinstance(node, ast.Call):
-        return FUNCTIONS[node.func.id](*(_eval(a, names) for a in node.args))
+        if node.func.id == "initial":
+            return np.float64(_first(_eval(node.args[0], start, start)))
+        return FUNCTIONS[node.func.id](*(_eval(a, names, start) for a in node.args))
     if isinstance(node, ast.Compare):
-        left, result = _eval(node.left, names), True
+        left, result = _eval(node.left, names, start), True
         for op, right in zip(node.ops, node.comparators):
-            right = _eval(right, names)
+            right = _eval(right, names, start)
             result = result & _COMPARISONS[type(op)](left, right)
             left = right
         return result
     if isinstance(node, ast.BoolOp):
-        values = [_eval(v, names) for v in node.values]
+        values = [_eval(v, names, start) for v in node.values]
         return all(values) if isinstance(node.op, ast.And) else any(values)
-    left, right = _eval(node.left, names), _eval(node.right, names)
+    left, right = _eval(node.left, names, start), _eval(node.right, names, start)
     op = type(node.op)
     if op is ast.Add:
         return left + right

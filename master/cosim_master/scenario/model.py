@@ -53,7 +53,8 @@ class Adaptive:
     (default: the coupling outputs)."""
     abs_tol: float = option(1e-6, positive=True)
     rel_tol: float = option(1e-4, minimum=0.0)
-    safety: float = option(0.9, positive=True)
+    safety: float = option(0.9, positive=True, check=lambda v: None if v <= 1 else
+                           "must be in (0, 1]: above 1 a rejected step may be retried at the same size forever")
     min_step: float = option(1e-5, positive=True)
     max_step: float = option(0.05, positive=True)
     variables: list = option(factory=list, kind="names")

@@ -2,6 +2,7 @@
 reported together, each as "where = value: what is wrong", and the checks every table
 shares: a table read against its dataclass, an "instance.variable" reference, a start value."""
 import math
+from pathlib import Path
 
 from cosim_master.scenario.schema import read_table
 
@@ -69,3 +70,9 @@ def check_start_value(problems: Problems, where: str, interface: object, key: st
         problems.append(f"{where} = {value!r}: '{key}' is of type {v.kind}")
     elif v.kind == "Real" and not math.isfinite(value):
         problems.append(f"{where} = {value!r}: must be finite")
+
+
+def plain_name(text: str) -> bool:
+    """Whether ``text`` is a file name that stays in the folder it is written to."""
+    return bool(text) and text == Path(text).name and not text.startswith(".") and "\\" not in text \
+        and text.isprintable() and len(text) <= 200

@@ -15,6 +15,7 @@ from cosim_master.scenario.systems import is_system, read_system
 # installations that build the FMUs elsewhere
 FMU_DIR_VARIABLE = "COSIM_FMU_DIR"
 TABLE_ARRAYS = ("connections", "derived", "figures", "metrics", "limits")
+MAX_SCENARIO_BYTES = 2 ** 20
 _FROM_SYSTEM = "system read"          # a key _read adds to a document that holds a system file's contents
 _GAPS = {"step": ("communication step", "--step"), "stop": ("stop time", "--stop")}
 
@@ -82,6 +83,12 @@ def _read(path, chain):
         return read_system(path) | {_FROM_SYSTEM: True}
     if path.resolve() in chain:
         raise ScenarioError([f"extends: circular chain {' -> '.join(str(p) for p in chain + (path,))}"], path)
+    if not path.is_file():                 # a folder, a device (/dev/zero), a FIFO: not a scenario
+        raise ScenarioError(["scenario file not found" if not path.exists() else
+                             "not a regular file: a scenario is a TOML file"], path)
+    if path.stat().st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError([f"{path.stat().st_size} bytes: more than the {MAX_SCENARIO_BYTES} a scenario file "
+                             "may have"], path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except (FileNotFoundError, IsADirectoryError):

@@ -9,6 +9,7 @@ tabulated in sweep.csv / sweep.md / sweep.json. A failed run is a row marked fai
 """
 import itertools
 import math
+import re
 from pathlib import Path
 from typing import Callable
 
@@ -19,9 +20,16 @@ from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
 
 
-def _label(settings):
-    return "_".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, (int, float)) else f"{k.split('.')[-1]}={v}"
-                    for k, v in settings.items())
+def _labels(combos: list) -> list:
+    """One folder name per combination: "name=value_..." with every value as written (repr of a
+    number), characters other than letters, digits and . = _ + - replaced; a name that two
+    combinations would share gets the combination's number."""
+    def label(settings):
+        text = "_".join(f"{k.split('.')[-1]}={v!r}" if isinstance(v, (int, float)) and not isinstance(v, bool)
+                        else f"{k.split('.')[-1]}={v}" for k, v in settings.items())
+        return re.sub(r"[^A-Za-z0-9.=_+-]", "_", text).lstrip(".")[:150] or "run"
+    names = [label(c) for c in combos]
+    return [f"{n}-{i + 1}" if names.count(n) > 1 else n for i, n in enumerate(names)]
 
 
 def _sweep_job(path, settings, folder, plots, overwrite):
@@ -55,13 +63,14 @@ def sweep(path: Path | str, grid: dict, out: Path | str, processes: int = 2, das
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
-    jobs = [(i, _sweep_job, (str(path), c, out / _label(c), plots, overwrite)) for i, c in enumerate(combos)]
+    labels = _labels(combos)
+    jobs = [(i, _sweep_job, (str(path), c, out / labels[i], plots, overwrite)) for i, c in enumerate(combos)]
     results = run_jobs(jobs, processes=processes, dask=dask, progress=progress)
     rows = []
     for i, settings in enumerate(combos):
         r = results[i]
         if isinstance(r, JobFailed):
-            r = {"folder": str(out / _label(settings)), "completed": False, "error": str(r.error)}
+            r = {"folder": str(out / labels[i]), "completed": False, "error": str(r.error)}
         rows.append({**settings, **r})
     metrics = [m.name for m in scenario.metrics]
     _write_table(rows, list(grid), metrics, out)
