@@ -1,9 +1,12 @@
 """gantry-cosim: build the FMUs, inspect the frame, run scenarios (see README.md)."""
 import argparse
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
+from cosim_master.running.stepping import raise_interrupt
 from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 from . import commands
@@ -18,6 +21,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from cosim_master import (CosimError, ScenarioError, begin_results, load_scenario, output_folder, run_scenario,
                               write_results)
+    from cosim_master.results.folder import space_needed
     from cosim_master.results.report import write_run_report
     status = 0
     if args.out and len(args.scenarios) > 1 and not _distinct_names(args):
@@ -38,6 +42,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             report(error)
             return 2
         with folder:
+            too_big = None if args.force else space_needed(scenario, folder.path)
+            if too_big:
+                print(f"error: {scenario.name}: {too_big}; use a larger step, a shorter run or fewer [output] "
+                      "variables, or --force to run anyway", file=sys.stderr)
+                return 2
             print(f"{scenario.name}: {scenario.simulation.algorithm}, h = {scenario.simulation.step:g} s, "
                   f"{scenario.simulation.steps} steps, runs {', '.join(scenario.runs())} -> {folder.path}")
             try:
@@ -159,6 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="result folder (default results/NAME, never overwritten)")
     p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty --out")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--force", action="store_true", help="run even when the results are estimated not to fit the "
+                   "free space or the file-size limit")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--estimate-error", action="store_true",
                    help="run the base run again at h/2 and report the estimated coupling error per variable")
@@ -243,6 +254,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, raise_interrupt)        # SIGTERM ends a command as Ctrl-C does
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)         # a file-size limit fails the write (EFBIG)
     try:
         return args.func(args)
     except KeyboardInterrupt:

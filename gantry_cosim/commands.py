@@ -89,6 +89,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except ScenarioError as error:
             report(error)
             return 2
+        except KeyboardInterrupt:
+            print(f"interrupted: the finished runs are in {out / 'sweep.md'} and {out / 'report.html'}",
+                  file=sys.stderr)
+            return 130
     print((out / "sweep.md").read_text())
     print(f"report: {out / 'report.html'}")
     return 0 if all(r.get("completed") for r in rows) else 1
@@ -119,6 +123,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_stability(args: argparse.Namespace) -> int:
     from cosim_master import ScenarioError
+    from cosim_master.studies.runner import JobsInterrupted
     from cosim_master.studies.stability import load_study, run_study, write_report
     if not processes_ok(args):
         return 2
@@ -134,9 +139,14 @@ def cmd_stability(args: argparse.Namespace) -> int:
         out = folder.path
         total = len(study.cases) * len(study.schemes) * len(study.steps)
         print(f"{args.study}: {total} runs of {study.horizon:g} s on {args.processes} processes -> {out}")
-        rows = run_study(study, processes=args.processes,
-                         progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, "
-                                                             f"{key[2] * 1e3:g} ms", flush=True))
+        try:
+            rows = run_study(study, processes=args.processes,
+                             progress=lambda done, n, key: print(f"  [{done}/{n}] {key[0]}, {key[1]}, "
+                                                                 f"{key[2] * 1e3:g} ms", flush=True))
+        except JobsInterrupted as stopped:
+            write_report(study, stopped.rows, out, interrupted=True)
+            print(f"interrupted: the {len(stopped.rows)} finished runs are in {out / 'report.html'}", file=sys.stderr)
+            return 130
         write_report(study, rows, out)
     print((out / "stability.md").read_text())
     print(f"report: {out / 'report.html'}")

@@ -2,6 +2,7 @@
 import argparse
 import itertools
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -9,6 +10,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim_master import ScenarioError, load_scenario
+from cosim_master.results.folder import atomic_write, strict_json
+from cosim_master.results.report import table, write_study_report
+from cosim_master.studies.runner import JobsInterrupted
 from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
 from cosim_master.studies.stability import long_run
@@ -181,6 +185,17 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
     return report
 
 
+def _interrupted_study(results: dict, out: Path) -> None:
+    """study.json and report.html of a study stopped by Ctrl-C or SIGTERM: the finished runs."""
+    rows = [{"algorithm": r.variant.label, "step": r.step, "completed": r.completed, "error": r.error,
+             "wall_time_s": r.wall_time} for (kind, _), r in results.items() if kind == "run" and hasattr(r, "variant")]
+    atomic_write(out / "study.json", strict_json({"interrupted": True, "finished_runs": rows}))
+    write_study_report(out, "Step-size study (interrupted)", f"Interrupted after {len(rows)} runs: no recommendation.",
+                       [("Finished runs", table(["scheme", "step [s]", "completed", "wall [s]"],
+                                                [[r["algorithm"], r["step"], r["completed"], f"{r['wall_time_s']:.3g}"]
+                                                 for r in rows]))], figures=[])
+
+
 def main_validate(args: argparse.Namespace) -> int:
     try:
         steps = [float(s) for s in args.steps.split(",")] if args.steps else list(DEFAULT_LADDER)
@@ -202,6 +217,10 @@ def main_validate(args: argparse.Namespace) -> int:
         except ScenarioError as error:
             report(error)
             return 2
+        except JobsInterrupted as stopped:
+            _interrupted_study(stopped.results, out)
+            print(f"interrupted: the finished runs are in {out / 'report.html'}", file=sys.stderr)
+            return 130
     print(f"wrote {out / 'study.md'}, {out / 'study.json'}, {out / 'study.png'}")
     print(f"report: {out / 'report.html'}")
     return 0

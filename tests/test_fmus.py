@@ -295,7 +295,8 @@ MISUSE = {"doStep before initialisation": "before initialisation has ended",
 def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, python_fmus, name, build):
     """Each wrong call gets an error in the log naming the value, nothing reaches fmi2Fatal, and
     the instance answers the next call. The native FMUs return fmi2Error, as the standard asks;
-    the pythonfmu builds can only discard a wrong doStep and return OK for the other calls."""
+    the pythonfmu builds can only discard a wrong doStep and return OK for the other calls, so
+    they also refuse the next doStep (fmi2Discard) naming the refused call."""
     path = (fmus if build == "native" else python_fmus)[name]
     out = subprocess.run([sys.executable, str(Path(__file__).parent / "fmi_misuse.py"), str(path)],
                          capture_output=True, text=True, timeout=120)
@@ -309,6 +310,10 @@ def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, pyth
         assert r["answers"] and r["status"] < 4, r
         assert r["status"] == (3 if build == "native" else 2 if label.startswith("doStep") else 0), r
         assert r["log_status"] == 3 and any(said in m for m in r["messages"]), r
+    if build == "python":        # the calls that returned OK refused the next doStep, naming the first of them
+        first_step = tries["doStep with h = 0"]
+        assert first_step["status"] == 2 and any("an earlier call was refused" in m and "value reference" in m
+                                                 for m in first_step["messages"]), first_step
     valid = tries["a valid doStep"]
     assert valid["status"] == 0 and valid["messages"] == []
     both = tries["two non-finite parameters"]

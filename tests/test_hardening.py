@@ -123,3 +123,92 @@ def test_two_scenarios_with_one_name_are_refused_before_either_runs(fmus, tmp_pa
     assert main(["run", str(TWO_MASS), str(copy), "--out", str(tmp_path / "both"), "--quiet"]) == 2
     assert "are both named 'two-mass'" in capsys.readouterr().err
     assert not (tmp_path / "both").exists()
+
+
+def _children(pid):
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.parametrize("signum", ["SIGTERM", "SIGINT"])
+def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tmp_path, signum):
+    """SIGTERM (or Ctrl-C, sent to the parent alone) while two workers run long jobs: the command
+    ends within seconds with rc 130, its workers are gone, their unpacked FMUs removed, and the
+    sweep's table says which runs did not finish."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    out = tmp_path / "sweep"
+    command = [sys.executable, "-m", "gantry_cosim.cli", "sweep", str(TWO_MASS), "--set",
+               "simulation.stop=20000", "--set", "left.M=1,2,3,4", "--out", str(out)]
+    process = subprocess.Popen(command, env={**os.environ, "TMPDIR": str(temporary)}, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    workers = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        time.sleep(0.5)
+        workers = [c for c in _children(process.pid) if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text()]
+    time.sleep(3)                                        # the workers are inside their runs
+    sent = time.monotonic()
+    process.send_signal(getattr(signal, signum))
+    _, err = process.communicate(timeout=30)
+    assert process.returncode == 130 and time.monotonic() - sent < 10, err
+    assert len(workers) == 2
+    time.sleep(0.5)
+    for worker in workers:
+        with pytest.raises(ProcessLookupError):
+            os.kill(worker, 0)
+    assert not [p for p in temporary.iterdir() if p.is_dir()], list(temporary.iterdir())
+    table = (out / "sweep.md").read_text()
+    assert table.count("interrupted before it finished") + table.count("interrupted by the user") >= 2, table
+    assert "Interrupted" in (out / "report.html").read_text()
+
+
+def _limited(limit):
+    import resource
+
+    def apply():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return apply
+
+
+def test_a_file_size_limit_ends_the_run_with_whole_rows_and_a_summary(fmus, tmp_path):
+    """A 300 kB file-size limit (ulimit -f) meets the CSV mid-run: rc 1, one message naming the
+    file and the limit, every line of the CSV with the header's field count, summary.json
+    "completed": false with the reason. Without --force the run is refused before it starts."""
+    import json
+    import subprocess
+    import sys
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--set", "simulation.stop=200",
+               "--out", str(out), "--quiet", "--no-plots"]
+    refused = subprocess.run(command, capture_output=True, text=True, preexec_fn=_limited(300_000), timeout=120)
+    assert refused.returncode == 2 and "more than the file-size limit" in refused.stderr, refused.stderr
+    done = subprocess.run(command + ["--force", "--overwrite"], capture_output=True, text=True,
+                          preexec_fn=_limited(300_000), timeout=120)
+    assert done.returncode == 1, done.stderr
+    assert "file too large for the process's file-size limit (300000 bytes" in done.stdout + done.stderr
+    csv = out / "results.incomplete.csv"
+    lines = csv.read_text().splitlines()
+    fields = lines[0].count(",")
+    assert len(lines) > 100 and all(line.count(",") == fields and not line.endswith(",") for line in lines)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is False and "file too large" in summary["runs"]["base"]["error"]
+
+
+def test_a_full_disk_is_named_with_its_free_space(tmp_path):
+    import errno
+
+    from cosim_master.results.recording import space_problem
+    text = space_problem(tmp_path / "results.csv", OSError(errno.ENOSPC, "No space left on device"))
+    assert text.startswith("no space left on its file system (") and text.endswith(" bytes free)")

@@ -60,6 +60,7 @@ class ModelSlave(FastAccess):
         self._initialized = False
         self._reported = None
         self._failed = None
+        self._refused_call = None         # a call refused since the last doStep, which refuses the next
         self._phase = "instantiated"     # → "initialization" → "step" → "terminated" (FMI 2.0 §4.2.4)
         self._time = 0.0                 # where the next step must start [s]
         for role, group in (("parameter", self.PARAMETERS), ("input", self.INPUTS), ("output", self.OUTPUTS)):
@@ -178,10 +179,15 @@ class ModelSlave(FastAccess):
     # pythonfmu turns an exception into fmi2Fatal and then releases the Python instance, so the
     # host's next call crashes inside the wrapper; FMI 2.0's fmi2Error cannot be reached, and
     # pythonfmu3 reaches fmi3Error only from doStep. So no call raises: misuse is logged as an
-    # error (which names the call and the value), a refused step is refused (``_step_result``),
-    # a bad read gives NaN, a bad write is ignored.
-    def _misuse(self, message):
+    # error (which names the call and the value), a bad read gives NaN, a bad write is ignored,
+    # and the next doStep is refused naming it (``_step_result``: fmi2Discard, fmi3Error).
+    def _misuse(self, message, answered_next_step=True):
+        """Log a refused call as an error. pythonfmu returns OK from every call but doStep, so the
+        next doStep is refused too (fmi2Discard, fmi3Error), naming this call: a host that logs
+        nothing still learns that a value it set or read was not taken."""
         self.log(f"{self.instance_name}: {message}", self._status("error"))
+        if answered_next_step and self._refused_call is None:
+            self._refused_call = message.split("\n")[0]
 
     def _status(self, level: str) -> object:
         return self.STATUS[level]
@@ -310,12 +316,17 @@ class ModelSlave(FastAccess):
         return None
 
     def do_step(self, current_time: float, step_size: float) -> object:
+        earlier, self._refused_call = self._refused_call, None
         refused = self._step_refused(current_time, step_size)
+        if earlier is not None:
+            self._misuse(f"doStep at t = {current_time!r} s refused: an earlier call was refused and its value not "
+                         f"taken ({earlier})", answered_next_step=False)
         if refused:
-            self._misuse(refused)
+            self._misuse(refused, answered_next_step=False)
+        if earlier is not None or refused:
             return self._step_result(False, error=True)
         if self._failed is not None:
-            self._misuse(f"cannot step, {self._failed}")
+            self._misuse(f"cannot step, {self._failed}", answered_next_step=False)
             return self._step_result(False, error=True)
         flat = self.flat
         if not (self._real_inputs and math.isfinite(sum(flat[self._input_slice]))):
@@ -333,7 +344,7 @@ class ModelSlave(FastAccess):
         except Exception:               # a bug: reported in full; the instance refuses every later step
             self._failed = f"the model failed at t = {current_time:.9g} s"
             self._misuse(f"unexpected failure at t = {current_time:.9g} s; every later step is refused\n"
-                         + traceback.format_exc())
+                         + traceback.format_exc(), answered_next_step=False)
             return self._step_result(False, error=True)
         self._stale = self._stale_demand = True
         self._time = current_time + step_size

@@ -85,6 +85,7 @@ class FmuSlave:
         if self.capabilities is None:
             raise SlaveError(name, "load", None, [f"{path} is not a co-simulation FMU"])
         self.messages = []
+        self._logged_errors = 0              # errors logged since a call last looked (FMUs that cannot return one)
         self.dead = False
         self._log = log
         self._unzipped = unpacked(self.path)
@@ -120,6 +121,8 @@ class FmuSlave:
 
     def receive(self, status: int, text: str) -> None:
         self.messages.append((status, text))
+        if status >= 3:
+            self._logged_errors += 1
         if self._log is not None:
             self._log(self.name, _STATUS[status] if status < len(_STATUS) else str(status), text)
 
@@ -140,14 +143,24 @@ class FmuSlave:
         except Exception as error:             # instantiate raises a plain Exception
             said = [m.removeprefix(f"{self.name}: ") for _, m in self.messages[logged:]]
             raise SlaveError(self.name, call, time, said or [str(error)]) from None
+        self._logged_errors = 0
         if any(status >= 3 for status, _ in self.messages[logged:]):
             self.fail(call, time, 3)
         return result
+
+    def check_logged(self, call: str, time: float | None) -> None:
+        """Fail ``call`` if the FMU logged an error since the last check: FMUs that cannot
+        return fmi2Error (pythonfmu) report misuse, e.g. a read of a value reference they do not
+        have, only in their log, and the value they give is no value."""
+        if self._logged_errors:
+            self._logged_errors = 0
+            self.fail(call, time, 3)
 
     def fail(self, call: str, time: float | None, status: int, detail: str | None = None) -> NoReturn:
         """Raise the SlaveError of ``call`` that returned ``status`` (> warning), with what the FMU said."""
         fatal = status >= 4
         self.dead = self.dead or fatal
+        self._logged_errors = 0                    # what it logged is said with this failure
         recent = self.messages[self._reported:]
         self._reported = len(self.messages)
         said = [m for s, m in recent if s >= 2] or [m for _, m in recent]
@@ -198,8 +211,8 @@ class FmuSlave:
         if self.dead:
             self._alive(self.RAW[0], time)
         status = self._transfer(0, refs, time)
-        if status > 1:
-            self.fail(self.RAW[0], time, status)
+        if status > 1 or self._logged_errors:
+            self.fail(self.RAW[0], time, max(status, 3))
         return refs.view.copy()
 
     def _transfer(self, which, refs, time):

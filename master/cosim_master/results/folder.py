@@ -8,6 +8,7 @@ silently: ``output_folder`` picks a fresh one or refuses.
 import fcntl
 import json
 import os
+import resource
 import shutil
 from pathlib import Path
 from typing import Iterator
@@ -15,7 +16,7 @@ from typing import Iterator
 import numpy as np
 
 from cosim_master.errors import CosimError
-from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks
+from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks, space_problem
 from cosim_master.results.run_result import RunResult
 from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
@@ -23,6 +24,8 @@ from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 LOCK = ".cosim.lock"
 MANIFEST = ".cosim-written"         # the names this tool wrote into a folder: what --overwrite removes
+RESERVE = ".cosim-reserve"          # space held while a run writes, given back for its summary
+RESERVED_BYTES = 2 ** 20
 
 
 class FolderTaken(CosimError):
@@ -62,10 +65,11 @@ class ResultFolder:
             if entry.name in ours:
                 shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
         self._kept = {e.name for e in self.entries()}      # the user's: never listed, never removed
+        _reserve(self.path)
 
     def entries(self) -> list:
-        """What the folder holds besides its lock and manifest."""
-        return [e for e in self.path.iterdir() if e.name not in (LOCK, MANIFEST)]
+        """What the folder holds besides its lock, manifest and reserve."""
+        return [e for e in self.path.iterdir() if e.name not in (LOCK, MANIFEST, RESERVE)]
 
     def _release(self, unlink: bool = True) -> None:
         if self._fd is not None:
@@ -81,7 +85,11 @@ class ResultFolder:
 
     def close(self) -> None:
         if self._fd is not None:
-            remember(self.path, *(e.name for e in self.entries() if e.name not in self._kept))
+            (self.path / RESERVE).unlink(missing_ok=True)
+            try:
+                remember(self.path, *(e.name for e in self.entries() if e.name not in self._kept))
+            except OSError:
+                pass                               # a full disk: the manifest stays as it was
         self._release()
 
     def __enter__(self):
@@ -89,6 +97,19 @@ class ResultFolder:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _reserve(folder: Path) -> None:
+    """Hold RESERVED_BYTES in ``folder`` (given back before the summary is written), so that a run
+    that fills the disk still leaves a summary that says so."""
+    try:
+        fd = os.open(Path(folder) / RESERVE, os.O_WRONLY | os.O_CREAT, 0o644)
+        try:
+            os.posix_fallocate(fd, 0, RESERVED_BYTES)
+        finally:
+            os.close(fd)
+    except OSError:
+        (Path(folder) / RESERVE).unlink(missing_ok=True)
 
 
 def written(folder: Path) -> set:
@@ -123,6 +144,27 @@ def output_folder(name: str, out: Path | str | None = None, overwrite: bool = Fa
         except FolderTaken:
             n += 1
         candidate = base.with_name(f"{base.name}-{n}")
+
+
+BYTES_PER_VALUE = 24                 # a %.17g value and its comma, as the CSV writes them
+
+
+def space_needed(scenario: Scenario, folder: Path) -> str | None:
+    """Why the runs of ``scenario`` would not fit into ``folder`` (their CSV, estimated from the
+    step count and the recorded columns, against the free space and the file-size limit), or None."""
+    rows, width = scenario.simulation.steps + 1, len(scenario.outputs) + 1
+    per_run = rows * width * BYTES_PER_VALUE
+    total = per_run * len(scenario.runs())
+    free = shutil.disk_usage(folder).free
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    what = f"{rows} rows × {width} columns"
+    if total + RESERVED_BYTES > free:
+        return (f"the run would write about {total / 1e9:.3g} GB of CSV ({what} × {len(scenario.runs())} runs), more "
+                f"than the {free / 1e9:.3g} GB free on {folder}'s file system")
+    if limit != resource.RLIM_INFINITY and per_run > limit:
+        return (f"one run's CSV would be about {per_run / 1e6:.3g} MB ({what}), more than the file-size limit "
+                f"of {limit / 1e6:.3g} MB (ulimit -f)")
+    return None
 
 
 def begin_results(scenario: Scenario, folder: Path) -> None:
@@ -300,17 +342,22 @@ def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool =
     for run, result in results.items():
         if result.file is None:
             atomic_write(folder / csv_name(run, result.completed), to_csv(result.data, result.units))
-    derived = write_derived(scenario, results, folder)
-    figures = []
-    if plots:
-        from cosim_master.results.plotting import plot_figures, plot_recorded
-        figures = plot_recorded(scenario, results, folder) + plot_figures(scenario, results, derived, folder)
+    failed_writes = []
+    derived, figures = {}, []
+    try:
+        derived = write_derived(scenario, results, folder)
+        if plots:
+            from cosim_master.results.plotting import plot_figures, plot_recorded
+            figures = plot_recorded(scenario, results, folder) + plot_figures(scenario, results, derived, folder)
+    except OSError as error:                 # a full disk: the summary below still says what happened
+        failed_writes.append(f"{error.filename or folder}: {space_problem(Path(error.filename or folder), error)}")
+    (folder / RESERVE).unlink(missing_ok=True)       # the space held for this summary
     summary = {"scenario": scenario.name, "source": str(scenario.source), "description": scenario.description,
                "completed": all(r.completed for r in results.values()), "fmus": what_ran(scenario),
                "runs": {run: r.summary() for run, r in results.items()},
                "files": sorted(p.name for p in folder.iterdir()
                                if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],
-               "figures": [Path(f).name for f in figures],
+               "figures": [Path(f).name for f in figures], "failed_writes": failed_writes,
                "metrics": {run: {m.name: metric_value(m, r) for m in scenario.metrics}
                            for run, r in results.items()} if scenario.metrics else {}} | (extra or {})
     if "summary.json" in summary["files"][:-1]:

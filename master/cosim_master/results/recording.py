@@ -7,8 +7,11 @@ variables), handed to sinks.
 - ``Thinned``: a copy of bounded size (every k-th row, k doubling as the run grows) for plots
   of a run whose full rows are on disk, so memory does not grow with the run's length.
 """
+import errno
 import itertools
 import os
+import resource
+import shutil
 import time
 from pathlib import Path
 from typing import Callable, Iterator
@@ -98,16 +101,19 @@ def header(names: list, units: dict) -> str:
 
 
 class CsvStream:
-    """Rows appended to ``path`` as CSV (17 significant digits); flushed to disk and synced
-    when ``interval`` seconds of wall time have passed since the last flush, and on close."""
+    """Rows appended to ``path`` as CSV (17 significant digits); written and synced when
+    ``interval`` seconds of wall time have passed since the last write, and on close. A write
+    that fails (disk full, the file-size limit) is cut back to the last whole row, so every line
+    on disk is complete, and raises a CosimError naming the file and the space or limit."""
 
     def __init__(self, path: Path, names: list, units: dict, interval: float = 1.0):
         self.path, self.interval = Path(path), interval
         self.format = ",".join(["%.17g"] * len(names)) + "\n"
-        self.pending = []
+        self.pending = [header(names, units) + "\n"]
+        self.written = 0                     # bytes on disk, every one of them in whole rows
+        self.fd = None
         try:
-            self.file = open(self.path, "w", encoding="utf-8")
-            self.file.write(header(names, units) + "\n")
+            self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         except OSError as error:
             raise CosimError(f"cannot write results to {self.path}: {error.strerror}") from None
         self.flushed = time.monotonic()
@@ -127,21 +133,54 @@ class CsvStream:
             self.flush()
 
     def flush(self) -> None:
+        if self.fd is None:
+            return
+        data = "".join(self.pending).encode("utf-8")
+        done = 0
         try:
-            self.file.write("".join(self.pending))
-            self.file.flush()
-            os.fsync(self.file.fileno())
+            while done < len(data):
+                done += os.write(self.fd, memoryview(data)[done:])
+            os.fsync(self.fd)
         except OSError as error:
-            raise CosimError(f"writing results to {self.path} failed: {error.strerror}") from None
+            self._fail(error, self.written + data.rfind(b"\n", 0, done) + 1)
+        self.written += len(data)
         self.pending.clear()
         self.flushed = time.monotonic()
 
+    def _fail(self, error, whole):
+        """Cut the file back to its ``whole`` bytes of whole rows, close it, raise the reason."""
+        try:
+            os.ftruncate(self.fd, whole)
+            os.fsync(self.fd)
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = None
+        raise CosimError(f"writing results to {self.path} failed: {space_problem(self.path, error)}; the rows "
+                         "written so far are complete") from None
+
     def close(self) -> None:
-        if not self.file.closed:
+        if self.fd is not None:
             try:
                 self.flush()
             finally:
-                self.file.close()
+                if self.fd is not None:
+                    os.close(self.fd)
+                    self.fd = None
+
+
+def space_problem(path: Path, error: OSError) -> str:
+    """Why a write to ``path`` failed, with the free space or the file-size limit it met."""
+    if error.errno == errno.ENOSPC:
+        try:
+            free = shutil.disk_usage(Path(path).parent).free
+        except OSError:
+            free = 0
+        return f"no space left on its file system ({free} bytes free)"
+    if error.errno == errno.EFBIG:
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        return f"file too large for the process's file-size limit ({limit} bytes, ulimit -f)"
+    return error.strerror or str(error)
 
 
 class Recorder:

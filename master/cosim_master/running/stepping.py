@@ -17,18 +17,27 @@ from cosim_master.running.system import CoupledSystem
 from cosim_master.scenario.model import Simulation
 
 
+def raise_interrupt(signum: int, frame: object) -> None:
+    """A signal handler that makes SIGTERM what Ctrl-C is: a KeyboardInterrupt."""
+    raise KeyboardInterrupt
+
+
 class InterruptFlag:
-    """Turns Ctrl-C into a flag checked between steps (never inside an FMU call)."""
+    """Turns Ctrl-C (and SIGTERM, unless the process handles it otherwise) into a flag checked
+    between steps (never inside an FMU call)."""
 
     def __init__(self):
         self.raised = False
-        self._previous = None
+        self._previous = self._previous_term = None
 
     def __enter__(self):
         try:
             self._previous = signal.signal(signal.SIGINT, self._handler)
         except ValueError:        # not the main thread: no handler, Ctrl-C behaves as usual
             self._previous = None
+            return self
+        if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, raise_interrupt):
+            self._previous_term = signal.signal(signal.SIGTERM, self._handler)    # SIGTERM as Ctrl-C
         return self
 
     def _handler(self, signum, frame):
@@ -39,6 +48,9 @@ class InterruptFlag:
     def __exit__(self, *exc):
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
+        if self._previous_term is not None:
+            signal.signal(signal.SIGTERM, self._previous_term)
+            self._previous_term = None
 
     def check(self, when: str) -> None:
         """Raise Interrupted (saying ``when``) if Ctrl-C was pressed."""
@@ -115,4 +127,6 @@ class StepLoop:
             if failure is not None:
                 name, call, status = failure
                 core.system.slaves[name].fail(call, t, status)
+            for slave in core.system.slaves.values():     # what an FMU logged as an error meanwhile
+                slave.check_logged("a step of the compiled loop", t)
             self._report(t)

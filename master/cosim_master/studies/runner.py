@@ -5,14 +5,53 @@ of its own. ``dask`` is a scheduler address ("tcp://host:8786"); the optional ex
 ``gantry-cosim[dask]`` provides the client. Jobs are (key, function, args): results come back
 as {key: result}, or {key: exception} for a job that raised, so one bad job loses nothing.
 """
+import atexit
 import multiprocessing
 import os
+import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable
 
 # one BLAS thread per worker: the jobs are the parallelism, extra threads only contend
 _SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+class JobsInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM while jobs ran: the pending ones were cancelled, the workers stopped;
+    ``results`` holds the jobs that had finished ({key: result})."""
+
+    def __init__(self, results: dict):
+        super().__init__("interrupted")
+        self.results = results
+
+
+def _worker_start():
+    """In each worker: SIGTERM runs the exit handlers (the unpacked FMUs removed) and ends the
+    process at once (an exception would be taken as the job's and the worker would wait for the
+    next); Ctrl-C is the parent's to handle (a worker's run stops at its next step)."""
+    signal.signal(signal.SIGTERM, _exit_now)
+
+
+def _exit_now(signum, frame):
+    atexit._run_exitfuncs()
+    os._exit(128 + signum)
+
+
+def _stop(pool, futures):
+    """Cancel what has not started, terminate the workers, reap them within seconds."""
+    for future in futures:
+        future.cancel()
+    workers = list(getattr(pool, "_processes", {}).values())
+    for worker in workers:
+        worker.terminate()
+    deadline = time.monotonic() + 5.0
+    for worker in workers:
+        worker.join(max(0.0, deadline - time.monotonic()))
+        if worker.is_alive():
+            worker.kill()
+            worker.join(1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 class JobFailed:
@@ -48,7 +87,8 @@ def run_jobs(jobs: list, processes: int = 2, dask: str | None = None, progress: 
     saved = {k: os.environ.get(k) for k in _SINGLE_THREADED}
     os.environ.update(_SINGLE_THREADED)                  # inherited by the spawned workers
     try:
-        pool = ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn"))
+        pool = ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_start)
         futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
     finally:
         for k, v in saved.items():
@@ -57,7 +97,7 @@ def run_jobs(jobs: list, processes: int = 2, dask: str | None = None, progress: 
             else:
                 os.environ[k] = v
     started, done, pending = time.perf_counter(), 0, set(futures)
-    with pool:
+    try:
         while pending:
             finished, pending = wait(pending, timeout=every, return_when=FIRST_COMPLETED)
             if not finished and heartbeat:
@@ -71,4 +111,8 @@ def run_jobs(jobs: list, processes: int = 2, dask: str | None = None, progress: 
                     results[key] = JobFailed(error)
                 if progress:
                     progress(done, total, key)
+    except KeyboardInterrupt:                    # Ctrl-C, or SIGTERM (the CLI turns it into this)
+        _stop(pool, pending)
+        raise JobsInterrupted(results) from None
+    pool.shutdown()
     return results

@@ -24,7 +24,7 @@ from cosim_master.errors import ScenarioError
 from cosim_master.scenario.expressions import parse_expression
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.results.report import markdown_html, write_study_report
-from cosim_master.studies.runner import JobFailed, run_jobs
+from cosim_master.studies.runner import JobFailed, JobsInterrupted, run_jobs
 from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
 from cosim_master.studies.validation import Variant
@@ -140,14 +140,18 @@ def run_study(study: "Study", processes: int = 2, progress: Callable | None = No
     schemes = {scheme_label(s): s for s in study.schemes}
     jobs = [(key, long_run, (str(study.scenario), study.cases[key[0]], schemes[key[1]], key[2], study.horizon))
             for key in keys]
-    results = run_jobs(jobs, processes=processes, progress=progress)
-    rows = []
-    for case, label, step in keys:
-        r = results[(case, label, step)]
-        if isinstance(r, JobFailed):
-            r = {"verdict": "unstable", "completed": False, "error": str(r.error), "series": [[], []]}
-        rows.append({"case": case, "scheme": label, "step": step, **r})
-    return rows
+    try:
+        results = run_jobs(jobs, processes=processes, progress=progress)
+    except JobsInterrupted as stopped:          # the finished runs kept as rows, for a partial report
+        stopped.rows = [_row(key, stopped.results[key]) for key in keys if key in stopped.results]
+        raise
+    return [_row(key, results[key]) for key in keys]
+
+
+def _row(key, r):
+    if isinstance(r, JobFailed):
+        r = {"verdict": "unstable", "completed": False, "error": str(r.error), "series": [[], []]}
+    return {"case": key[0], "scheme": key[1], "step": key[2], **r}
 
 
 def largest_stable_steps(rows: list) -> dict:
@@ -164,12 +168,14 @@ def largest_stable_steps(rows: list) -> dict:
     return out
 
 
-def write_report(study: "Study", rows: list, out: Path) -> Path:
-    """stability.json (strict JSON), stability.md and energy.png into ``out``."""
+def write_report(study: "Study", rows: list, out: Path, interrupted: bool = False) -> Path:
+    """stability.json (strict JSON), stability.md and energy.png into ``out`` (``interrupted``:
+    ``rows`` are the runs that finished before Ctrl-C or SIGTERM)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    atomic_write(out / "stability.json", strict_json({"horizon": study.horizon, "rows": rows}, indent=None))
+    atomic_write(out / "stability.json", strict_json({"horizon": study.horizon, "interrupted": interrupted,
+                                                      "rows": rows}, indent=None))
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| at T/2 and T; "
           f"unstable: failed, or e(T) > {LINEAR_LIMIT:g} e(T/2).", "",
@@ -188,7 +194,8 @@ def write_report(study: "Study", rows: list, out: Path) -> Path:
     _plot(rows, out / "energy.png")
     verdict = "; ".join(f"{case}, {scheme}: {'no stable step' if h is None else f'{h * 1e3:g} ms'}"
                         for (case, scheme), h in best.items())
-    write_study_report(out, "Stability study", f"Largest stable step: {verdict}.",
+    state = f"Interrupted after {len(rows)} runs: " if interrupted else ""
+    write_study_report(out, "Stability study", f"{state}Largest stable step: {verdict}.",
                        [(None, markdown_html("\n".join(md)))])
     return out
 

@@ -15,17 +15,17 @@ from typing import Callable
 
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.results.report import markdown_html, write_study_report
-from cosim_master.studies.runner import JobFailed, run_jobs
+from cosim_master.studies.runner import JobFailed, JobsInterrupted, run_jobs
 from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
 
 
 def _labels(combos: list) -> list:
-    """One folder name per combination: "name=value_..." with every value as written (repr of a
-    number), characters other than letters, digits and . = _ + - replaced; a name that two
-    combinations would share gets the combination's number."""
+    """One folder name per combination: "name=value_..." (numbers to 15 digits), characters other
+    than letters, digits and . = _ + - replaced; a name that two combinations would still share
+    gets the combination's number."""
     def label(settings):
-        text = "_".join(f"{k.split('.')[-1]}={v!r}" if isinstance(v, (int, float)) and not isinstance(v, bool)
+        text = "_".join(f"{k.split('.')[-1]}={v:.15g}" if isinstance(v, (int, float)) and not isinstance(v, bool)
                         else f"{k.split('.')[-1]}={v}" for k, v in settings.items())
         return re.sub(r"[^A-Za-z0-9.=_+-]", "_", text).lstrip(".")[:150] or "run"
     names = [label(c) for c in combos]
@@ -65,19 +65,30 @@ def sweep(path: Path | str, grid: dict, out: Path | str, processes: int = 2, das
     combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     labels = _labels(combos)
     jobs = [(i, _sweep_job, (str(path), c, out / labels[i], plots, overwrite)) for i, c in enumerate(combos)]
-    results = run_jobs(jobs, processes=processes, dask=dask, progress=progress)
+    try:
+        results = run_jobs(jobs, processes=processes, dask=dask, progress=progress)
+    except JobsInterrupted as stopped:      # the finished runs tabulated, the others marked
+        results = {i: stopped.results.get(i, JobFailed("interrupted before it finished")) for i in range(len(jobs))}
+        _write_table(_rows(combos, results, labels, out), list(grid), [m.name for m in scenario.metrics], out,
+                     interrupted=True)
+        raise
+    rows = _rows(combos, results, labels, out)
+    metrics = [m.name for m in scenario.metrics]
+    _write_table(rows, list(grid), metrics, out)
+    return rows
+
+
+def _rows(combos, results, labels, out):
     rows = []
     for i, settings in enumerate(combos):
         r = results[i]
         if isinstance(r, JobFailed):
             r = {"folder": str(out / labels[i]), "completed": False, "error": str(r.error)}
         rows.append({**settings, **r})
-    metrics = [m.name for m in scenario.metrics]
-    _write_table(rows, list(grid), metrics, out)
     return rows
 
 
-def _write_table(rows, keys, metrics, out):
+def _write_table(rows, keys, metrics, out, interrupted=False):
     columns = keys + metrics + ["completed", "stepping_s", "folder"]
 
     def cell(v):
@@ -95,5 +106,6 @@ def _write_table(rows, keys, metrics, out):
     atomic_write(out / "sweep.md", "\n".join(md) + "\n")
     atomic_write(out / "sweep.json", strict_json(rows))
     done = sum(1 for r in rows if r.get("completed"))
-    write_study_report(out, "Parameter sweep", f"{done} of {len(rows)} runs completed; each run's folder has its own "
-                       "report.html.", [(None, markdown_html("\n".join(md)))], figures=[])
+    state = "Interrupted: " if interrupted else ""
+    write_study_report(out, "Parameter sweep", f"{state}{done} of {len(rows)} runs completed; each run's folder has "
+                       "its own report.html.", [(None, markdown_html("\n".join(md)))], figures=[])
