@@ -212,3 +212,19 @@ def test_a_full_disk_is_named_with_its_free_space(tmp_path):
     from cosim_master.results.recording import space_problem
     text = space_problem(tmp_path / "results.csv", OSError(errno.ENOSPC, "No space left on device"))
     assert text.startswith("no space left on its file system (") and text.endswith(" bytes free)")
+
+
+def test_two_instances_of_one_name_keep_their_own_fmu_messages(fmus):
+    """Runs in two threads name their instances alike ("payload"): FMU messages are routed by the
+    FMU instance name, so each instance gets a name of its own and keeps its own messages."""
+    from cosim_master import SlaveError
+    from cosim_master.fmi.fmi2_slave import FmuSlave, Refs
+    first, second = FmuSlave(fmus["MassSpringDamper"], "payload"), FmuSlave(fmus["MassSpringDamper"], "payload")
+    try:
+        assert first.instance_name != second.instance_name
+        with pytest.raises(SlaveError) as caught:
+            first.set_real(Refs([99999]), [1.0])
+        assert "99999" in str(caught.value)
+        assert not any("99999" in m for _, m in second.messages)
+    finally:
+        first.close(), second.close()

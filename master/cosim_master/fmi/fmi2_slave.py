@@ -5,6 +5,7 @@ Every call's status is checked here; the FMU's log messages are collected per in
 that an error names what the FMU said. After fmi2Fatal nothing more is called on the
 instance (FMI 2.0 §2.1.3), not even terminate or free.
 """
+import threading
 from ctypes import byref, c_double, c_uint
 from pathlib import Path
 from typing import Callable, NamedTuple, NoReturn, Sequence
@@ -21,7 +22,18 @@ from cosim_master.fmi.interface import FmuInterface
 from cosim_master.fmi.unpacked import unloadable, unpacked
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
-_LIVE = {}        # instance name → FmuSlave receiving its messages
+_LIVE = {}        # FMU instance name → FmuSlave receiving its messages
+_NAMING = threading.Lock()
+
+
+def _unique(name: str) -> str:
+    """An FMU instance name no live instance of this process has (name, name#2, ...): runs in
+    threads may name their instances alike, and messages are routed by this name."""
+    candidate, n = name, 1
+    while candidate in _LIVE:
+        n += 1
+        candidate = f"{name}#{n}"
+    return candidate
 
 
 def _dispatch(component, instance, status, category, message):
@@ -92,7 +104,9 @@ class FmuSlave:
         problem = unloadable(self._unzipped, self.capabilities.modelIdentifier, self.PLATFORM)
         if problem:
             raise SlaveError(name, "load", None, [f"{path} {problem}"])
-        _LIVE[name] = self
+        with _NAMING:
+            self.instance_name = _unique(name)
+            _LIVE[self.instance_name] = self
         self._instantiated = False
         try:
             self._instantiate()
@@ -114,12 +128,14 @@ class FmuSlave:
 
     def _instantiate(self):
         self._fmu = FMU2Slave(guid=self.interface.model.guid, unzipDirectory=self._unzipped,
-                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
+                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.instance_name)
         self._call("instantiate", None, self._fmu.instantiate, callbacks=_CALLBACKS, loggingOn=True)
         functions = getattr(self._fmu, "_functions", {})   # fmpy's raw FMI functions, no per-call arrays
         self._raw = tuple(functions.get(f) for f in self.RAW)
 
     def receive(self, status: int, text: str) -> None:
+        if self.instance_name != self.name and text.startswith(f"{self.instance_name}: "):
+            text = f"{self.name}: " + text[len(self.instance_name) + 2:]      # the run's name for it
         self.messages.append((status, text))
         if status >= 3:
             self._logged_errors += 1
@@ -287,5 +303,5 @@ class FmuSlave:
                     pass
             self._fmu.freeInstance()
         self._instantiated = False
-        if _LIVE.get(self.name) is self:
-            del _LIVE[self.name]
+        if _LIVE.get(getattr(self, "instance_name", None)) is self:
+            del _LIVE[self.instance_name]

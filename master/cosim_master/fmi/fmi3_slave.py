@@ -27,7 +27,7 @@ class Fmu3Slave(FmuSlave):
 
     def _instantiate(self):
         self._fmu = FMU3Slave(guid=self.interface.model.guid, unzipDirectory=self._unzipped,
-                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.name)
+                              modelIdentifier=self.capabilities.modelIdentifier, instanceName=self.instance_name)
         self._call("fmi3InstantiateCoSimulation", None, self._fmu.instantiate, loggingOn=True,
                    logMessage=lambda environment, status, category, message: self.receive(
                        status, message.decode("utf-8", "replace")))
