@@ -5,7 +5,8 @@ import json
 import sys
 from pathlib import Path
 
-from .options import REPOSITORY, SCENARIOS, parse_settings, parse_value, processes_ok, report, report_folder
+from .options import (REPOSITORY, SCENARIOS, parse_settings, parse_value, processes_ok, report, report_folder,
+                      study_folder)
 
 
 def cmd_frame_info(args: argparse.Namespace) -> int:
@@ -70,9 +71,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not grid:
         print("error: give at least one --set instance.variable=v1,v2,...", file=sys.stderr)
         return 2
-    if not processes_ok(args):
-        return 2
-    folder = report_folder(args, "sweep")
+    folder = study_folder(args, "sweep")
     if folder is None:
         return 2
     total = 1

@@ -71,6 +71,12 @@ def processes_ok(args: argparse.Namespace) -> bool:
     return True
 
 
+def study_folder(args: argparse.Namespace, kind: str, source: Path | str | None = None) -> Path | None:
+    """A study's locked report folder once --processes is checked (``report_folder``), or None
+    after printing why not."""
+    return report_folder(args, kind, source) if processes_ok(args) else None
+
+
 def report_folder(args: argparse.Namespace, kind: str, source: Path | str | None = None) -> Path:
     """The locked report folder of a study command (``--out``, else results/KIND/STEM), or
     None after printing why it cannot be used."""

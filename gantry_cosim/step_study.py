@@ -20,7 +20,7 @@ from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_stud
                                              read_reference, run_ladder)
 from cosim_master.studies.validation_report import study_report
 
-from .options import parse_settings, processes_ok, report, report_folder
+from .options import parse_settings, report, study_folder
 from .references import REFERENCES
 
 
@@ -204,9 +204,7 @@ def main_validate(args: argparse.Namespace) -> int:
     except ValueError as error:
         report(error)
         return 2
-    if not processes_ok(args):
-        return 2
-    folder = report_folder(args, "validation")
+    folder = study_folder(args, "validation")
     if folder is None:
         return 2
     with folder:
