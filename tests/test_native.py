@@ -1,6 +1,7 @@
 """The native FMUs (C, no Python on the host): what they link, their results against the
 pythonfmu builds of the same slaves (the readable reference, build/fmus/python/), and a plain C
 host that runs them with no co-simulation engine installed."""
+import ctypes
 import os
 import re
 import shutil
@@ -294,8 +295,15 @@ def test_fmi3_misuse_returns_fmi3_error_with_a_message(fmus3):
     assert status("doStep", 0.0, 0.0) == 3 and "h must be > 0" in messages[-1][1]
     assert status("doStep", 0.0, 0.005) == 0
     assert slave.getFloat64([refs["time"]]) == [0.005]
+    state = slave.getFMUState()                     # a freed state is refused, never read
+    stale = ctypes.c_void_p(state.value)            # fmpy empties the pointer it frees
+    slave.freeFMUState(state)
+    assert status("setFMUState", stale) == 3 and "not made by this instance, or it was freed" in messages[-1][1]
+    assert status("freeFMUState", stale) == 3 and "freed already" in messages[-1][1]
+    kept = slave.getFMUState()
+    assert status("setFMUState", kept) == 0
     slave.terminate()
-    slave.freeInstance()
+    slave.freeInstance()                            # frees the state still held (valgrind: no leak)
 
 
 def test_the_frame_takes_input_derivatives_for_the_step_end_and_the_payload_refuses_them(fmus):

@@ -227,9 +227,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     INSTANCE(c);
-    (void)inst;
-    instance_free_state(state);
-    return fmi2OK;
+    return STATUS2[instance_free_state(inst, state)];
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)

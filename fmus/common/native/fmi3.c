@@ -254,9 +254,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     INSTANCE(c);
-    (void)inst;
-    instance_free_state(state);
-    return fmi3OK;
+    return STATUS3[instance_free_state(inst, state)];
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)

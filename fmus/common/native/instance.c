@@ -112,6 +112,7 @@ void instance_free(Instance *inst)
         return;
     if (inst->model)
         model_free(inst->model);
+    instance_free_states(inst);
     free(inst->failed);
     free(inst->name);
     free(inst);

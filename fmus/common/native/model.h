@@ -48,6 +48,7 @@ struct Instance {
     int built, initialized;
     int stale;                         /* the on-demand outputs are not yet computed for this state */
     Model *model;
+    void *states;                      /* the FMU states this instance made and has not freed (state.c) */
     char *failed;                      /* why every further step is refused, or NULL */
     char problems[2048];               /* a set-up's problems, joined with "; " */
     char reported[2048];               /* the last problems reported */
@@ -101,11 +102,13 @@ Status instance_do_step(Instance *inst, double t, double h);
 Status instance_set_derivatives(Instance *inst, const unsigned int *vr, size_t n, const int *order,
                                 const double *values);
 /* FMU state: an opaque copy (*state, replacing one given), restored, freed (*state NULL after);
- * serialised as bytes. Misuse (NULL arguments, a state of another FMU, too few bytes) is
- * logged and STATUS_ERROR. */
+ * serialised as bytes. Misuse (NULL arguments, a state of another instance or one already
+ * freed, too few bytes) is logged and STATUS_ERROR: an instance knows the states it made. */
 Status instance_get_state(Instance *inst, void **state);
 Status instance_set_state(Instance *inst, const void *state);
-void instance_free_state(void **state);
+Status instance_free_state(Instance *inst, void **state);
+/* Free every state the instance still holds (when the instance is freed). */
+void instance_free_states(Instance *inst);
 Status instance_serialized_size(Instance *inst, const void *state, size_t *size);
 Status instance_serialize(Instance *inst, const void *state, char *bytes, size_t size);
 Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void **state);

@@ -8,7 +8,8 @@
 #include "model.h"
 
 #define MAGIC 0x47435331u          /* "GCS1" */
-typedef struct {
+typedef struct Snapshot {
+    struct Snapshot *next;         /* the instance's other live states */
     unsigned int magic, n_variables;
     size_t size;                   /* doubles in the model state */
     int phase, built, initialized, has_model;
@@ -18,11 +19,27 @@ typedef struct {
     double model[];                /* the model state */
 } Snapshot;
 
+/* whether ``state`` is one of the live states ``inst`` made (never reads a freed one) */
+static Snapshot **find(Instance *inst, const void *state)
+{
+    for (Snapshot **link = (Snapshot **)&inst->states; *link; link = &(*link)->next)
+        if (*link == state)
+            return link;
+    return NULL;
+}
+
+static void keep(Instance *inst, Snapshot *s)
+{
+    s->next = inst->states;
+    inst->states = s;
+}
+
 Status instance_get_state(Instance *inst, void **state)
 {
     if (!state)
         return misuse(inst, "getFMUstate: NULL state pointer");
-    instance_free_state(state);               /* a state to reuse: replaced */
+    if (*state && instance_free_state(inst, state) != STATUS_OK)   /* a state to reuse: replaced */
+        return STATUS_ERROR;
     size_t size = inst->model ? model_state_size(inst->model) : 0;
     Snapshot *s = calloc(1, sizeof *s + size * sizeof(double));
     if (!s)
@@ -42,6 +59,7 @@ Status instance_get_state(Instance *inst, void **state)
         snprintf(s->failed, sizeof s->failed, "%s", inst->failed);
     if (inst->model)
         model_get_state(inst->model, s->model);
+    keep(inst, s);
     *state = s;
     return STATUS_OK;
 }
@@ -49,7 +67,9 @@ Status instance_get_state(Instance *inst, void **state)
 Status instance_set_state(Instance *inst, const void *state)
 {
     const Snapshot *s = state;
-    if (!s || s->magic != MAGIC || s->n_variables != N_VARIABLES)
+    if (!s || !find(inst, s))
+        return misuse(inst, "setFMUstate: the state was not made by this instance, or it was freed");
+    if (s->magic != MAGIC || s->n_variables != N_VARIABLES)
         return misuse(inst, "setFMUstate: the state was not made by this FMU");
     if (s->has_model) {
         int same = inst->model != NULL;
@@ -93,11 +113,26 @@ Status instance_set_state(Instance *inst, const void *state)
     return STATUS_OK;
 }
 
-void instance_free_state(void **state)
+Status instance_free_state(Instance *inst, void **state)
 {
-    if (state && *state) {
-        free(*state);
-        *state = NULL;
+    if (!state || !*state)
+        return STATUS_OK;                      /* FMI: freeing NULL does nothing */
+    Snapshot **link = find(inst, *state);
+    if (!link)
+        return misuse(inst, "freeFMUstate: the state was not made by this instance, or it was freed already");
+    Snapshot *s = *link;
+    *link = s->next;
+    free(s);
+    *state = NULL;
+    return STATUS_OK;
+}
+
+void instance_free_states(Instance *inst)
+{
+    while (inst->states) {
+        Snapshot *s = inst->states;
+        inst->states = s->next;
+        free(s);
     }
 }
 
@@ -132,11 +167,15 @@ Status instance_deserialize(Instance *inst, const char *bytes, size_t size, void
     memcpy(&header, bytes, sizeof header);
     if (header.magic != MAGIC || header.n_variables != N_VARIABLES || size != serialized_size(&header))
         return misuse(inst, "deSerializeFMUstate: the %zu bytes are not a state of this FMU", size);
-    void *made = malloc(size);
+    Snapshot *made = malloc(size);
     if (!made)
         return misuse(inst, "deSerializeFMUstate: out of memory");
     memcpy(made, bytes, size);
-    instance_free_state(state);
+    if (*state && instance_free_state(inst, state) != STATUS_OK) {
+        free(made);
+        return STATUS_ERROR;
+    }
+    keep(inst, made);
     *state = made;
     return STATUS_OK;
 }
