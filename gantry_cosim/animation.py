@@ -17,8 +17,8 @@ from typing import Callable
 import numpy as np
 
 from cosim_master import read_csv
+from crane_frame.model import STATIONS
 
-STATIONS = 5
 VIEWS = ("3d", "side", "top")
 MAX_FRAMES = 1500          # about 0.5 GB of frames held before the GIF is written
 

@@ -12,7 +12,15 @@ _KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Bool
           "Integer": "Integer", "Enumeration": "Integer", "Int64": "Integer", "Int32": "Integer", "Int16": "Integer",
           "Int8": "Integer", "UInt64": "Integer", "UInt32": "Integer", "UInt16": "Integer", "UInt8": "Integer"}
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-_CONVERT = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1"), "String": str}
+_CONVERT = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).strip().lower() in ("true", "1"),
+            "String": str}
+
+
+def value_of(type_name: str, text: str) -> object:
+    """The value of ``text`` (a start value, an SSP or OSP value) as a value of the FMI type
+    ``type_name`` (Real, Float64, Int32, Boolean, ...); KeyError for a type that is not one of
+    the four kinds, ValueError for text that is not such a value."""
+    return _CONVERT[_KINDS[type_name]](text)
 
 
 def kind(variable: object) -> str:
@@ -80,8 +88,8 @@ class FmuInterface:
             if v.start is None:
                 continue
             try:
-                out[v.name] = _CONVERT.get(v.kind, str)(v.start)
-            except (TypeError, ValueError):
+                out[v.name] = value_of(v.type, v.start)
+            except (KeyError, TypeError, ValueError):
                 out[v.name] = v.start
         return out
 

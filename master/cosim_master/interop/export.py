@@ -17,15 +17,12 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
+from cosim_master.fmi.interface import BASE_UNITS
 from cosim_master.running.session import coupled_initial_inputs
 from cosim_master.scenario.model import BASE_RUN, Scenario
-from cosim_master.fmi.interface import BASE_UNITS
+from cosim_master.scenario.systems import NAMESPACES
 
-SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
-OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+SSD, SSC, SSV, OSP, OMS = (NAMESPACES[k] for k in ("ssd", "ssc", "ssv", "osp", "oms"))
 PARAMETER_SET = "scenario"
 
 

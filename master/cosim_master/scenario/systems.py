@@ -22,17 +22,16 @@ from urllib.parse import unquote
 from xml.etree import ElementTree
 
 from cosim_master.errors import ScenarioError
-from cosim_master.fmi.interface import FmuInterface
+from cosim_master.fmi.interface import BASE_UNITS, FmuInterface, value_of
 
-SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
-SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
-SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
-SSM = "{http://ssp-standard.org/SSP1/SystemStructureParameterMapping}"
-OSP = "{http://opensimulationplatform.com/MSMI/OSPSystemStructure}"
-OMS = "{https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd}"
-OSP_ANNOTATION = "{http://opensimulationplatform.com/SSP/OSPAnnotations}"
-TYPES = {"Real": float, "Float64": float, "Float32": float, "Integer": int, "Int32": int, "Int64": int,
-         "Enumeration": int, "Boolean": lambda text: text.strip().lower() in ("true", "1"), "String": str}
+# the namespaces of SSP 1.0 and OSP (export writes with the same)
+NAMESPACES = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+              "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+              "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+              "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+              "osp": "http://opensimulationplatform.com/MSMI/OSPSystemStructure",
+              "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+SSD, SSC, SSV, SSM, OSP = (f"{{{NAMESPACES[k]}}}" for k in ("ssd", "ssc", "ssv", "ssm", "osp"))
 MAX_XML = 50 * 2 ** 20                 # bytes of one XML file read
 _UNPACKED = {}                         # archive → (its size and mtime, the folder it is unpacked in)
 
@@ -106,11 +105,13 @@ def _value(element, where, problems):
     """The typed value of an ssv/osp value element (<ssv:Real value=...>)."""
     kind = element.tag.split("}")[-1]
     text = element.get("value")
-    if kind not in TYPES or text is None:
+    try:
+        if text is None:
+            raise KeyError(kind)
+        return value_of(kind, text)
+    except KeyError:
         problems.append(f"{where}: <{kind}> is not a value this master reads (Real, Integer, Boolean, String)")
         return None
-    try:
-        return TYPES[kind](text)
     except ValueError:
         problems.append(f"{where}: value = {text!r} is not a {kind}")
         return None
@@ -213,7 +214,7 @@ def _units(root):
     for unit in root.iter(f"{SSC}Unit"):
         base = unit.find(f"{SSC}BaseUnit")
         attributes = dict(base.attrib) if base is not None else {}
-        exponents = tuple(int(attributes.get(k, 0)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"))
+        exponents = tuple(int(attributes.get(k, 0)) for k in BASE_UNITS)
         out[unit.get("name")] = (exponents, float(attributes.get("factor", 1.0)), float(attributes.get("offset", 0.0)))
     return out
 
