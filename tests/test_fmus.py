@@ -216,10 +216,12 @@ def test_parameter_change_after_initialisation_is_refused(fmus):
     slave.close()
 
 
-def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(python_fmus, tmp_path):
+def test_a_host_without_scipy_is_told_what_is_missing_and_fails(python_fmus, tmp_path):
     """A host Python that lacks scipy, with the pythonfmu build: instantiation succeeds, the
     missing module and the fix are logged when initialisation ends and printed to standard
-    error. (The native build needs no Python: tests/test_native.py.)"""
+    error, and exitInitializationMode is fmi2Fatal (pythonfmu's only status above Discard), so
+    fmpy's simulate fails instead of returning the start as a result. (The native build needs
+    no Python: tests/test_native.py.)"""
     script = tmp_path / "host.py"
     script.write_text(
         "import sys\n"
@@ -231,10 +233,13 @@ def test_a_host_without_scipy_is_told_what_is_missing_and_the_fix(python_fmus, t
         "try:\n"
         "    slave.exit_initialization(0.0)\n"
         "except SlaveError as error:\n"
-        "    print('LOGGED:', error)\n"
-        "slave.close()\n")
+        "    print('LOGGED:', error, 'FATAL:', error.fatal)\n"
+        "import fmpy\n"
+        f"fmpy.simulate_fmu({str(python_fmus['FlexibleFrame'])!r}, stop_time=0.1)\n"
+        "print('SIMULATED')\n")
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
+    assert out.returncode != 0 and "SIMULATED" not in out.stdout, out.stdout
+    assert "FATAL: True" in out.stdout and "fmi2ExitInitializationMode failed" in out.stderr
     for text in (out.stdout, out.stderr):
         assert "scipy" in text and "pip install numpy scipy" in text and "gantry-cosim host-env" in text
 

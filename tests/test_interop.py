@@ -152,3 +152,32 @@ def test_frame_fmu_runs_standalone_and_holds_its_static_deflection(fmus):
 def test_omsimulator_runs_the_closed_loop_as_exported(exported_control):
     """The three-unit SSP in OMSimulator's command line (measured 9.2e-12 relative at most)."""
     _in_omsimulator(exported_control, CONTROL_VARIABLES)
+
+
+def test_omsimulator_fails_on_a_pythonfmu_build_whose_python_lacks_scipy(python_fmus, tmp_path):
+    """The pythonfmu frame in OMSimulator with a Python that has no scipy: the run fails
+    (rc ≠ 0) after the FMU's message naming the module and the fix, instead of returning the
+    start as a result. OMSimulator aborts (rc 134) inside its logger when pythonfmu's wrapper logs
+    the fatal status with no category; the FMU cannot avoid that (docs/errors.md)."""
+    executable = os.environ.get("OMSIMULATOR")
+    if not executable or not Path(executable).exists():
+        pytest.skip("set OMSIMULATOR to OMSimulator's executable (.ci/run unpacks one when it has it)")
+    without = tmp_path / "without"
+    (without / "scipy").mkdir(parents=True)
+    (without / "scipy" / "__init__.py").write_text("raise ImportError('No module named scipy')\n")
+    script = tmp_path / "run.lua"
+    script.write_text(
+        'oms_newModel("m")\noms_addSystem("m.root", oms_system_wc)\n'
+        f'oms_addSubModel("m.root.frame", "{python_fmus["FlexibleFrame"]}")\n'
+        'oms_setResultFile("m", "out.csv")\noms_setStopTime("m", 0.1)\noms_setFixedStepSize("m.root", 0.005)\n'
+        'oms_instantiate("m")\noms_initialize("m")\noms_simulate("m")\noms_terminate("m")\noms_delete("m")\n')
+    host = subprocess.run([str(Path(sys.executable).with_name("gantry-cosim")), "host-env"], capture_output=True, text=True,
+                          check=True).stdout
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    for line in host.splitlines():
+        key, value = line.removeprefix("export ").split("=", 1)
+        env[key] = value
+    env["PYTHONPATH"] = f"{without}:{env.get('PYTHONPATH', '')}"
+    out = subprocess.run([executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    assert out.returncode != 0, out.stdout[-2000:]
+    assert "No module named scipy" in out.stdout + out.stderr and "pip install numpy scipy" in out.stdout + out.stderr

@@ -20,7 +20,7 @@ from typing import Sequence
 
 from .access import FastAccess
 from .kernels import COMPILED, compiled_library
-from .variables import StepRejected, Values
+from .variables import MissingDependency, StepRejected, Values
 
 _CLASSES = {}
 
@@ -163,6 +163,8 @@ class ModelSlave(FastAccess):
         problems = self._not_finite(self.PARAMETERS, "parameter")
         try:
             self.build()
+        except MissingDependency:
+            raise
         except ValueError as error:
             named = [p.split(" = ")[0].split()[-1] for p in problems]
             problems += [p for p in str(error).split("; ") if p.split(" = ")[0] not in named]
@@ -295,6 +297,8 @@ class ModelSlave(FastAccess):
             return
         try:
             self._prepare()
+        except MissingDependency:       # logged; a unit that can never run: Fatal, which every host fails on
+            raise
         except ValueError as error:     # logged as an error; every step is refused with it
             self._failed = f"initialisation failed: {error}"
         self._initialized = True
