@@ -76,7 +76,7 @@ class DirectCrane:
         p = self.payload
         held = self.values                    # Jacobi: the frame steps with the values at t
         t0 = time.perf_counter()
-        p.take_girder(girder_of(self.point))  # as the FMU does: the frame's point at t, then the step
+        p.follow_girder(girder_of(self.point))  # as the FMU does: the frame's point at t, then the step
         p.step(t, h)
         t1 = time.perf_counter()
         self.values = TrolleyValues(p)

@@ -99,14 +99,19 @@ def _pair(monkeypatch, path, **overrides):
 # reference differs from itself by 2.5e-10 in those columns when numpy's BLAS runs 1 thread
 # instead of 2 (closed loop, 25 s); measured native against reference: 1.2e-9 there, 2.8e-9
 # over 200 s parked (README, "Native FMUs").
-TOLERANCE, FRAME = 1e-10, 5e-9
+# The payload's dynamic stiffness K_* is a difference quotient of the cable force over a probe
+# of 1e-3 m/s² (model.STIFFNESS_PROBE), which changes the force by about 1e-7 of its value: the
+# states' 1e-12 differences come out about 1e4 times larger there (measured 7.1e-8, 12 m case).
+TOLERANCE, FRAME, STIFFNESS = 1e-10, 5e-9, 1e-6
 FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(load_x|s_ref_[vw])")
+STIFFNESS_COLUMNS = re.compile(r"payload\.K_(yy|yz|zz)")
 
 
 def _check(native, reference, frame=False):
     """The deviations, each within its bound (``frame``: every column is the frame's)."""
     found = deviations(native, reference)
-    bound = {c: FRAME if frame or FRAME_COLUMNS.fullmatch(c) else TOLERANCE for c in found}
+    bound = {c: STIFFNESS if STIFFNESS_COLUMNS.fullmatch(c) else FRAME if frame or FRAME_COLUMNS.fullmatch(c)
+             else TOLERANCE for c in found}
     assert all(found[c] <= bound[c] for c in found), {c: v for c, v in found.items() if v > bound[c]}
     return found
 

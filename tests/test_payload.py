@@ -126,8 +126,8 @@ def test_rk4_is_fourth_order():
     def final(h):
         return run(params, int(round(T / h)), h)[1][-1, :8]
 
-    ref = final(T / 1280)
-    errors = [np.abs(final(h) - ref).max() for h in (T / 40, T / 80, T / 160)]
+    ref = final(T / 2560)                 # steps below axial_step (15 ms here): RK4 alone
+    errors = [np.abs(final(h) - ref).max() for h in (T / 80, T / 160, T / 320)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all((orders > 3.7) & (orders < 4.3)), orders
 

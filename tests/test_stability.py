@@ -7,7 +7,8 @@ import pytest
 
 from conftest import REPOSITORY
 from cosim_master import ScenarioError, load_scenario
-from cosim_master.studies.stability import classify, largest_stable_steps, load_study, run_study, write_report
+from cosim_master.studies.stability import (classify, largest_stable_steps, load_study, long_run, run_study,
+                                           write_report)
 
 CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
 
@@ -93,16 +94,28 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms; a 1e7 N/m cable needs Gauss–Seidel at ≤ 1.25 ms and no Jacobi with held
+    scheme at 5 ms, a steel rope (1e7 N/m) Gauss–Seidel at 5 ms, and no Jacobi with held
     inputs at all."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 5e6"):
-        load_scenario(CRANE, settings={"payload.k": 1e7})
-    load_scenario(CRANE, step=0.00125, settings={"payload.k": 1e7})
+    load_scenario(CRANE, settings={"payload.k": 1e8})
     with pytest.raises(ScenarioError, match="unstable at every step measured here"):
         load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e7})
     load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("rope", [{"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}],
+                         ids=["1e7 N/m, 1200 kg on 1 m", "1e8 N/m, 200 kg on 0.5 m"])
+def test_a_steel_rope_parked_runs_at_the_paper_s_step_with_linear_drift(fmus, rope):
+    """Gauss–Seidel at 5 ms, ζ = 0, parked, 300 s (before the payload took its steps again
+    along the frame's path, 1e7 N/m went slack at 27.5 s): the energy balance drifts no faster
+    than linearly (the stability study's e(T) ≤ 2.5 e(T/2)) and stays within the paper's cable's
+    own 300 s drift (2.58 J; measured 1.82 J and 0.148 J)."""
+    from cosim_master.studies.validation import Variant
+    row = long_run(CRANE, {"payload.profile": 0, "payload.x_T0": 6.0, **rope}, Variant("gauss-seidel", 0), 0.005, 300.0)
+    assert row["verdict"] == "stable" and row["energy_end"] <= 2.6, row["error"] or (row["energy_half"],
+                                                                                     row["energy_end"])
 
 
 @pytest.mark.parametrize("command", ["stability", "validate-steps"])

@@ -17,11 +17,19 @@ typedef char girder_inputs_in_one_block[VR_sd_u == VR_s_u + 3 && VR_a0_u == VR_s
 
 #define PI 3.14159265358979323846
 #define SWITCH_TOLERANCE 1e-9    /* s: hosts keep time in integer nanoseconds */
+#define AXIAL_RESOLUTION 0.3     /* omega h of an internal RK4 step on the cable's stretching modes */
+#define STIFFNESS_PROBE 1e-3     /* m/s2: model.STIFFNESS_PROBE */
 enum { INPUT = 0, BANG_BANG = 1, HARMONIC = 2 };
 
 typedef struct {                 /* the latest end-buffer contact */
     double start, side, peak, released;
 } Contact;
+
+typedef struct {                 /* the latest step's start (PayloadState.before) */
+    double y[10], girder[12], f_input, contacts;
+    Contact last;
+    double t, h, taken;
+} Start;
 
 typedef struct {                 /* everything a step changes, as doubles (the FMU state) */
     double y[10];                /* x_T, theta, phi, delta, their rates, drive work, buffer work */
@@ -31,6 +39,8 @@ typedef struct {                 /* everything a step changes, as doubles (the F
     double datum[2];             /* heights of trolley and payload in the first configuration */
     double started, contacts, reported;
     Contact last;
+    Start before;
+    double stiffness[3];         /* the latest step's dynamic stiffness K_yy, K_yz, K_zz (0 before it) */
 } State;
 
 struct Model {
@@ -222,10 +232,17 @@ static void drive(const Model *m, double f_input, double t_mid, double *force)
     force[1] = m->profile == HARMONIC ? m->hm_ratio * omega_n(m) : 0.0;
 }
 
+/* integrator.axial_step: the longest internal step that resolves the cable's stretching modes */
+static double axial_step(const Model *m, const double *y)
+{
+    const double e_x = sin(y[1]) * cos(y[2]);
+    return AXIAL_RESOLUTION / sqrt(m->p[3] / m->p[1] + m->p[3] * e_x * e_x / m->p[0]);
+}
+
 /* integrator.advance: y over [t, t + H] cut at the drive's switch times; returns the force at the end */
 static double advance(Model *m, State *s, double *y, double t, double H)
 {
-    const double end = t + H, h_max = m->max_step > 0 ? m->max_step : H;
+    const double end = t + H, h_max = fmin(m->max_step > 0 ? m->max_step : H, axial_step(m, y));
     double edges[5] = {t}, force[2] = {0.0, 0.0}, held[6];
     int n_edges = 1;
     if (m->profile == BANG_BANG) {
@@ -277,14 +294,85 @@ static int refused(const Model *m, Instance *inst, const double *y, double t)
     return 0;
 }
 
+/* model._predicted_anchor: the trolley point (s, sd) the held motion predicts, s'' = a0 + xdd_T s' */
+static void predict(const double *g, const double *y0, const double *y, double h, double *anchor)
+{
+    const double travel = y[0] - y0[0] - y0[4] * h, gain = y[4] - y0[4], half = 0.5 * h * h;
+    for (int i = 0; i < 3; i++) {
+        anchor[i] = g[i] + h * g[3 + i] + half * g[6 + i] + travel * g[9 + i];
+        anchor[3 + i] = g[3 + i] + h * g[6 + i] + gain * g[9 + i];
+    }
+}
+
+/* model.step_state from the start b with the girder point g held: the end y and force into out */
+static double step_from(Model *m, const Start *b, const double *g, State *out, double *y)
+{
+    memcpy(out->girder, g, sizeof out->girder);
+    out->f_input = b->f_input, out->contacts = b->contacts, out->last = b->last;
+    memcpy(y, b->y, sizeof b->y);
+    return advance(m, out, y, b->t, b->h);
+}
+
+/* model.corrected: the latest step taken again with the girder's mean acceleration (v, w) that the
+ * reported point implies; 1 if the physics refuses it */
+static int correct(Model *m, Instance *inst, State *s, const double *girder)
+{
+    const Start *b = &s->before;
+    const double h = b->h, travel = s->y[0] - b->y[0] - b->y[4] * h;
+    double g[12], y[10];
+    memcpy(g, b->girder, sizeof g);
+    for (int j = 1; j < 3; j++)
+        g[6 + j] = 2.0 * (girder[j] - b->girder[j] - h * b->girder[3 + j] - travel * b->girder[9 + j]) / (h * h);
+    State trial = *s;
+    const double force = step_from(m, b, g, &trial, y);
+    if (refused(m, inst, y, b->t + h))
+        return 1;
+    predict(g, b->y, y, h, s->anchor);
+    memcpy(s->y, y, sizeof y);
+    s->f_drive = force, s->contacts = trial.contacts, s->last = trial.last;
+    return 0;
+}
+
+/* model.dynamic_stiffness: -(2/h^2) dF_c/d(abar) (v, w) by a difference, symmetrised */
+static void dynamic_stiffness(Model *m, State *s)
+{
+    const Start *b = &s->before;
+    const double *y = s->y, kd0 = m->p[3] * y[3];
+    const double f0[2] = {-kd0 * cos(y[1]) * cos(y[2]), -kd0 * sin(y[2])};
+    double column[2][2], g[12], yj[10];
+    for (int j = 1; j < 3; j++) {
+        State trial = *s;
+        memcpy(g, b->girder, sizeof g);
+        g[6 + j] += STIFFNESS_PROBE;
+        step_from(m, b, g, &trial, yj);
+        if (!isfinite(yj[3]) || yj[3] <= 0.0) {    /* a probe that goes slack: the cable's own stiffness */
+            double o[16];
+            payload_observables(m->p, y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
+            memcpy(s->stiffness, o + 4, 3 * sizeof(double));
+            return;
+        }
+        const double kd = m->p[3] * yj[3];
+        column[j - 1][0] = (-kd * cos(yj[1]) * cos(yj[2]) - f0[0]) / STIFFNESS_PROBE;
+        column[j - 1][1] = (-kd * sin(yj[2]) - f0[1]) / STIFFNESS_PROBE;
+    }
+    const double c = 2.0 / (b->h * b->h);
+    s->stiffness[0] = -c * column[0][0];
+    s->stiffness[1] = -0.5 * c * (column[0][1] + column[1][0]);
+    s->stiffness[2] = -c * column[1][1];
+}
+
 Status model_step(Model *m, Instance *inst, double t, double h)
 {
     const double *girder = &inst->values[VR_s_u];
     State s = m->state;
+    m->n_released = 0;
     if (s.started == 0.0) {          /* PayloadModel.take_girder */
         start(m, &s, girder);
         s.started = 1.0;
     } else {
+        if (s.before.taken != 0.0 && correct(m, inst, &s, girder))   /* PayloadModel.follow_girder */
+            return STATUS_DISCARD;
+        m->n_released = 0;           /* reported when the step was first taken */
         int moved = 0;
         for (int i = 0; i < 6; i++)
             moved |= girder[i] != s.anchor[i];
@@ -297,22 +385,21 @@ Status model_step(Model *m, Instance *inst, double t, double h)
         memcpy(s.girder, girder, sizeof s.girder);
     }
     s.f_input = inst->values[VR_f_x];
-    m->n_released = 0;
-    double y[10], y0[10];
+    Start *b = &s.before;
+    memcpy(b->y, s.y, sizeof b->y);
+    memcpy(b->girder, s.girder, sizeof b->girder);
+    b->f_input = s.f_input, b->contacts = s.contacts, b->last = s.last, b->t = t, b->h = h, b->taken = 1.0;
+    double y[10];
     memcpy(y, s.y, sizeof y);
-    memcpy(y0, s.y, sizeof y0);
     const double force = advance(m, &s, y, t, h);
     if (refused(m, inst, y, t + h))
         return STATUS_DISCARD;
-    /* the trolley point the held motion predicts: s'' = a0 + xdd_T s' (a0, s' held) */
-    const double travel = y[0] - y0[0] - y0[4] * h, gain = y[4] - y0[4], half = 0.5 * h * h;
-    const double *g = s.girder;
-    for (int i = 0; i < 3; i++) {
-        s.anchor[i] = g[i] + h * g[3 + i] + half * g[6 + i] + travel * g[9 + i];
-        s.anchor[3 + i] = g[3 + i] + h * g[6 + i] + gain * g[9 + i];
-    }
+    predict(s.girder, b->y, y, h, s.anchor);
     memcpy(s.y, y, sizeof y);
     s.f_drive = force;
+    const int released = m->n_released;
+    dynamic_stiffness(m, &s);
+    m->n_released = released;
     m->state = s;
     for (int i = 0; i < m->n_released; i++) {
         report(inst, STATUS_WARNING, "%s", m->released[i]);
@@ -326,6 +413,8 @@ void model_outputs(Model *m, Instance *inst)
     const State *s = &m->state;
     double o[16], *v = inst->values;
     payload_observables(m->p, s->y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
+    if (s->before.taken != 0.0)
+        memcpy(o + 4, s->stiffness, 3 * sizeof(double));
     const double values[] = {s->y[0], s->y[4], o[0], o[1], o[2], o[3], o[4], o[5], o[6], s->anchor[1], s->anchor[2],
                              o[7], o[8], o[9], s->y[1], s->y[2], s->y[3], s->y[5], s->y[6], s->y[7], o[10],
                              s->f_drive, o[11], o[12], o[13], o[14], o[15], s->y[8], s->y[9]};

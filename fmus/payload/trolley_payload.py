@@ -24,7 +24,8 @@ _DESCRIPTIONS = {
     "hm_amplitude": ("N", "harmonic: force amplitude F0"), "hm_ratio": ("1", "harmonic: Omega / sqrt(g / l_p)"),
     "x_min": ("m", "left end buffer position"), "x_max": ("m", "right end buffer position"),
     "k_b": ("N/m", "end buffer stiffness"), "c_b": ("N.s/m", "end buffer damping"),
-    "max_step": ("s", "largest internal RK4 step; <= 0: the communication step"),
+    "max_step": ("s", "largest internal RK4 step; <= 0: the communication step; shorter where the cable's "
+                 "stretching needs it (omega h <= 0.3)"),
 }
 
 
@@ -70,7 +71,8 @@ class TrolleyPayload(ModelSlave):
                   "trolley's inertia (so the drive and buffer reactions), without the trolley's weight and "
                   "vertical and lateral inertia, which ride with the girder") for c in "xyz") + tuple(
         _state_output(name, "N/m", f"stiffness {name[2:]} of the load against the girder's vertical and lateral "
-                      "displacement at an unmoved payload: (load_y, load_z) changes by -K (s - s_ref)")
+                      "displacement at the step's end, the payload following the girder over the step (dynamic "
+                      "stiffness): (load_y, load_z) changes by -K (s - s_ref)")
         for name in _STIFFNESS) + tuple(
         Var(f"s_ref_{c}", "m", depends=(f"s_{c}",),
             description=f"girder displacement under the trolley that the state and the load refer to ({c})")
@@ -115,9 +117,9 @@ class TrolleyPayload(ModelSlave):
 
     def advance(self, t: float, h: float) -> None:
         m = self.model
-        m.take_girder(self._girder())
         m.f_input = self.values["f_x"]
         try:
+            m.follow_girder(self._girder())
             m.step(t, h)
         except StepFailure as error:
             raise StepRejected(str(error)) from None

@@ -10,7 +10,7 @@ would start to pull), found by bisection on RK4 steps. Steps in contact are refi
 twentieth of the buffer's period.
 """
 from dataclasses import dataclass, field, replace
-from math import ceil, pi, sin, sqrt
+from math import ceil, cos, pi, sin, sqrt
 from typing import NamedTuple
 
 from .dynamics import Drive, GirderPoint, PayloadParameters, buffer_mode, derivatives
@@ -110,13 +110,25 @@ def _switch_fraction(p, y, t, h, force, girder, mode, rk4):
     return hi
 
 
+AXIAL_RESOLUTION = 0.3    # ω h of an internal RK4 step on the cable's stretching modes
+
+
+def axial_step(p: PayloadParameters, y: list) -> float:
+    """The longest internal RK4 step [s] that resolves the cable's stretching modes at y:
+    ω h ≤ AXIAL_RESOLUTION with ω² = k/m_p + k e_x²/m_T (the payload on the cable, and the
+    trolley pulled along its rail by the cable's x part). The paper's cable gives 19 ms, more
+    than its step; a steel rope (1e8 N/m, 200 kg) 0.42 ms."""
+    e_x = sin(y[1]) * cos(y[2])
+    return AXIAL_RESOLUTION / sqrt(p.k / p.m_p + p.k * e_x * e_x / p.m_T)
+
+
 def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, girder: GirderPoint,
             contacts: "Contacts", kernel: object = None) -> tuple:
     """Integrate the state y from t over H [s]; returns (y, force at the end of the step).
     ``kernel``: a ``CompiledPayload`` to compute the same (None: this module's Python)."""
     step = rk4 if kernel is None else kernel
     end = t + H
-    h_max = p.max_step if p.max_step > 0 else H
+    h_max = min(p.max_step if p.max_step > 0 else H, axial_step(p, y))
     cuts = [b for b in breakpoints(p) if t + SWITCH_TOLERANCE < b < end - SWITCH_TOLERANCE]
     edges = [t] + cuts + [end]
     force = None

@@ -1,6 +1,6 @@
 """The trolley–payload unit: state, one communication step, checks and outputs."""
 import ctypes
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import isfinite, sin
 
 from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
@@ -14,7 +14,8 @@ class PayloadState:
     """The unit's complete state: y = (x_T, θ, φ, δ, their rates, drive work, buffer work), the
     girder point held over the step, the anchor (s, ṡ) the state refers to, the input and
     applied drive forces [N], the buffer contacts, the height datum of the energy and whether
-    the first step was taken."""
+    the first step was taken; ``before`` = (state, t, h) of the latest step's start and
+    ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``)."""
     y: list
     girder: GirderPoint
     anchor: tuple
@@ -23,6 +24,8 @@ class PayloadState:
     contacts: Contacts
     datum: tuple
     started: bool
+    before: tuple | None = None
+    stiffness: tuple | None = None
 
 
 class StepFailure(Exception):
@@ -56,6 +59,7 @@ class PayloadModel:
         self.f_drive = self.initial_force(0.0)
         self.contacts = Contacts()
         self.datum = (0.0, 0.0)
+        self.before = self.dynamic = None
         self.start(self.girder)
 
     def initial_force(self, t: float) -> float:
@@ -89,22 +93,35 @@ class PayloadModel:
             self.anchor = anchor
         self.girder = girder
 
+    def follow_girder(self, girder: GirderPoint) -> None:
+        """The coupled unit's take_girder: first the latest step is taken again along the girder
+        path the frame reported (``corrected``), then ``take_girder``. Raises StepFailure."""
+        if self.before is not None and self.started:
+            new = corrected(self.p, self.before, self.y, girder, self.kernel)
+            self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
+        self.take_girder(girder)
+
     def step(self, t: float, h: float) -> None:
         """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged)."""
-        new = step_state(self.p, self.state(copy=False), t, h, self.kernel)
+        start = self.state(copy=False)
+        new = step_state(self.p, start, t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
+        self.before, self.dynamic = (replace(start, before=None), t, h), dynamic_stiffness(self.p, start, new, t, h,
+                                                                                           self.kernel)
 
     def state(self, copy: bool = True) -> "PayloadState":
         """Everything a step changes: an independent copy (for rollback), or with
         ``copy=False`` a view for ``step_state``, which changes nothing it is given."""
         y, contacts = (list(self.y), self.contacts.copy()) if copy else (self.y, self.contacts)
-        return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started)
+        return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started,
+                            self.before, self.dynamic)
 
     def set_state(self, state: "PayloadState") -> None:
         """Continue from ``state`` (which stays unchanged)."""
         self.y, self.contacts = list(state.y), state.contacts.copy()
         self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
         self.f_input, self.f_drive = state.f_input, state.f_drive
+        self.before, self.dynamic = state.before, state.stiffness
 
     # --- outputs -------------------------------------------------------------------------
     @property
@@ -118,8 +135,9 @@ class PayloadModel:
 
     @property
     def stiffness(self) -> tuple:
-        """(K_yy, K_yz, K_zz) [N/m] of the load against the girder's v, w displacement."""
-        return cable_stiffness(self.p, self.y)
+        """(K_yy, K_yz, K_zz) [N/m] of the load against the girder's v, w displacement at the
+        step's end: the latest step's dynamic stiffness, before the first step the cable's."""
+        return cable_stiffness(self.p, self.y) if self.dynamic is None else self.dynamic
 
     @property
     def point(self) -> GirderPoint:
@@ -143,11 +161,13 @@ class PayloadModel:
         on the trolley (3), the tension, the buffer force, the payload position (3), the energy]
         at the current state (SI; see the properties of the same names)."""
         if self.kernel is not None:
-            return self.kernel.observables(self.y, self.f_drive, self.girder, self.anchor, self.height, self.datum)
+            values = self.kernel.observables(self.y, self.f_drive, self.girder, self.anchor, self.height, self.datum)
+            values[4:7] = self.stiffness
+            return values
         p, y, point = self.p, self.y, self.point
         kinematics = positions(p, y, point, self.height)
         xdd = self.acceleration
-        return [xdd, *girder_load(p, y, xdd, point), *cable_stiffness(p, y), *cable_force(p, y), self.tension,
+        return [xdd, *girder_load(p, y, xdd, point), *self.stiffness, *cable_force(p, y), self.tension,
                 self.buffer_force, *kinematics[2], energy(p, y, point, self.height, self.datum, kinematics)]
 
     @property
@@ -166,14 +186,61 @@ def step_state(p: PayloadParameters, state: PayloadState, t: float, h: float,
     contacts = state.contacts.copy()
     y, force = advance(p, y0, t, h, state.f_input, g, contacts, kernel)
     check(p, y, t + h)
-    # the trolley point the held motion predicts: s̈ = a⁰ + ẍ_T s' (a⁰, s' held)
+    return PayloadState(y, g, _predicted_anchor(g, y0, y, h), state.f_input, force, contacts, state.datum,
+                        state.started)
+
+
+def _predicted_anchor(g: GirderPoint, y0: list, y: list, h: float) -> tuple:
+    """The trolley point (s, ṡ) after h [s] that the held motion predicts: s̈ = a⁰ + ẍ_T s'."""
     travel, gain, half = y[0] - y0[0] - y0[4] * h, y[4] - y0[4], 0.5 * h * h
     s, sd, a0, slope = g.s, g.sd, g.a0, g.slope
-    anchor = ((s[0] + h * sd[0] + half * a0[0] + travel * slope[0], s[1] + h * sd[1] + half * a0[1] + travel * slope[1],
-               s[2] + h * sd[2] + half * a0[2] + travel * slope[2]),
-              (sd[0] + h * a0[0] + gain * slope[0], sd[1] + h * a0[1] + gain * slope[1],
-               sd[2] + h * a0[2] + gain * slope[2]))
-    return PayloadState(y, g, anchor, state.f_input, force, contacts, state.datum, state.started)
+    return ((s[0] + h * sd[0] + half * a0[0] + travel * slope[0], s[1] + h * sd[1] + half * a0[1] + travel * slope[1],
+             s[2] + h * sd[2] + half * a0[2] + travel * slope[2]),
+            (sd[0] + h * a0[0] + gain * slope[0], sd[1] + h * a0[1] + gain * slope[1],
+             sd[2] + h * a0[2] + gain * slope[2]))
+
+
+def corrected(p: PayloadParameters, before: tuple, y: list, girder: GirderPoint,
+              kernel: CompiledPayload | None = None) -> PayloadState:
+    """The latest step taken again with the girder's mean vertical and lateral acceleration over
+    it that the frame's reported point ``girder`` implies, ā = 2 (s − s₀ − h ṡ₀ − Δx s'₀) / h²
+    (v, w; u as held), instead of the a⁰ held when it was taken; ``before`` = (state, t, h) of
+    its start, ``y`` its end. For a step the frame takes as Newmark's average acceleration this
+    is the frame's own path; the payload then moved with the girder it really had, and the cable
+    is no longer stretched by each step's prediction error (docs/model.md §3)."""
+    start, t, h = before
+    g = start.girder
+    travel = y[0] - start.y[0] - start.y[4] * h
+    a0 = list(g.a0)
+    for j in (1, 2):
+        a0[j] = 2.0 * (girder.s[j] - g.s[j] - h * g.sd[j] - travel * g.slope[j]) / (h * h)
+    return step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h, kernel)
+
+
+STIFFNESS_PROBE = 1e-3      # m/s²: the change of the girder's mean acceleration the stiffness is taken from
+
+
+def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadState, t: float, h: float,
+                      kernel: CompiledPayload | None = None) -> tuple:
+    """(K_yy, K_yz, K_zz) [N/m]: how the load (y, z) at the end of the step from ``start`` to
+    ``end`` changes with the girder's end displacement (v, w) when the payload follows it over
+    the step (``corrected``): −(2/h²) ∂F_c/∂ā by a difference of STIFFNESS_PROBE, symmetrised.
+    The cable's kδ on an unmoved payload for a soft cable; less where the payload moves with
+    the girder within a step (a stiff rope). The frame solves its step with it, so both units
+    take the cable's stretch over the step the same way."""
+    f0, columns = cable_force(p, end.y), []
+    g = start.girder
+    for j in (1, 2):
+        a0 = list(g.a0)
+        a0[j] += STIFFNESS_PROBE
+        try:
+            f = cable_force(p, step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h,
+                                          kernel).y)
+        except StepFailure:                       # a probe that goes slack: the cable's own stiffness
+            return cable_stiffness(p, end.y)
+        columns.append(((f[1] - f0[1]) / STIFFNESS_PROBE, (f[2] - f0[2]) / STIFFNESS_PROBE))
+    c = 2.0 / (h * h)
+    return (-c * columns[0][0], -0.5 * c * (columns[0][1] + columns[1][0]), -c * columns[1][1])
 
 
 def check(p: PayloadParameters, y: list, t: float) -> None:
