@@ -26,10 +26,18 @@ class TrolleyValues:
     reference (3), taken when constructed (outputs change only in a step)."""
     __slots__ = ("x", "xd", "xdd", "load", "stiffness", "reference")
 
-    def __init__(self, payload):
+    def __init__(self, payload, ahead: bool = False):
+        """``ahead``: the values the payload predicts for its next step's end (``look_ahead``),
+        with its current stiffness, as the FMU's next_ outputs give them (its current values
+        before the first step)."""
         self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
         self.load = girder_load(payload.p, payload.y, self.xdd, payload.girder)
         self.stiffness, self.reference = riding_load(*payload.stiffness, *payload.anchor[0][1:])
+        if ahead and payload.ahead is not None:
+            self.x, self.xd, self.xdd, *load, s_v, s_w = payload.ahead
+            self.load = tuple(load)
+            self.reference = self.reference.copy()
+            self.reference[1:] = s_v, s_w
 
     def step(self, frame: FrameModel, state: ModalState, h: float) -> tuple:
         """The frame's step with these values: (state, trolley point)."""
@@ -69,17 +77,18 @@ class DirectCrane:
         self.frame_time = self.payload_time = 0.0
         self.state, self.point = coupled_start(frame, payload, undeformed)
         self.values = TrolleyValues(self.payload)    # the payload's outputs as its last step left them
+        self.ahead = self.values                      # and its prediction for the next step's end (Jacobi)
         self.initial_energy = 0.0
         self.initial_energy = self.energy_error()
 
     def step(self, t: float, h: float) -> None:
         p = self.payload
-        held = self.values                    # Jacobi: the frame steps with the values at t
+        held = self.ahead                     # Jacobi: the frame steps with the values predicted at t
         t0 = time.perf_counter()
         p.follow_girder(girder_of(self.point))  # as the FMU does: the frame's point at t, then the step
         p.step(t, h)
         t1 = time.perf_counter()
-        self.values = TrolleyValues(p)
+        self.values, self.ahead = TrolleyValues(p), TrolleyValues(p, ahead=True)
         self.state, self.point = (held if self.algorithm == "jacobi" else self.values).step(self.frame, self.state, h)
         t2 = time.perf_counter()
         self.payload_time += t1 - t0

@@ -158,7 +158,8 @@ TROLLEY_POINT = {
                     [f"{p}_{c}" for p in ("s", "sd", "a0", "slope") for c in "uvw"]),
     "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
                     ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "K_yy", "K_yz", "K_zz", "s_ref_v",
-                     "s_ref_w"]),
+                     "s_ref_w", "values_time", "next_time"] + [f"next_{name}" for name in (
+                         "x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "s_ref_v", "s_ref_w")]),
 }
 TERMINALS = {"FlexibleFrame": TROLLEY_POINT, "TrolleyPayload": TROLLEY_POINT}
 

@@ -56,7 +56,7 @@ class MonolithicCrane:
         for iteration in range(1, self.max_iterations + 1):
             p.set_state(saved)
             p.girder = _held(start, guess)
-            p.step(t, h)
+            p.step(t, h, coupled=False)
             a0, slope = tuple(guess[6:9]), tuple(guess[9:12])
             p.girder = GirderPoint(p.girder.s, p.girder.sd, a0, slope)   # ẍ_T and the load at t + h
             values = TrolleyValues(p)

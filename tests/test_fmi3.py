@@ -66,7 +66,7 @@ def test_a_mixed_system_runs_like_the_fmi2_one_with_rollback(fmus, fmus3, algori
 
 def test_bad_inputs_give_fmi3_error_and_a_message_naming_the_value(fmus3):
     """FMI 2.0 can only discard such a step; FMI 3.0 returns fmi3Error, and the master's error
-    names the input. A step the physics refuses (cable slack) stays fmi3Discard."""
+    names the input. A step the physics refuses (the payload flying at the trolley) stays fmi3Discard."""
     from cosim_master.errors import SlaveError
     from cosim_master.fmi.opening import open_slave
     slave = open_slave(fmus3["FlexibleFrame"], "frame3")
@@ -83,8 +83,8 @@ def test_bad_inputs_give_fmi3_error_and_a_message_naming_the_value(fmus3):
 
 
 def test_fmi3_status_codes_for_bad_input_and_refused_step(fmus3):
-    """The raw statuses: 3 (fmi3Error) for a non-finite input, 2 (fmi3Discard) for a cable
-    gone slack, and the instance steps on afterwards."""
+    """The raw statuses: 3 (fmi3Error) for a non-finite input, 2 (fmi3Discard) for a payload in
+    free flight within half its rope of the trolley, and the instance steps on afterwards."""
     from ctypes import byref, c_bool, c_double
     from cosim_master.fmi.opening import open_slave
     slave = open_slave(fmus3["TrolleyPayload"], "payload3")
@@ -99,14 +99,14 @@ def test_fmi3_status_codes_for_bad_input_and_refused_step(fmus3):
         refs = slave.refs(["a0_v", "sd_v"])
         slave.set_real(refs, [float("inf"), 0.0])
         assert step(0.0) == 3
-        slave.set_real(refs, [0.0, -20.0])               # the girder point drops away: slack
+        slave.set_real(refs, [0.0, -20.0])               # the girder point drops away: free flight
         statuses = [step(0.005 * k) for k in range(100)]
         refused = statuses.index(2)                      # refused, not an error: the state stays
         assert refused > 0 and set(statuses[:refused]) == {0}
         slave.set_real(refs, [0.0, 0.0])
         assert step(0.005 * refused) == 0
         assert any("a0_v = inf" in m for _, m in slave.messages)
-        assert any("slack" in m for _, m in slave.messages)
+        assert any("half the rope" in m for _, m in slave.messages)
     finally:
         slave.close()
 

@@ -190,7 +190,8 @@ def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, paramet
     ("FlexibleFrame", {"load_y": math.nan}, "input load_y = nan"),
     ("FlexibleFrame", {"x_T": 12.5}, "x_T = 12.5 m"),
     ("TrolleyPayload", {"a0_v": math.inf}, "input a0_v = inf"),
-    ("TrolleyPayload", {"sd_v": -20.0}, "cable slack"),      # the girder point drops away
+    ("TrolleyPayload", lambda t: {"s_v": -15.0 * t * t, "sd_v": -30.0 * t, "a0_v": -30.0},   # the girder falls
+     "half the rope"),                                        # away faster than g: free flight, then refused
 ])
 def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, message):
     """The refused step names the value, is not fatal, and leaves every output as it was
@@ -201,7 +202,8 @@ def test_bad_inputs_discard_the_step_naming_the_value(fmus, name, inputs, messag
     with pytest.raises(SlaveError) as caught:
         for k in range(200):
             before = reals(slave, outputs)
-            step(slave, 0.01 + k * 0.005, 0.005, inputs)
+            t = 0.01 + k * 0.005
+            step(slave, t, 0.005, inputs(t) if callable(inputs) else inputs)
     assert message in str(caught.value) and not caught.value.fatal
     assert reals(slave, outputs) == before
     slave.close()

@@ -119,12 +119,12 @@ def test_shared_parameter_overridden_per_fmu_is_refused_naming_both_values():
 
 
 def test_failure_mid_run_keeps_partial_results_marked_incomplete(fmus, tmp_path):
-    """A drive for 60 m slams the trolley into the end buffer: the cable goes slack (or the
+    """A drive for 60 m slams the trolley into the end buffer: the payload flies at it (or the
     trolley leaves the girder); the step is refused with the value and the time named."""
     scenario = load_scenario(CRANE, settings={"payload.bb_distance": 60.0})
     result = run_scenario(scenario, runs=["base"])["base"]
     assert not result.completed and result.error.startswith("payload: fmi2DoStep failed at t = ")
-    assert "cable slack" in result.error or "left the girder" in result.error, result.error
+    assert "half the rope" in result.error or "left the girder" in result.error, result.error
     assert 100 < len(result.data) < 4001
     assert result.iterations == len(result.data) - 1          # one per completed Gauss–Seidel step
     folder = tmp_path / "out"

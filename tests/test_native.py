@@ -94,7 +94,7 @@ def _pair(monkeypatch, path, **overrides):
 
 # The issue's bound, on the payload's and the controller's outputs. The frame's outputs (and
 # the payload's echoes of them: its load along x carries m_T a0_x, s_ref the girder's
-# displacement) are held to 5e-9: the axial components, the slope, the bending moment under the
+# displacement, and so do their next_ predictions) are held to 5e-9: the axial components, the slope, the bending moment under the
 # trolley and the support forces sum terms 1e3-1e4 times their value (EA u', K_cf q), and the
 # reference differs from itself by 2.5e-10 in those columns when numpy's BLAS runs 1 thread
 # instead of 2 (closed loop, 25 s); measured native against reference: 1.2e-9 there, 2.8e-9
@@ -103,7 +103,7 @@ def _pair(monkeypatch, path, **overrides):
 # of 1e-3 m/s² (model.STIFFNESS_PROBE), which changes the force by about 1e-7 of its value: the
 # states' 1e-12 differences come out about 1e4 times larger there (measured 7.1e-8, 12 m case).
 TOLERANCE, FRAME, STIFFNESS = 1e-10, 5e-9, 1e-6
-FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(load_x|s_ref_[vw])")
+FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(next_)?(load_x|s_ref_[vw])")
 STIFFNESS_COLUMNS = re.compile(r"payload\.K_(yy|yz|zz)")
 
 

@@ -173,11 +173,13 @@ def test_bad_parameters_are_named(kwargs, message):
         PayloadModel(PayloadParameters(**kwargs))
 
 
-def test_slack_cable_stops_the_step_without_changing_the_state():
+def test_a_refused_step_leaves_the_state_unchanged():
+    """The girder falling faster than g: the cable goes slack, the payload flies free, and once
+    it is within half the rope's length of the trolley the step is refused, the state kept."""
     unit = PayloadModel(PayloadParameters(profile=0, x_T0=6.0, theta0=0, phi0=0))
     unit.girder = GirderPoint(a0=(0.0, -30.0, 0.0))     # girder falling faster than g
     before = list(unit.y)
-    with pytest.raises(StepFailure, match="cable slack"):
+    with pytest.raises(StepFailure, match="half the rope"):
         for n in range(100):
             unit.step(n * 0.005, 0.005)
     assert unit.y != before and all(math.isfinite(v) for v in unit.y)

@@ -2,6 +2,7 @@
 stiffness and the load on the girder (docs/model.md, "Interface"), checked against geometry,
 finite differences and Newton's law for the trolley."""
 import numpy as np
+import pytest
 
 from crane_payload import (GirderPoint, PayloadParameters, cable_force, cable_stiffness, derivatives,
                            girder_load, positions, reanchor)
@@ -71,3 +72,92 @@ def test_load_on_the_girder_balances_the_trolley_along_the_rail():
         np.testing.assert_allclose(load[0], minus_R[0], rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(load[1:], f_c[1:], rtol=1e-12)
         np.testing.assert_allclose(-minus_R @ tau, f, rtol=1e-9, atol=1e-9 * abs(f))
+
+
+def _stepped(params, girder=GirderPoint(), t=0.0, h=0.005, steps=1):
+    from crane_payload import PayloadModel
+    model = PayloadModel(params)
+    model.follow_girder(girder)
+    for k in range(steps):
+        if k:
+            model.follow_girder(girder)
+        model.step(t + k * h, h)
+    return model
+
+
+def test_the_prediction_is_the_next_step_when_the_girder_does_what_was_predicted():
+    """On a still girder (a rigid frame) the look-ahead is the next step itself: next_x_T ...
+    at t are the values at t + h, bit for bit (the drive profile is known ahead)."""
+    params = PayloadParameters(profile=1, bb_distance=3.0, bb_start=0.0)
+    one, two = _stepped(params, steps=40), _stepped(params, steps=41)
+    xdd = two.acceleration
+    expected = (two.y[0], two.y[4], xdd, *girder_load(two.p, two.y, xdd, two.girder), two.anchor[0][1],
+                two.anchor[0][2])
+    assert one.ahead == expected
+
+
+def test_the_step_taken_again_follows_the_girder_path_the_frame_reports():
+    """A girder point that moved with a constant vertical acceleration a over the last step
+    (s = ½ a h², reported after it): taking the step again gives the state of a step taken with
+    a held from the start, and the anchor lands on the reported point."""
+    from crane_payload import PayloadModel
+    a, h = 0.7, 0.005
+    moving = PayloadModel(P)
+    moving.follow_girder(GirderPoint(a0=(0.0, a, 0.0)))
+    moving.step(0.0, h)
+    reported = GirderPoint(s=(0.0, 0.5 * a * h * h, 0.0), sd=(0.0, a * h, 0.0), a0=(0.0, a, 0.0))
+    still = _stepped(P)                                  # took a⁰ = 0, learns of a afterwards
+    still.follow_girder(reported)
+    moving.follow_girder(reported)
+    np.testing.assert_allclose(still.y, moving.y, rtol=0, atol=1e-13)
+    assert still.anchor == (reported.s, reported.sd)
+
+
+def test_the_dynamic_stiffness_is_the_cable_s_for_a_soft_cable_and_less_for_a_stiff_one():
+    """The paper's cable: the payload hardly moves within 5 ms, so K_yy is the unmoved
+    payload's k (within 1 %); a steel rope (1e7 N/m, ω h = 0.46) carries part of the girder's
+    motion into the payload within the step (measured 9.7e6)."""
+    soft = _stepped(P, steps=2)
+    assert soft.stiffness[0] == pytest.approx(cable_stiffness(P, soft.y)[0], rel=1e-2)
+    steel = PayloadParameters(k=1e7)
+    stiff = _stepped(steel, steps=2)
+    assert 0.9 * steel.k < stiff.stiffness[0] < 0.99 * cable_stiffness(steel, stiff.y)[0]
+
+
+def test_a_frame_takes_the_payload_s_values_for_its_step_s_end():
+    """crane_frame.end_values: as given when they hold for the step's end (Gauss–Seidel with
+    the payload first) or carry no times (unconnected), the prediction when they are those of
+    the step's start (Jacobi), linear in time in between (another step size)."""
+    from crane_frame import end_values
+    now, ahead = (1.0, 2.0), (3.0, 6.0)
+    assert end_values(now, [0.105, 0.11, *ahead], 0.105) == now
+    assert end_values(now, [0.0, 0.0, *ahead], 0.105) == now
+    assert end_values(now, [0.1, 0.105, *ahead], 0.105) == pytest.approx(ahead, abs=1e-12)
+    assert end_values(now, [0.1, 0.105, *ahead], 0.1025) == pytest.approx((2.0, 4.0), abs=1e-12)
+
+
+def test_a_slack_cable_lets_the_payload_fly_free_and_catches_it_again():
+    """Released 2 cm above its unstretched length (δ = −0.02 m) on a still girder, straight
+    below the trolley: the payload falls freely (δ = δ0 + g t²/2, exact for RK4 on a parabola)
+    until the cable is taut, then swings on it; the energy, with the cable's ½k max(δ, 0)², is
+    conserved through the catch and 2 s of bouncing on it (measured 1.2e-6 of the fall's m g Δ
+    at 0.5 ms; the step across the catch is not cut, so this is first order in h)."""
+    from crane_payload import PayloadModel
+    params = PayloadParameters(profile=0, x_T0=6.0, theta0=0.0, phi0=0.0, k=2.5e5)
+    model = PayloadModel(params)
+    model.y[3] = -0.02
+    model.follow_girder(GirderPoint())
+    e0 = model.energy
+    h, t = 0.0005, 0.0
+    while model.y[3] < -1e-4:
+        model.follow_girder(GirderPoint())
+        model.step(t, h)
+        t += h
+        assert model.y[3] == pytest.approx(-0.02 + 0.5 * params.g * t * t, abs=1e-12)
+        if model.y[3] <= 0.0:
+            assert model.tension == 0.0 and model.cable_force == (0.0, 0.0, 0.0)
+    for _ in range(4000):                                # 2 s on the cable after the catch
+        model.follow_girder(GirderPoint())
+        model.step(t, h)
+        t += h
+    assert abs(model.energy - e0) < 1e-5 * params.m_p * params.g * 0.02

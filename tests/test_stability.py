@@ -94,13 +94,16 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms, a steel rope (1e7 N/m) Gauss–Seidel at 5 ms, and no Jacobi with held
-    inputs at all."""
+    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e8 N/m, Jacobi with held inputs
+    1.25 ms at 1e7 N/m and no step at 1e8."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     load_scenario(CRANE, settings={"payload.k": 1e8})
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 3e6"):
+        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 1e7})
+    load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings={"payload.k": 1e7})
     with pytest.raises(ScenarioError, match="unstable at every step measured here"):
-        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e7})
+        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e8})
     load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
 
 
@@ -126,3 +129,15 @@ def test_zero_processes_are_refused(command):
     out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", command, str(target), "--processes", "0"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "--processes 0: give at least 1" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.fmu
+def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(fmus):
+    """2500 kg on 1.5 m, parked, 300 s at 5 ms, ζ = 0 (the issue's case): the frame takes the
+    payload's prediction when its values are a step old, so Jacobi with held inputs drifts
+    what Gauss–Seidel does (measured 3.34 and 3.30 J; 64.5 J with the values a step old)."""
+    from cosim_master.studies.validation import Variant
+    heavy = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.m_p": 2500.0, "payload.l_p": 1.5}
+    rows = {a: long_run(CRANE, heavy, Variant(a, 0), 0.005, 300.0) for a in ("jacobi", "gauss-seidel")}
+    assert all(r["verdict"] == "stable" for r in rows.values()), rows
+    assert rows["jacobi"]["energy_end"] <= min(10.0, 1.1 * rows["gauss-seidel"]["energy_end"])

@@ -131,12 +131,13 @@ def test_adaptive_stepping_controls_the_error_of_a_known_solution(fmus):
 
 
 def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, tmp_path):
-    """A stiff cable (k = 1e6 N/m), the trolley parked: over 2 s every step is accurate, but run
-    60 s Jacobi diverges at 10 and 5 ms (measured: cable slack at 20.7 and 35.5 s) while
-    Gauss–Seidel stays bounded (|ΔE| 0.99 J at 5 ms)."""
+    """A steel rope (k = 1e7 N/m), the trolley parked: over 2 s every step is accurate, but run
+    60 s Jacobi diverges at 10 and 5 ms (measured: the payload flying at the trolley at 4.88 and
+    14.36 s, the energy balance at 1.7e5 and 3.8e4 J) while
+    Gauss–Seidel stays bounded (|ΔE| 0.44 J at 5 ms)."""
     scenario = tmp_path / "stiff.toml"
     scenario.write_text(f'extends = "{REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"}"\n'
-                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e6 }\n"
+                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e7 }\n"
                         "[validation]\nhorizon = 60.0\nuntil = 2.0\n")
     report = validate_steps(scenario, steps=(0.01, 0.005, 0.0025), algorithms=("gauss-seidel", "jacobi"),
                             stop=2.0, out=tmp_path / "out", log=lambda m: None)

@@ -252,13 +252,27 @@ static void step_matrices(Model *m, double h)
     m->h = h;
 }
 
+/* crane_frame.end_values: 0 if the trolley unit's values hold for the time end, else the weight
+ * of its next_ values (at next_time) against them (at values_time), linear in time */
+static double end_weight(const Instance *inst, double end)
+{
+    const double values_time = inst->values[VR_values_time], next_time = inst->values[VR_next_time];
+    const double tolerance = 1e-9 * fmax(1.0, fabs(end));
+    if (next_time <= values_time + tolerance || fabs(end - values_time) <= tolerance)
+        return 0.0;
+    return (end - values_time) / (next_time - values_time);
+}
+
 Status model_step(Model *m, Instance *inst, double t, double h)
 {
     const Frame *fr = m->frame;
     const int n = m->n;
-    /* the inputs at the step's end, where the generalized-alpha step applies them */
+    /* the inputs at the step's end, where the generalized-alpha step applies them; the trolley
+     * unit's timed values taken for the step's end from its prediction where they are a step old */
+    const double w = end_weight(inst, t + h);
 #define AT_END(name) input_at(inst, VR_##name, h)
-    const double x = AT_END(x_T);
+#define TIMED(name) (w == 0.0 ? AT_END(name) : AT_END(name) + w * (inst->values[VR_next_##name] - AT_END(name)))
+    const double x = TIMED(x_T);
     if (!on_girder(m, x)) {
         report(inst, STATUS_DISCARD, "x_T = %.6g m at t = %.9g s: the trolley left the girder [0, %g] by more than "
                "0.1 m", x, t, fr->span);
@@ -273,11 +287,12 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     int e;
     double xi;
     frame_local(fr, x, &e, &xi);
-    const double f[3] = {AT_END(load_x), AT_END(load_y) - fr->m_T * fr->g, AT_END(load_z)};
+    const double f[3] = {TIMED(load_x), TIMED(load_y) - fr->m_T * fr->g, TIMED(load_z)};
     const double K[9] = {0.0, 0.0, 0.0, 0.0, AT_END(K_yy), AT_END(K_yz), 0.0, AT_END(K_yz), AT_END(K_zz)};
-    const double ref[3] = {0.0, AT_END(s_ref_v), AT_END(s_ref_w)};
+    const double ref[3] = {0.0, TIMED(s_ref_v), TIMED(s_ref_w)};
     const double coef[10] = {fr->m_T, fr->alpha_m, fr->alpha_f, fr->beta, fr->gamma, (double)fr->damped, xi, h,
-                             AT_END(xd_T), AT_END(xdd_T)};
+                             TIMED(xd_T), TIMED(xdd_T)};
+#undef TIMED
 #undef AT_END
     const int singular = frame_step(n, fr->phi + (size_t)e * n * 12, fr->poly + (size_t)e * 432,
                                     m->M_e + (size_t)e * 144, fr->cp, fr->R ? fr->R + (size_t)e * 144 : NULL,

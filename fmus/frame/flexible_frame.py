@@ -10,13 +10,17 @@ from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missin
 
 try:
     import numpy as np
-    from crane_frame import RHO_INF, frame_from_parameters, kernel, riding_load
+    from crane_frame import RHO_INF, end_values, frame_from_parameters, kernel, riding_load
 except ImportError as error:            # reported with the fix when initialisation ends
     np, kernel, frame_from_parameters = None, None, missing("FlexibleFrame", error)
+    end_values = None
     RHO_INF = math.nan                  # never used: the unit cannot run without its model
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _REFERENCE = ("s_ref_v", "s_ref_w")
+# the trolley unit's values it also predicts for a later time, in the order of its next_ outputs
+_AHEAD = (("x_T", "m"), ("xd_T", "m/s"), ("xdd_T", "m/s2"), ("load_x", "N"), ("load_y", "N"), ("load_z", "N"),
+          ("s_ref_v", "m"), ("s_ref_w", "m"))
 # what the initial (static) state follows in initialisation mode: positions the trolley's
 # place and load; velocities also its speed; accelerations and support forces its acceleration
 _AT_REST = ("x_T", "load_x", "load_y", "load_z")
@@ -83,7 +87,12 @@ class FlexibleFrame(ModelSlave):
                   "trolley's weight and vertical and lateral inertia (the frame adds them)") for c in "xyz") + tuple(
         Var(name, "N/m", 0.0, f"stiffness {name[2:]} of the load against the girder's vertical and lateral "
             "displacement: (load_y, load_z) changes by -K (s - s_ref)") for name in _STIFFNESS) + tuple(
-        Var(name, "m", 0.0, f"girder displacement at which the load holds ({name[-1]})") for name in _REFERENCE)
+        Var(name, "m", 0.0, f"girder displacement at which the load holds ({name[-1]})") for name in _REFERENCE) + (
+        Var("values_time", "s", 0.0, "the time the trolley unit's values above hold for"),
+        Var("next_time", "s", 0.0, "the time the next_ values hold for; when the values above are those of the "
+            "step's start and next_time is later, the step takes the values at its end from the two (linear in "
+            "time): a Jacobi host gives the frame the trolley unit's prediction, not its values a step old")) + tuple(
+        Var(f"next_{name}", unit, 0.0, f"the trolley unit's {name} predicted for next_time") for name, unit in _AHEAD)
     OUTPUTS = (_vector("s", "m", "girder displacement under the trolley")
                + _vector("sd", "m/s", "velocity of the girder point under the trolley", _MOVING)
                + _vector("a0", "m/s2", "girder acceleration under the trolley without the x_T-acceleration term",
@@ -116,9 +125,11 @@ class FlexibleFrame(ModelSlave):
         self.state = None
         self._riding = riding_load(0.0, 0.0, 0.0, 0.0, 0.0)       # filled from the inputs each step
 
-    def _read_inputs(self, t):
-        """(x_T, ẋ_T, ẍ_T, load, stiffness, reference) of the step at t, from the inputs."""
-        x, xd, xdd, lx, ly, lz, kyy, kyz, kzz, sv, sw = self.flat[self._input_slice]
+    def _read_inputs(self, t, h=0.0):
+        """(x_T, ẋ_T, ẍ_T, load, stiffness, reference) for the end of the step from t by h, from the
+        inputs (``end_values``)."""
+        x, xd, xdd, lx, ly, lz, kyy, kyz, kzz, sv, sw, *timed = self.flat[self._input_slice]
+        x, xd, xdd, lx, ly, lz, sv, sw = end_values((x, xd, xdd, lx, ly, lz, sv, sw), timed, t + h)
         if not -0.1 <= x <= self.model.span + 0.1:
             raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
                                f"[0, {self.model.span:g}] by more than 0.1 m")
@@ -138,7 +149,7 @@ class FlexibleFrame(ModelSlave):
         self.energy = self.model.energy(self.state)
 
     def advance(self, t: float, h: float) -> None:
-        x, xd, xdd, load, stiffness, reference = self._read_inputs(t)
+        x, xd, xdd, load, stiffness, reference = self._read_inputs(t, h)
         state, point = self.model.step(self.state, h, x, xd, xdd, load, stiffness, reference)
         energy = self.model.energy(state)
         if not math.isfinite(energy):                 # any non-finite η or η̇ makes it so
@@ -161,3 +172,4 @@ class FlexibleFrame(ModelSlave):
     def restore_model_state(self, state: object) -> None:
         self.state, self.point, self.energy, self.x = state
         self.state = self.state.copy()
+

@@ -41,6 +41,8 @@ typedef struct {                 /* everything a step changes, as doubles (the F
     Contact last;
     Start before;
     double stiffness[3];         /* the latest step's dynamic stiffness K_yy, K_yz, K_zz (0 before it) */
+    double time;                 /* the time the state holds for */
+    double ahead[8], has_ahead;  /* model.look_ahead: x_T, xd_T, xdd_T, load (3), s_ref (v, w) */
 } State;
 
 struct Model {
@@ -159,6 +161,7 @@ int model_initialize(Model *m, Instance *inst)
     memcpy(s->y, y, sizeof y);
     s->f_input = v[VR_f_x];
     s->f_drive = initial_force(m, 0.0, s->f_input);
+    s->time = inst->start_time;
     start(m, s, &v[VR_s_u]);
     return 0;
 }
@@ -280,9 +283,9 @@ static int refused(const Model *m, Instance *inst, const double *y, double t)
             report(inst, STATUS_DISCARD, "%s = %s at t = %.6g s: the state is not finite", names[i], repr(y[i], a), t);
             return 1;
         }
-    if (y[3] <= 0.0) {
-        report(inst, STATUS_DISCARD, "cable slack at t = %.6g s: tension = %.6g N (delta = %.6g m); an elastic "
-               "cable cannot push", t, m->p[3] * y[3], y[3]);
+    if (y[3] <= -0.5 * m->p[2]) {
+        report(inst, STATUS_DISCARD, "payload within half the rope's length of the trolley at t = %.6g s (delta = "
+               "%.6g m, l_p = %g m): a slack cable this far is outside the model", t, y[3], m->p[2]);
         return 1;
     }
     if (!(m->p[5] - 0.1 <= y[0] && y[0] <= m->p[6] + 0.1)) {
@@ -337,7 +340,7 @@ static int correct(Model *m, Instance *inst, State *s, const double *girder)
 static void dynamic_stiffness(Model *m, State *s)
 {
     const Start *b = &s->before;
-    const double *y = s->y, kd0 = m->p[3] * y[3];
+    const double *y = s->y, kd0 = y[3] > 0.0 ? m->p[3] * y[3] : 0.0;
     const double f0[2] = {-kd0 * cos(y[1]) * cos(y[2]), -kd0 * sin(y[2])};
     double column[2][2], g[12], yj[10];
     for (int j = 1; j < 3; j++) {
@@ -345,13 +348,14 @@ static void dynamic_stiffness(Model *m, State *s)
         memcpy(g, b->girder, sizeof g);
         g[6 + j] += STIFFNESS_PROBE;
         step_from(m, b, g, &trial, yj);
-        if (!isfinite(yj[3]) || yj[3] <= 0.0) {    /* a probe that goes slack: the cable's own stiffness */
+        if (!isfinite(yj[0] + yj[1] + yj[2] + yj[3] + yj[4] + yj[5] + yj[6] + yj[7]) || yj[3] <= -0.5 * m->p[2]
+            || !(m->p[5] - 0.1 <= yj[0] && yj[0] <= m->p[6] + 0.1)) {   /* a refused probe: the cable's own */
             double o[16];
             payload_observables(m->p, y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
             memcpy(s->stiffness, o + 4, 3 * sizeof(double));
             return;
         }
-        const double kd = m->p[3] * yj[3];
+        const double kd = yj[3] > 0.0 ? m->p[3] * yj[3] : 0.0;
         column[j - 1][0] = (-kd * cos(yj[1]) * cos(yj[2]) - f0[0]) / STIFFNESS_PROBE;
         column[j - 1][1] = (-kd * sin(yj[2]) - f0[1]) / STIFFNESS_PROBE;
     }
@@ -359,6 +363,27 @@ static void dynamic_stiffness(Model *m, State *s)
     s->stiffness[0] = -c * column[0][0];
     s->stiffness[1] = -0.5 * c * (column[0][1] + column[1][0]);
     s->stiffness[2] = -c * column[1][1];
+}
+
+/* model.look_ahead: the next step of h from the predicted girder point with the held a0, slope and
+ * input force; into s->ahead, or has_ahead = 0 if the physics refuses it */
+static void look_ahead(Model *m, State *s, double h)
+{
+    Start from = {.f_input = s->f_input, .contacts = s->contacts, .last = s->last, .t = s->time, .h = h};
+    memcpy(from.y, s->y, sizeof from.y);
+    memcpy(from.girder, s->girder, sizeof from.girder);
+    memcpy(from.girder, s->anchor, 6 * sizeof(double));
+    State trial = *s;
+    double y[10], anchor[6], o[16];
+    const double force = step_from(m, &from, from.girder, &trial, y);
+    s->has_ahead = isfinite(y[0] + y[1] + y[2] + y[3] + y[4] + y[5] + y[6] + y[7]) && y[3] > -0.5 * m->p[2]
+                   && m->p[5] - 0.1 <= y[0] && y[0] <= m->p[6] + 0.1;
+    if (!s->has_ahead)
+        return;
+    predict(from.girder, s->y, y, h, anchor);
+    payload_observables(m->p, y, force, from.girder + 6, anchor, m->height, s->datum, o);
+    const double ahead[8] = {y[0], y[4], o[0], o[1], o[2], o[3], anchor[1], anchor[2]};
+    memcpy(s->ahead, ahead, sizeof ahead);
 }
 
 Status model_step(Model *m, Instance *inst, double t, double h)
@@ -398,7 +423,9 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     memcpy(s.y, y, sizeof y);
     s.f_drive = force;
     const int released = m->n_released;
+    s.time = t + h;
     dynamic_stiffness(m, &s);
+    look_ahead(m, &s, h);
     m->n_released = released;
     m->state = s;
     for (int i = 0; i < m->n_released; i++) {
@@ -424,6 +451,15 @@ void model_outputs(Model *m, Instance *inst)
                       VR_energy, VR_drive_work, VR_buffer_work};
     for (size_t i = 0; i < sizeof vr / sizeof vr[0]; i++)
         v[vr[i]] = values[i];
+    /* the time they hold for, and the next step's end predicted (or, without it, these again) */
+    const int next[] = {VR_next_x_T, VR_next_xd_T, VR_next_xdd_T, VR_next_load_x, VR_next_load_y, VR_next_load_z,
+                        VR_next_s_ref_v, VR_next_s_ref_w};
+    const int now[] = {0, 1, 2, 3, 4, 5, 9, 10};
+    const int ahead = s->has_ahead != 0.0;
+    v[VR_values_time] = s->time;
+    v[VR_next_time] = ahead ? s->time + s->before.h : s->time;
+    for (int i = 0; i < 8; i++)
+        v[next[i]] = ahead ? s->ahead[i] : values[now[i]];
 }
 
 void model_on_demand(Model *model, Instance *inst)

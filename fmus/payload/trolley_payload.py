@@ -43,6 +43,11 @@ def _state_output(name, unit, description):
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")   # through xdd_T and a0_x
+# the values predicted for the next step's end (model.look_ahead), in this order
+# (name, unit, what it follows in initialisation mode: the current value's dependencies)
+_AHEAD = (("x_T", "m", ()), ("xd_T", "m/s", ()), ("xdd_T", "m/s2", ("f_x",) + _GIRDER[6:]),
+          ("load_x", "N", _LOAD_DEPENDS), ("load_y", "N", ()), ("load_z", "N", ()), ("s_ref_v", "m", ("s_v",)),
+          ("s_ref_w", "m", ("s_w",)))
 
 
 
@@ -96,7 +101,13 @@ class TrolleyPayload(ModelSlave):
             depends=_GIRDER[3:6]),
         _state_output("drive_work", "J", "work of the drive force"),
         _state_output("buffer_work", "J", "work of the end-buffer forces"),
-    )
+        _state_output("values_time", "s", "the time the outputs hold for (the end of the latest step)"),
+        _state_output("next_time", "s", "the time the next_ outputs are predicted for (the end of a next step as long "
+                      "as the latest; values_time before the first step or when the prediction is refused)"),
+    ) + tuple(Var(f"next_{name}", unit, depends=depends,
+                  description=f"{name} predicted for next_time (the next step taken from the predicted girder point "
+                  "with the held girder acceleration and input force): a frame stepped with this unit's values of "
+                  "its step's start takes these") for name, unit, depends in _AHEAD)
 
     def build(self) -> None:
         library = self.compiled_step("crane_payload", kernel, "Python")
@@ -138,8 +149,11 @@ class TrolleyPayload(ModelSlave):
         m = self.model
         y, point = m.y, m.anchor[0]
         xdd, lx, ly, lz, kyy, kyz, kzz, fx, fy, fz, tension, buffer, px, py, pz, energy = m.observables()
+        now = (y[0], y[4], xdd, lx, ly, lz, point[1], point[2])
+        at = self._time if m.before is None else m.before[1] + m.before[2]
+        ahead = (at + m.before[2], *m.ahead) if m.ahead is not None else (at, *now)
         return (y[0], y[4], xdd, lx, ly, lz, kyy, kyz, kzz, point[1], point[2], fx, fy, fz, y[1], y[2], y[3], y[5],
-                y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9])
+                y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9], at, *ahead)
 
     def model_state(self) -> object:
         return self.model.state(), self.reported

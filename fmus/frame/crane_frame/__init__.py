@@ -1,8 +1,8 @@
 """Finite-element model of the gantry crane framework (plain numpy/scipy, no FMI)."""
 from .assembly import assemble, modes, rayleigh
 from .mesh import GantryGeometry, Mesh, Section, beam_mesh
-from .model import FrameModel, GirderPoint, frame_from_parameters, riding_load
+from .model import FrameModel, GirderPoint, end_values, frame_from_parameters, riding_load
 from .newmark import RHO_INF, ModalState, MovingMassIntegrator, generalized_alpha
 
 __all__ = ["FrameModel", "frame_from_parameters", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassIntegrator", "Section",
-           "GirderPoint", "generalized_alpha", "riding_load"]
+           "GirderPoint", "end_values", "generalized_alpha", "riding_load"]

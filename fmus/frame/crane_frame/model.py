@@ -286,6 +286,18 @@ def riding_load(k_yy: float, k_yz: float, k_zz: float, s_v: float, s_w: float) -
     return (np.array([[0.0, 0.0, 0.0], [0.0, k_yy, k_yz], [0.0, k_yz, k_zz]]), np.array([0.0, s_v, s_w]))
 
 
+def end_values(now: tuple, timed: list, end: float) -> tuple:
+    """The trolley unit's values ``now`` for the time ``end`` [s]: as given if they hold for it,
+    else taken linearly in time from them (at values_time) and its next_ values (at next_time,
+    later), as flexible_frame.c does. ``timed`` = [values_time, next_time, next_ values]."""
+    values_time, next_time, ahead = timed[0], timed[1], timed[2:]
+    tolerance = 1e-9 * max(1.0, abs(end))
+    if next_time <= values_time + tolerance or abs(end - values_time) <= tolerance:
+        return now
+    w = (end - values_time) / (next_time - values_time)
+    return tuple(a + w * (b - a) for a, b in zip(now, ahead))
+
+
 def _point_polynomial(t, length):
     """Coefficients P_k (4, 9, 12) with [Nᵀ; N'ᵀ; N''ᵀ](ξ) = Σ ξ^k P_k in global axes.
 

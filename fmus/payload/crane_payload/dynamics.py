@@ -158,7 +158,7 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
     etx, ety = ct * cp, st * cp
     epx, epy, epz = -st * sp, ct * sp, -cp
     fb = buffer_force(p, x, xd, mode)
-    kd = p.k * de
+    kd = p.k * de if de > 0.0 else 0.0                                  # a slack cable pulls nothing
     xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - p.m_T * (ax * tx + ay * ty + az * tz))
            / (p.m_T * (tx * tx + ty * ty + tz * tz)))
     w_tt, w_tp, w_pp = thd * thd, 2.0 * thd * phd, phd * phd
@@ -173,9 +173,9 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
 
 
 def cable_force(p: PayloadParameters, y: Sequence[float]) -> tuple:
-    """Force of the cable on the trolley F_c = kδ e [N] (state only)."""
+    """Force of the cable on the trolley F_c = T e [N], T = k max(δ, 0) (state only)."""
     th, ph = y[1], y[2]
-    kd = p.k * y[3]
+    kd = p.k * y[3] if y[3] > 0.0 else 0.0
     return (kd * sin(th) * cos(ph), -kd * cos(th) * cos(ph), -kd * sin(ph))
 
 
@@ -197,14 +197,15 @@ def positions(p: PayloadParameters, y: Sequence[float], girder: GirderPoint, hei
 
 def energy(p: PayloadParameters, y: Sequence[float], girder: GirderPoint, height: float, datum: tuple,
            kinematics: tuple | None = None) -> float:
-    """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½kδ² [J],
+    """Trolley–payload energy ½m_T|ṙ_T|² + ½m_p|ṙ_p|² + g(m_T y_T + m_p y_p) + ½k max(δ, 0)² [J],
     heights measured from ``datum`` = (y_T, y_p) of the initial configuration (docs/model.md §5).
     ``kinematics``: the result of ``positions`` when already computed."""
     r_t, v_t, r_p, v_p = kinematics or positions(p, y, girder, height)
     kinetic = 0.5 * (p.m_T * (v_t[0] ** 2 + v_t[1] ** 2 + v_t[2] ** 2)
                      + p.m_p * (v_p[0] ** 2 + v_p[1] ** 2 + v_p[2] ** 2))
     potential = p.g * (p.m_T * (r_t[1] - datum[0]) + p.m_p * (r_p[1] - datum[1]))
-    return kinetic + potential + 0.5 * p.k * y[3] ** 2
+    stretch = y[3] if y[3] > 0.0 else 0.0
+    return kinetic + potential + 0.5 * p.k * stretch ** 2
 
 
 def girder_load(p: PayloadParameters, y: Sequence[float], xdd: float, girder: GirderPoint) -> tuple:
@@ -226,6 +227,8 @@ def cable_stiffness(p: PayloadParameters, y: Sequence[float]) -> tuple:
     small v–u cross term (k − T/l) e_y e_x stays explicit."""
     th, ph = y[1], y[2]
     e_y, e_z = -cos(th) * cos(ph), -sin(ph)
+    if y[3] <= 0.0:                                  # slack: no pull, no stiffness
+        return 0.0, 0.0, 0.0
     axial, geometric = p.k, p.k * y[3] / (p.l_p + y[3])
     d = axial - geometric
     return geometric + d * e_y * e_y, d * e_y * e_z, geometric + d * e_z * e_z

@@ -51,7 +51,7 @@ static void derivatives(const double *p, const double *y, double f_drive, const 
     const double etx = ct * cp, ety = st * cp;
     const double epx = -st * sp, epy = ct * sp, epz = -cp;
     const double fb = buffer_force(p, x, xd, mode);
-    const double kd = k * de;
+    const double kd = de > 0.0 ? k * de : 0.0;          /* a slack cable pulls nothing */
     const double xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - m_T * (ax * tx + ay * ty + az * tz))
                         / (m_T * (tx * tx + ty * ty + tz * tz)));
     const double w_tt = thd * thd, w_tp = 2.0 * thd * phd, w_pp = phd * phd;
@@ -171,10 +171,11 @@ void payload_observables(const double *p, const double *y, double f_drive, const
     const double xdd = d[4];
     const double th = y[1], ph = y[2], de = y[3], xd = y[4], thd = y[5], phd = y[6], ded = y[7];
     const double st = sin(th), ct = cos(th), sp = sin(ph), cp = cos(ph);
-    const double kd = k * de;
+    const double kd = de > 0.0 ? k * de : 0.0, stretch = de > 0.0 ? de : 0.0;
     const double fc[3] = {kd * st * cp, -kd * ct * cp, -kd * sp};
     const double e_y = -ct * cp, e_z = -sp;
-    const double axial = k, geometric = k * de / (l_p + de), dk = axial - geometric;
+    const double axial = de > 0.0 ? k : 0.0, geometric = de > 0.0 ? k * de / (l_p + de) : 0.0;
+    const double dk = axial - geometric;
     const double length = l_p + de;
     const double ex = st * cp, ey = -ct * cp, ez = -sp;
     const double *s = point, *sd = point + 3;
@@ -202,5 +203,5 @@ void payload_observables(const double *p, const double *y, double f_drive, const
     out[12] = r_p[0];
     out[13] = r_p[1];
     out[14] = r_p[2];
-    out[15] = kinetic + potential + 0.5 * k * (y[3] * y[3]);
+    out[15] = kinetic + potential + 0.5 * k * (stretch * stretch);
 }

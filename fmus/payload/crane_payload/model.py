@@ -14,8 +14,9 @@ class PayloadState:
     """The unit's complete state: y = (x_T, θ, φ, δ, their rates, drive work, buffer work), the
     girder point held over the step, the anchor (s, ṡ) the state refers to, the input and
     applied drive forces [N], the buffer contacts, the height datum of the energy and whether
-    the first step was taken; ``before`` = (state, t, h) of the latest step's start and
-    ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``)."""
+    the first step was taken; ``before`` = (state, t, h) of the latest step's start,
+    ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``) and
+    ``ahead`` the values predicted for the next step's end (``look_ahead``)."""
     y: list
     girder: GirderPoint
     anchor: tuple
@@ -26,6 +27,7 @@ class PayloadState:
     started: bool
     before: tuple | None = None
     stiffness: tuple | None = None
+    ahead: tuple | None = None
 
 
 class StepFailure(Exception):
@@ -59,7 +61,7 @@ class PayloadModel:
         self.f_drive = self.initial_force(0.0)
         self.contacts = Contacts()
         self.datum = (0.0, 0.0)
-        self.before = self.dynamic = None
+        self.before = self.dynamic = self.ahead = None
         self.start(self.girder)
 
     def initial_force(self, t: float) -> float:
@@ -101,27 +103,33 @@ class PayloadModel:
             self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
         self.take_girder(girder)
 
-    def step(self, t: float, h: float) -> None:
-        """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged)."""
+    def step(self, t: float, h: float, coupled: bool = True) -> None:
+        """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged). With
+        ``coupled`` (the FMU's step) also what the unit gives a frame stepped beside it: the
+        step's start for ``follow_girder``, its dynamic stiffness and the prediction of the next
+        (three more passes); without (the monolithic reference), none of them."""
         start = self.state(copy=False)
         new = step_state(self.p, start, t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
-        self.before, self.dynamic = (replace(start, before=None), t, h), dynamic_stiffness(self.p, start, new, t, h,
-                                                                                           self.kernel)
+        self.before = self.dynamic = self.ahead = None
+        if coupled:
+            self.before = (replace(start, before=None), t, h)
+            self.dynamic = dynamic_stiffness(self.p, start, new, t, h, self.kernel)
+            self.ahead = look_ahead(self.p, new, t + h, h, self.kernel)
 
     def state(self, copy: bool = True) -> "PayloadState":
         """Everything a step changes: an independent copy (for rollback), or with
         ``copy=False`` a view for ``step_state``, which changes nothing it is given."""
         y, contacts = (list(self.y), self.contacts.copy()) if copy else (self.y, self.contacts)
         return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started,
-                            self.before, self.dynamic)
+                            self.before, self.dynamic, self.ahead)
 
     def set_state(self, state: "PayloadState") -> None:
         """Continue from ``state`` (which stays unchanged)."""
         self.y, self.contacts = list(state.y), state.contacts.copy()
         self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
         self.f_input, self.f_drive = state.f_input, state.f_drive
-        self.before, self.dynamic = state.before, state.stiffness
+        self.before, self.dynamic, self.ahead = state.before, state.stiffness, state.ahead
 
     # --- outputs -------------------------------------------------------------------------
     @property
@@ -146,7 +154,7 @@ class PayloadModel:
 
     @property
     def tension(self) -> float:
-        return self.p.k * self.y[3]
+        return self.p.k * self.y[3] if self.y[3] > 0.0 else 0.0
 
     @property
     def buffer_force(self) -> float:
@@ -236,24 +244,42 @@ def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadSta
         try:
             f = cable_force(p, step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h,
                                           kernel).y)
-        except StepFailure:                       # a probe that goes slack: the cable's own stiffness
+        except StepFailure:                       # a refused probe: the cable's own stiffness
             return cable_stiffness(p, end.y)
         columns.append(((f[1] - f0[1]) / STIFFNESS_PROBE, (f[2] - f0[2]) / STIFFNESS_PROBE))
     c = 2.0 / (h * h)
     return (-c * columns[0][0], -0.5 * c * (columns[0][1] + columns[1][0]), -c * columns[1][1])
 
 
+def look_ahead(p: PayloadParameters, end: PayloadState, t: float, h: float,
+               kernel: CompiledPayload | None = None) -> tuple | None:
+    """(x_T, ẋ_T, ẍ_T, load (3), s_ref (v, w)) the unit predicts for t + h [s] from the state
+    ``end`` at t: the next step of h taken from the predicted girder point (the anchor) with the
+    held a⁰, s' and input force; None if the physics refuses it. A host that steps the frame with
+    the values of the step's start (Jacobi) gives the frame these instead (docs/model.md §4)."""
+    g = end.girder
+    start = replace(end, girder=GirderPoint(end.anchor[0], end.anchor[1], g.a0, g.slope))
+    try:
+        new = step_state(p, start, t, h, kernel)
+    except StepFailure:
+        return None
+    point = GirderPoint(new.anchor[0], new.anchor[1], g.a0, g.slope)
+    xdd = derivatives(p, new.y, new.f_drive, point)[4]
+    return (new.y[0], new.y[4], xdd, *girder_load(p, new.y, xdd, point), new.anchor[0][1], new.anchor[0][2])
+
+
 def check(p: PayloadParameters, y: list, t: float) -> None:
-    """Raise StepFailure if the state ``y`` at t is not finite, the cable slack or the trolley
+    """Raise StepFailure if the state ``y`` at t is not finite, the payload nearer the trolley
+    than half the rope's length (a slack cable is modelled: no pull, free flight) or the trolley
     more than 0.1 m off the girder (the message names the value)."""
     if not isfinite(sum(y[0:8])):                          # one test on the hot path
         names = ("x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d")
         for name, value in zip(names, y):
             if not isfinite(value):
                 raise StepFailure(f"{name} = {value!r} at t = {t:.6g} s: the state is not finite")
-    if y[3] <= 0.0:
-        raise StepFailure(f"cable slack at t = {t:.6g} s: tension = {p.k * y[3]:.6g} N "
-                          f"(delta = {y[3]:.6g} m); an elastic cable cannot push")
+    if y[3] <= -0.5 * p.l_p:
+        raise StepFailure(f"payload within half the rope's length of the trolley at t = {t:.6g} s (delta = "
+                          f"{y[3]:.6g} m, l_p = {p.l_p:g} m): a slack cable this far is outside the model")
     if not p.x_min - 0.1 <= y[0] <= p.x_max + 0.1:
         raise StepFailure(f"x_T = {y[0]:.6g} m at t = {t:.6g} s: the trolley left the girder "
                           f"[{p.x_min}, {p.x_max}] by more than 0.1 m")
