@@ -33,7 +33,9 @@ def study_report(scenario: Scenario, runs: list, variables: list, tolerance: flo
         "tolerance_meaning": ("max |y - y_ref| <= tol * max |y_ref| for every compared variable"
                               if reference_info.get("step") or reference_info.get("file") else
                               "estimated max error <= tol * max |y| for every compared variable"),
-        "variables": variables, "until": until, "reference": reference_info, "runs": table,
+        "variables": variables, "until": until, "window": [scenario.simulation.start,
+                                                           until if until is not None else scenario.simulation.stop],
+        "reference": reference_info, "runs": table,
         "recommended": {label: (None if r is None else {"step": r.step, "wall_time_s": r.wall_time,
                                                         "energy_drift_J": r.energy_drift,
                                                         "energy_drift_relative": r.energy_relative})
@@ -110,7 +112,10 @@ def _markdown(result):
             drift_text += f" ({rel:.1e})"
         lines.append(f"| {r['algorithm']} p={r['extrapolation']} | {r['step']:g} | {status} | {r['wall_time_s']:.2f} | "
                      f"{drift_text} | " + " | ".join(cells) + " |")
-    lines += ["", "## Recommendation", ""]
+    start, end = result["window"]
+    lines += ["", "## Recommendation", "", f"For t in [{start:g}, {end:g}] s"
+              + (" (the scenario's [validation] until; later times are not judged)." if result["until"] is not None
+                 else ", the whole run."), ""]
     unstable = {f"{r['algorithm']} (p={r['extrapolation']})" if r["algorithm"] != "adaptive" else "adaptive"
                 for r in result["runs"] if r["unstable"]}
     for label, rec in result["recommended"].items():
