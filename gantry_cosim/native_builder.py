@@ -42,7 +42,8 @@ SOURCES = {
     "Pendulum": ["verification/pendulum.c"],
     "AntiSwayController": ["controller/anti_sway_controller.c", "controller/crane_control/law.c",
                            "controller/crane_control/law.h"],
-    "TrolleyPayload": ["payload/trolley_payload.c", "payload/crane_payload/kernel.c", "payload/crane_payload/kernel.h"],
+    "TrolleyPayload": ["payload/trolley_payload.c", "payload/payload_step.c", "payload/payload_step.h",
+                       "payload/crane_payload/kernel.c", "payload/crane_payload/kernel.h"],
 }
 
 # units whose steps take input derivatives (fmi2SetRealInputDerivatives, orders 1 and 2): those

@@ -141,3 +141,21 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
     rows = {a: long_run(CRANE, heavy, Variant(a, 0), 0.005, 300.0) for a in ("jacobi", "gauss-seidel")}
     assert all(r["verdict"] == "stable" for r in rows.values()), rows
     assert rows["jacobi"]["energy_end"] <= min(10.0, 1.1 * rows["gauss-seidel"]["energy_end"])
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("algorithm, step, case", [
+    ("gauss-seidel", 0.005, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
+    ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
+    ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
+    ("jacobi", 0.00125, {"payload.k": 6e6, "payload.m_p": 1000.0, "payload.l_p": 1.2, "payload.x_T0": 5.0}),
+], ids=["GS 5e7 800 kg 2 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms", "Jacobi 6e6 at 1.25 ms"])
+def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
+    """Ropes, masses, lengths and places none of the studies ran, at the largest step the
+    crane's [[limits]] allow: the run is accepted, completes 150 s parked with ζ = 0 and its
+    energy balance drifts no faster than linearly."""
+    from cosim_master.studies.validation import Variant
+    settings = {"payload.profile": 0, **case}
+    load_scenario(CRANE, algorithm=algorithm, step=step, settings=settings)       # allowed by the limits
+    row = long_run(CRANE, settings, Variant(algorithm, 0), step, 150.0)
+    assert row["verdict"] == "stable", (row["error"], row["energy_half"], row["energy_end"])
