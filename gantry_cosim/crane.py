@@ -36,7 +36,6 @@ class TrolleyValues:
         if ahead and payload.ahead is not None:
             self.x, self.xd, self.xdd, *load, s_v, s_w = payload.ahead
             self.load = tuple(load)
-            self.reference = self.reference.copy()
             self.reference[1:] = s_v, s_w
 
     def step(self, frame: FrameModel, state: ModalState, h: float) -> tuple:

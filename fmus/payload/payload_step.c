@@ -116,11 +116,20 @@ double trolley_advance(Model *m, State *s, double *y, double t, double H)
     return force[1] == 0.0 ? force[0] : force[0] * sin(force[1] * end);
 }
 
+/* model.check without its message: 1 if the state y may be continued from */
+static int accepted(const Model *m, const double *y)
+{
+    return isfinite(y[0] + y[1] + y[2] + y[3] + y[4] + y[5] + y[6] + y[7]) && y[3] > -0.5 * m->p[2]
+           && m->p[5] - 0.1 <= y[0] && y[0] <= m->p[6] + 0.1;
+}
+
 /* model.check: the reason the state y at t must not be continued from, or 0 */
 int trolley_refused(const Model *m, Instance *inst, const double *y, double t)
 {
     static const char *names[] = {"x_T", "theta", "phi", "delta", "xd_T", "theta_d", "phi_d", "delta_d"};
     char a[32], b[32], c[32];
+    if (accepted(m, y))
+        return 0;
     for (int i = 0; i < 8; i++)
         if (!isfinite(y[i])) {
             report(inst, STATUS_DISCARD, "%s = %s at t = %.6g s: the state is not finite", names[i], repr(y[i], a), t);
@@ -179,28 +188,34 @@ int trolley_correct(Model *m, Instance *inst, State *s, const double *girder)
     return 0;
 }
 
+/* dynamics.cable_force, its y and z parts: T e with T = k max(delta, 0) */
+static void cable_pull(const Model *m, const double *y, double *f)
+{
+    const double kd = y[3] > 0.0 ? m->p[3] * y[3] : 0.0;
+    f[0] = -kd * cos(y[1]) * cos(y[2]);
+    f[1] = -kd * sin(y[2]);
+}
+
 /* model.dynamic_stiffness: -(2/h^2) dF_c/d(abar) (v, w) by a difference, symmetrised */
 void trolley_dynamic_stiffness(Model *m, State *s)
 {
     const Start *b = &s->before;
-    const double *y = s->y, kd0 = y[3] > 0.0 ? m->p[3] * y[3] : 0.0;
-    const double f0[2] = {-kd0 * cos(y[1]) * cos(y[2]), -kd0 * sin(y[2])};
-    double column[2][2], g[12], yj[10];
+    double column[2][2], g[12], yj[10], f0[2], f[2];
+    cable_pull(m, s->y, f0);
     for (int j = 1; j < 3; j++) {
         State trial = *s;
         memcpy(g, b->girder, sizeof g);
         g[6 + j] += STIFFNESS_PROBE;
         step_from(m, b, g, &trial, yj);
-        if (!isfinite(yj[0] + yj[1] + yj[2] + yj[3] + yj[4] + yj[5] + yj[6] + yj[7]) || yj[3] <= -0.5 * m->p[2]
-            || !(m->p[5] - 0.1 <= yj[0] && yj[0] <= m->p[6] + 0.1)) {   /* a refused probe: the cable's own */
+        if (!accepted(m, yj)) {                     /* a refused probe: the cable's own stiffness */
             double o[16];
-            payload_observables(m->p, y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
+            payload_observables(m->p, s->y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
             memcpy(s->stiffness, o + 4, 3 * sizeof(double));
             return;
         }
-        const double kd = yj[3] > 0.0 ? m->p[3] * yj[3] : 0.0;
-        column[j - 1][0] = (-kd * cos(yj[1]) * cos(yj[2]) - f0[0]) / STIFFNESS_PROBE;
-        column[j - 1][1] = (-kd * sin(yj[2]) - f0[1]) / STIFFNESS_PROBE;
+        cable_pull(m, yj, f);
+        column[j - 1][0] = (f[0] - f0[0]) / STIFFNESS_PROBE;
+        column[j - 1][1] = (f[1] - f0[1]) / STIFFNESS_PROBE;
     }
     const double c = 2.0 / (b->h * b->h);
     s->stiffness[0] = -c * column[0][0];
@@ -219,8 +234,7 @@ void trolley_look_ahead(Model *m, State *s, double h)
     State trial = *s;
     double y[10], anchor[6], o[16];
     const double force = step_from(m, &from, from.girder, &trial, y);
-    s->has_ahead = isfinite(y[0] + y[1] + y[2] + y[3] + y[4] + y[5] + y[6] + y[7]) && y[3] > -0.5 * m->p[2]
-                   && m->p[5] - 0.1 <= y[0] && y[0] <= m->p[6] + 0.1;
+    s->has_ahead = accepted(m, y);
     if (!s->has_ahead)
         return;
     trolley_predict(from.girder, s->y, y, h, anchor);

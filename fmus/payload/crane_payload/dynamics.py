@@ -158,7 +158,7 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
     etx, ety = ct * cp, st * cp
     epx, epy, epz = -st * sp, ct * sp, -cp
     fb = buffer_force(p, x, xd, mode)
-    kd = p.k * de if de > 0.0 else 0.0                                  # a slack cable pulls nothing
+    kd = tension(p, de)
     xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - p.m_T * (ax * tx + ay * ty + az * tz))
            / (p.m_T * (tx * tx + ty * ty + tz * tz)))
     w_tt, w_tp, w_pp = thd * thd, 2.0 * thd * phd, phd * phd
@@ -172,10 +172,15 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
     return [xd, thd, phd, ded, xdd, thdd, phdd, dedd, f_drive * xd, fb * xd]
 
 
+def tension(p: PayloadParameters, delta: float) -> float:
+    """Cable tension k max(δ, 0) [N]: a slack cable (δ ≤ 0) pulls nothing."""
+    return p.k * delta if delta > 0.0 else 0.0
+
+
 def cable_force(p: PayloadParameters, y: Sequence[float]) -> tuple:
     """Force of the cable on the trolley F_c = T e [N], T = k max(δ, 0) (state only)."""
     th, ph = y[1], y[2]
-    kd = p.k * y[3] if y[3] > 0.0 else 0.0
+    kd = tension(p, y[3])
     return (kd * sin(th) * cos(ph), -kd * cos(th) * cos(ph), -kd * sin(ph))
 
 

@@ -4,7 +4,7 @@ from dataclasses import dataclass, replace
 from math import isfinite, sin
 
 from .dynamics import (Drive, GirderPoint, PayloadParameters, buffer_force, cable_force, cable_stiffness,
-                       derivatives, energy, girder_load, positions, reanchor)
+                       derivatives, energy, girder_load, positions, reanchor, tension)
 from .integrator import Contacts, advance, bang_bang
 from .kernel import CompiledPayload
 
@@ -154,7 +154,7 @@ class PayloadModel:
 
     @property
     def tension(self) -> float:
-        return self.p.k * self.y[3] if self.y[3] > 0.0 else 0.0
+        return tension(self.p, self.y[3])
 
     @property
     def buffer_force(self) -> float:
@@ -222,6 +222,13 @@ def corrected(p: PayloadParameters, before: tuple, y: list, girder: GirderPoint,
     a0 = list(g.a0)
     for j in (1, 2):
         a0[j] = 2.0 * (girder.s[j] - g.s[j] - h * g.sd[j] - travel * g.slope[j]) / (h * h)
+    return _taken_with(p, start, a0, t, h, kernel)
+
+
+def _taken_with(p: PayloadParameters, start: PayloadState, a0: list, t: float, h: float,
+                kernel: CompiledPayload | None) -> PayloadState:
+    """``step_state`` from ``start`` with the girder acceleration a⁰ held instead of its own."""
+    g = start.girder
     return step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h, kernel)
 
 
@@ -237,13 +244,11 @@ def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadSta
     the girder within a step (a stiff rope). The frame solves its step with it, so both units
     take the cable's stretch over the step the same way."""
     f0, columns = cable_force(p, end.y), []
-    g = start.girder
     for j in (1, 2):
-        a0 = list(g.a0)
+        a0 = list(start.girder.a0)
         a0[j] += STIFFNESS_PROBE
         try:
-            f = cable_force(p, step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h,
-                                          kernel).y)
+            f = cable_force(p, _taken_with(p, start, a0, t, h, kernel).y)
         except StepFailure:                       # a refused probe: the cable's own stiffness
             return cable_stiffness(p, end.y)
         columns.append(((f[1] - f0[1]) / STIFFNESS_PROBE, (f[2] - f0[2]) / STIFFNESS_PROBE))
