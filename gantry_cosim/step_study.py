@@ -33,7 +33,7 @@ def _reference_job(name, path, step, stop, settings=None):
 def own_horizon_check(runs: list, variables: list, validation: Validation, tolerance: float,
                       stop: float) -> dict:
     """Without [validation] horizon each run is checked over its own length for growth faster
-    than linear (stability.classify): of its energy balance when an energy is declared, else of
+    than linear (stability.classify, from the growth rate of its envelope): of its energy balance when an energy is declared, else of
     its largest difference to the next finer run, counted only once that difference exceeds the
     tolerance (a tiny error may grow harmlessly)."""
     from cosim_master.studies.stability import classify
@@ -53,10 +53,9 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
                 significant = float(series[-1]) > tolerance
             else:
                 continue
-            verdict, half, last, growth = classify(t, series, stop, r.completed)
-            verdict = verdict if significant or not r.completed else "stable"
-            r.long_run = {"verdict": verdict, "energy_half": half, "energy_end": last, "growth_rate": growth,
-                          "completed": r.completed, "end": float(t[-1]), "error": r.error, "horizon": stop,
+            found = classify(t, series, stop, r.completed)
+            verdict = found["verdict"] if significant or not r.completed else "stable"
+            r.long_run = {**found, "verdict": verdict, "completed": r.completed, "end": float(t[-1]), "error": r.error, "horizon": stop,
                           "measure": "energy balance" if validation.energy_tree is not None
                           else "difference to the next finer step"}
             r.unstable = r.unstable or verdict == "unstable"
@@ -172,7 +171,8 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
         if not isinstance(verdict, dict):          # its worker crashed
             verdict = {"verdict": "unstable", "completed": False, "end": 0.0, "error": str(verdict)}
         r.long_run = {k: verdict.get(k) for k in ("verdict", "energy_half", "energy_end", "growth_rate",
-                                                   "completed", "end", "error")} | {"horizon": horizon}
+                                                   "growth_error", "doubling", "completed", "end", "error")} \
+            | {"horizon": horizon}
         r.unstable = r.unstable or verdict["verdict"] == "unstable"
     if not horizon:
         own_horizon_check(runs, variables, v, tolerance, stop)

@@ -83,13 +83,15 @@ def _payload_run(library, profile, steps=4000):
 def test_the_compiled_payload_step_is_the_python_one(libraries, profile):
     """The C mirrors the Python operation for operation (no sums to reorder): the same state,
     bit for bit, over 20 s, with the girder point moving every step (re-anchoring) and, for the
-    bang-bang drive past x_max, five end-buffer contacts located by bisection. The outputs
-    agree to an ulp (Python squares with pow(), C multiplies: one energy value differs)."""
+    bang-bang drive past x_max, three end-buffer contacts located by bisection (the point's
+    axial velocity stays 0 while its held a⁰_u predicts 5e-5 m/s more each step, and the trolley
+    keeps its own speed along x, so it arrives slower). The outputs agree to an ulp (Python
+    squares with pow(), C multiplies: one energy value differs)."""
     (a, unit_a), (b, unit_b) = _payload_run(None, profile), _payload_run(libraries["payload"], profile)
     assert np.array_equal(a[:, :10], b[:, :10])
     assert np.allclose(a[:, 10:], b[:, 10:], rtol=1e-15, atol=0.0)
     assert [(c.start, c.peak) for c in unit_a.contacts.events] == [(c.start, c.peak) for c in unit_b.contacts.events]
-    assert len(unit_a.contacts.events) == (5 if profile == 1 else 0)
+    assert len(unit_a.contacts.events) == (3 if profile == 1 else 0)
 
 
 def test_missing_or_broken_libraries_mean_the_reference_path(tmp_path, monkeypatch):

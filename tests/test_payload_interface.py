@@ -21,7 +21,8 @@ def anchor():
 
 
 def test_reanchoring_keeps_the_payload_where_it_is():
-    """The payload does not move; the trolley keeps its place on the girder and goes with it."""
+    """The payload does not move; the trolley keeps its place on the girder and goes with it,
+    but keeps its speed along x (it rolls on the girder): the x-momentum is unchanged."""
     for _ in range(20):
         y, old, new = random_state(), anchor(), anchor()
         moved = reanchor(P, y, old, new)
@@ -30,8 +31,9 @@ def test_reanchoring_keeps_the_payload_where_it_is():
         np.testing.assert_allclose(after[2], before[2], atol=1e-12)       # payload position
         np.testing.assert_allclose(after[3], before[3], atol=1e-12)       # payload velocity
         np.testing.assert_allclose(np.subtract(after[0], before[0]), np.subtract(new[0], old[0]), atol=1e-12)
-        np.testing.assert_allclose(np.subtract(after[1], before[1]), np.subtract(new[1], old[1]), atol=1e-12)
-        assert moved[0] == y[0] and moved[4] == y[4]
+        np.testing.assert_allclose(np.subtract(after[1], before[1])[1:], np.subtract(new[1], old[1])[1:], atol=1e-12)
+        assert after[1][0] == pytest.approx(before[1][0], abs=1e-12)      # the trolley's speed along x
+        assert moved[0] == y[0] and moved[4] == pytest.approx(y[4] + old[1][0] - new[1][0], abs=1e-15)
         np.testing.assert_allclose(reanchor(P, moved, new, old), y, atol=1e-12)   # and back
 
 

@@ -14,12 +14,23 @@ CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
 
 
 def test_linear_drift_is_stable_and_exponential_growth_is_not():
+    """The verdict rests on the growth rate of the error's envelope beyond linear drift, which
+    for these series is known: 0 for a line, −1/t for a bounded error, μ − 1/t for e^{μt} (the
+    fit over the second half, t from 100 to 200 s: 1/t between 0.005 and 0.01)."""
     t = np.linspace(0, 200, 2001)
-    assert classify(t, 0.01 * t, 200, True)[0] == "stable"                       # e(T) = 2 e(T/2)
-    assert classify(t, 1 + np.sin(t), 200, True)[0] == "stable"                  # bounded
-    verdict, half, end, rate = classify(t, 1e-3 * np.exp(0.05 * t), 200, True)
-    assert verdict == "unstable" and rate == pytest.approx(0.05, rel=1e-6) and end / half == pytest.approx(np.e**5)
-    assert classify(t[:500], 0.01 * t[:500], 200, False)[0] == "unstable"       # stopped early
+    line = classify(t, 0.01 * t, 200, True)
+    assert line["verdict"] == "stable" and abs(line["growth_rate"]) < 1e-9 and line["energy_end"] == pytest.approx(2.0)
+    bounded = classify(t, 1 + np.sin(t), 200, True)
+    assert bounded["verdict"] == "stable" and -0.01 < bounded["growth_rate"] < -0.005
+    assert bounded["doubling"] is None and line["doubling"] is None
+    growing = classify(t, 1e-3 * np.exp(0.05 * t), 200, True)
+    assert growing["verdict"] == "unstable" and 0.04 < growing["growth_rate"] < 0.045
+    assert growing["energy_end"] / growing["energy_half"] == pytest.approx(np.e**5)
+    slow = classify(t, 0.01 * t + 1e-4 * np.exp(0.03 * t), 200, True)    # e(T) = 2.2 e(T/2): a ratio passes it
+    assert slow["energy_end"] < 2.5 * slow["energy_half"] and slow["verdict"] == "unstable"
+    drift = classify(t, 0.01 * t * (1 + 0.1 * np.sin(3 * t)), 200, True)   # a wobbling line
+    assert drift["verdict"] == "stable" and drift["doubling"] > 200
+    assert classify(t[:500], 0.01 * t[:500], 200, False)["verdict"] == "unstable"       # stopped early
 
 
 def test_largest_stable_step_needs_every_smaller_step_stable():
@@ -108,17 +119,25 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
 
 
 @pytest.mark.fmu
-@pytest.mark.parametrize("rope", [{"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}],
-                         ids=["1e7 N/m, 1200 kg on 1 m", "1e8 N/m, 200 kg on 0.5 m"])
-def test_a_steel_rope_parked_runs_at_the_paper_s_step_with_linear_drift(fmus, rope):
-    """Gauss–Seidel at 5 ms, ζ = 0, parked, 300 s (before the payload took its steps again
-    along the frame's path, 1e7 N/m went slack at 27.5 s): the energy balance drifts no faster
-    than linearly (the stability study's e(T) ≤ 2.5 e(T/2)) and stays within the paper's cable's
-    own 300 s drift (2.58 J; measured 1.82 J and 0.148 J)."""
+@pytest.mark.parametrize("rope, step", [({"payload.k": 1e7}, 0.005),
+                                        ({"payload.k": 1e7, "payload.m_p": 2500.0, "payload.l_p": 10.0}, 0.005),
+                                        ({"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}, 0.0025)],
+                         ids=["1e7 N/m, 1200 kg on 1 m", "1e7 N/m, 2500 kg on 10 m", "1e8 N/m, 200 kg on 0.5 m"])
+def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, step):
+    """Gauss–Seidel at the largest step the crane's limits allow (5 ms up to 1e7 N/m), ζ = 0,
+    parked, 300 s: the energy error does not grow faster than linearly (the stability study's
+    growth rate) and stays below 1 J (measured over 1000 s: 0.133 J, 0.52 J, 6.4e-4 J; before the
+    re-taken step used the step's mean slope, 1e7 N/m drifted 5.7 J and 2500 kg on 10 m went
+    slack at 145 s). 1e8 N/m at 5 ms grows (6e-3 /s) and is refused."""
     from cosim_master.studies.validation import Variant
-    row = long_run(CRANE, {"payload.profile": 0, "payload.x_T0": 6.0, **rope}, Variant("gauss-seidel", 0), 0.005, 300.0)
-    assert row["verdict"] == "stable" and row["energy_end"] <= 2.6, row["error"] or (row["energy_half"],
+    settings = {"payload.profile": 0, "payload.x_T0": 6.0, **rope}
+    load_scenario(CRANE, step=step, settings=settings)                      # allowed by the limits
+    row = long_run(CRANE, settings, Variant("gauss-seidel", 0), step, 300.0)
+    assert row["verdict"] == "stable" and row["energy_end"] <= 1.0, row["error"] or (row["energy_half"],
                                                                                      row["energy_end"])
+    if rope["payload.k"] > 1e7:
+        with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s"):
+            load_scenario(CRANE, step=0.005, settings=settings)
 
 
 @pytest.mark.parametrize("command", ["stability", "validate-steps"])
@@ -145,11 +164,12 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
 
 @pytest.mark.fmu
 @pytest.mark.parametrize("algorithm, step, case", [
-    ("gauss-seidel", 0.005, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
+    ("gauss-seidel", 0.0025, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
+    ("gauss-seidel", 0.005, {"payload.k": 8e6, "payload.m_p": 3500.0, "payload.l_p": 7.0, "payload.x_T0": 5.5}),
     ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
     ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
     ("jacobi", 0.00125, {"payload.k": 6e6, "payload.m_p": 1000.0, "payload.l_p": 1.2, "payload.x_T0": 5.0}),
-], ids=["GS 5e7 800 kg 2 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms", "Jacobi 6e6 at 1.25 ms"])
+], ids=["GS 5e7 800 kg 2 m at 2.5 ms", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms", "Jacobi 6e6 at 1.25 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
     crane's [[limits]] allow: the run is accepted, completes 150 s parked with ζ = 0 and its

@@ -168,16 +168,19 @@ static double step_from(Model *m, const Start *b, const double *g, State *out, d
     return trolley_advance(m, out, y, b->t, b->h);
 }
 
-/* model.corrected: the latest step taken again with the girder's mean acceleration (v, w) that the
- * reported point implies; 1 if the physics refuses it */
+/* model.corrected: the latest step taken again with the girder's mean slope (of the step's start
+ * and end) and the mean acceleration (v, w) that the reported point implies; 1 if the physics
+ * refuses it */
 int trolley_correct(Model *m, Instance *inst, State *s, const double *girder)
 {
     const Start *b = &s->before;
     const double h = b->h, travel = s->y[0] - b->y[0] - b->y[4] * h;
     double g[12], y[10];
     memcpy(g, b->girder, sizeof g);
+    for (int j = 0; j < 3; j++)
+        g[9 + j] = 0.5 * (b->girder[9 + j] + girder[9 + j]);
     for (int j = 1; j < 3; j++)
-        g[6 + j] = 2.0 * (girder[j] - b->girder[j] - h * b->girder[3 + j] - travel * b->girder[9 + j]) / (h * h);
+        g[6 + j] = 2.0 * (girder[j] - b->girder[j] - h * b->girder[3 + j] - travel * g[9 + j]) / (h * h);
     State trial = *s;
     const double force = step_from(m, b, g, &trial, y);
     if (trolley_refused(m, inst, y, b->t + h))

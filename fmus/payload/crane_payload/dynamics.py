@@ -241,10 +241,13 @@ def cable_stiffness(p: PayloadParameters, y: Sequence[float]) -> tuple:
 
 def reanchor(p: PayloadParameters, y: Sequence[float], old: tuple, new: tuple) -> list:
     """The state y measured from the girder point ``new`` = (s, ṡ) instead of ``old``, with the
-    payload's position and velocity unchanged; the trolley keeps its place x_T on the girder
-    and goes with it. Returns a new list; entries past the eighth are kept. (Keeping the
-    trolley's absolute x instead, as a free-rolling trolley would, moves the load point along
-    the girder by every step's axial prediction error; measured, it drifts more: docs/model.md §7.)"""
+    payload's position and velocity unchanged; the trolley keeps its place x_T on the girder and
+    goes with it, but keeps its speed along x: it rolls on the girder, so a change of the
+    girder's axial velocity goes into ẋ_T (taken into the trolley's absolute speed instead, each
+    step's axial prediction error changed the energy by m_T ẋ Δṡ_u: 0.36 J/s with 2500 kg on
+    10 m). Returns a new list; entries past the eighth are kept. (Keeping the trolley's absolute
+    x instead, as a free-rolling trolley would, moves the load point along the girder by every
+    step's axial prediction error; measured, it drifts more: docs/model.md §7.)"""
     th, ph, de, thd, phd, ded = y[1], y[2], y[3], y[5], y[6], y[7]
     st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
     length = p.l_p + de
@@ -253,7 +256,7 @@ def reanchor(p: PayloadParameters, y: Sequence[float], old: tuple, new: tuple) -
     e_p = (-st * sp, ct * sp, -cp)
     (s0, v0), (s1, v1) = old, new
     d = [length * e[i] + s0[i] - s1[i] for i in range(3)]                 # trolley point → payload
-    dd = [ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + v0[i] - v1[i] for i in range(3)]
+    dd = [ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + (v0[i] - v1[i] if i else 0.0) for i in range(3)]
     length = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     e = [c / length for c in d]
     ph = asin(max(-1.0, min(1.0, -e[2])))
@@ -262,7 +265,7 @@ def reanchor(p: PayloadParameters, y: Sequence[float], old: tuple, new: tuple) -
     e_t = (ct * cp, st * cp, 0.0)
     e_p = (-st * sp, ct * sp, -cp)
     out = list(y)
-    out[1], out[2], out[3] = th, ph, length - p.l_p
+    out[1], out[2], out[3], out[4] = th, ph, length - p.l_p, y[4] + v0[0] - v1[0]
     out[5] = (e_t[0] * dd[0] + e_t[1] * dd[1]) / (length * cp * cp)
     out[6] = (e_p[0] * dd[0] + e_p[1] * dd[1] + e_p[2] * dd[2]) / length
     out[7] = e[0] * dd[0] + e[1] * dd[1] + e[2] * dd[2]

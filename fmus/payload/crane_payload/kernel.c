@@ -125,7 +125,8 @@ int payload_free_steps(const double *p, const double *y, double a, double b, int
 }
 
 /* dynamics.reanchor: the state y measured from the girder point (s1, v1) instead of (s0, v0),
- * the payload unmoved. old and new are [s_u, s_v, s_w, sd_u, sd_v, sd_w]. */
+ * the payload unmoved, the trolley's speed along x kept. old and new are
+ * [s_u, s_v, s_w, sd_u, sd_v, sd_w]. */
 void payload_reanchor(const double *p, const double *y, const double *old, const double *new_, double *out)
 {
     const double th = y[1], ph = y[2], de = y[3], thd = y[5], phd = y[6], ded = y[7];
@@ -137,7 +138,7 @@ void payload_reanchor(const double *p, const double *y, const double *old, const
     double d[3], dd[3];
     for (int i = 0; i < 3; i++) {
         d[i] = length * e[i] + old[i] - new_[i];
-        dd[i] = ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + old[3 + i] - new_[3 + i];
+        dd[i] = ded * e[i] + length * (thd * e_t[i] + phd * e_p[i]) + (i ? old[3 + i] - new_[3 + i] : 0.0);
     }
     length = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     const double u[3] = {d[0] / length, d[1] / length, d[2] / length};
@@ -151,6 +152,7 @@ void payload_reanchor(const double *p, const double *y, const double *old, const
     out[1] = th1;
     out[2] = ph1;
     out[3] = length - p[2];
+    out[4] = y[4] + old[3] - new_[3];
     out[5] = (f_t[0] * dd[0] + f_t[1] * dd[1]) / (length * cp * cp);
     out[6] = (f_p[0] * dd[0] + f_p[1] * dd[1] + f_p[2] * dd[2]) / length;
     out[7] = u[0] * dd[0] + u[1] * dd[1] + u[2] * dd[2];

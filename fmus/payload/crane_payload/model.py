@@ -210,26 +210,30 @@ def _predicted_anchor(g: GirderPoint, y0: list, y: list, h: float) -> tuple:
 
 def corrected(p: PayloadParameters, before: tuple, y: list, girder: GirderPoint,
               kernel: CompiledPayload | None = None) -> PayloadState:
-    """The latest step taken again with the girder's mean vertical and lateral acceleration over
-    it that the frame's reported point ``girder`` implies, ā = 2 (s − s₀ − h ṡ₀ − Δx s'₀) / h²
-    (v, w; u as held), instead of the a⁰ held when it was taken; ``before`` = (state, t, h) of
-    its start, ``y`` its end. For a step the frame takes as Newmark's average acceleration this
-    is the frame's own path; the payload then moved with the girder it really had, and the cable
-    is no longer stretched by each step's prediction error (docs/model.md §3)."""
+    """The latest step taken again along the girder path the frame reported (``girder``, the
+    point at its end) instead of the held one: with the girder's slope s̄' the mean of its values
+    at the step's start and end, and its mean acceleration ā = 2 (s − s₀ − h ṡ₀ − Δx s̄') / h²
+    (v, w; u as held: the girder's axial acceleration taken from the frame would move the
+    trolley's inertia load with it, an explicit loop that grows with 1e8 N/m ropes), which puts
+    the trolley point where the frame has it. ``before`` = (state, t, h) of
+    the step's start, ``y`` its end. For a step the frame takes as Newmark's average acceleration
+    this is the frame's own path; the payload then moved with the girder it really had, the
+    cable is not stretched by each step's prediction error, and the wheels' normal force, which
+    tilts with the slope, works on the trolley's travel with the step's mean slope, not its
+    start's (held, that work is first order in the step: docs/model.md §3)."""
     start, t, h = before
     g = start.girder
+    slope = tuple(0.5 * (a + b) for a, b in zip(g.slope, girder.slope))
     travel = y[0] - start.y[0] - start.y[4] * h
-    a0 = list(g.a0)
-    for j in (1, 2):
-        a0[j] = 2.0 * (girder.s[j] - g.s[j] - h * g.sd[j] - travel * g.slope[j]) / (h * h)
-    return _taken_with(p, start, a0, t, h, kernel)
+    a0 = [g.a0[0]] + [2.0 * (girder.s[j] - g.s[j] - h * g.sd[j] - travel * slope[j]) / (h * h) for j in (1, 2)]
+    return _taken_with(p, start, a0, slope, t, h, kernel)
 
 
-def _taken_with(p: PayloadParameters, start: PayloadState, a0: list, t: float, h: float,
+def _taken_with(p: PayloadParameters, start: PayloadState, a0: list, slope: tuple, t: float, h: float,
                 kernel: CompiledPayload | None) -> PayloadState:
-    """``step_state`` from ``start`` with the girder acceleration a⁰ held instead of its own."""
+    """``step_state`` from ``start`` with the girder acceleration a⁰ and slope s' held instead of its own."""
     g = start.girder
-    return step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), g.slope)), t, h, kernel)
+    return step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), tuple(slope))), t, h, kernel)
 
 
 STIFFNESS_PROBE = 1e-3      # m/s²: the change of the girder's mean acceleration the stiffness is taken from
@@ -248,7 +252,7 @@ def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadSta
         a0 = list(start.girder.a0)
         a0[j] += STIFFNESS_PROBE
         try:
-            f = cable_force(p, _taken_with(p, start, a0, t, h, kernel).y)
+            f = cable_force(p, _taken_with(p, start, a0, start.girder.slope, t, h, kernel).y)
         except StepFailure:                       # a refused probe: the cable's own stiffness
             return cable_stiffness(p, end.y)
         columns.append(((f[1] - f0[1]) / STIFFNESS_PROBE, (f[2] - f0[2]) / STIFFNESS_PROBE))

@@ -1,14 +1,16 @@
-"""Long-run stability of coupling schemes: does a scheme's energy balance stay bounded?
+"""Long-run stability of coupling schemes: does a scheme's energy balance grow faster than linearly?
 
 A study file names a scenario with an energy ([validation] energy, e.g. E − W_drive − W_buffer),
 the cases (settings applied to it), the schemes (algorithm and extrapolation) and the steps,
 and a horizon. Every (case, scheme, step) runs to the horizon in its own process; its energy
-balance error e(t) = |E(t) − E(0)| decides:
+balance error e(t) = |E(t) − E(0)| decides by its growth rate (``growth_rate``): the rate λ at
+which e's envelope grows faster than linear drift over the run's second half, with the fit's
+standard error σ.
 
-- ``unstable``: the run failed before the horizon, or e grew faster than linearly: e(T) more
-  than ``linear_limit`` (2.5) times e(T/2), with the exponential growth rate fitted over the
-  second half;
-- ``stable``: it completed and e(T) ≤ 2.5 e(T/2) (bounded, or drifting no faster than linearly).
+- ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
+  beyond linear drift, measured, not a ratio of two instants);
+- ``stable``: it completed without such growth. Its margin is the shortest time in which the
+  error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth beyond linear within the fit's error).
 
 The largest stable step of each scheme and case is the report's answer (docs/stability.md).
 """
@@ -29,7 +31,8 @@ from cosim_master.scenario.model import BASE_RUN
 from cosim_master.scenario.reader import load_scenario
 from cosim_master.studies.validation import Variant
 
-LINEAR_LIMIT = 2.5
+GROWTH_FLOOR = 1e-4     # 1/s: slower growth (an e-folding in more than 10⁴ s, about 3 h) counts as drift
+WINDOWS = 40            # envelope samples over a run
 
 
 def scheme_label(scheme: Variant) -> str:
@@ -97,21 +100,43 @@ def load_study(path: Path | str) -> "Study":
     return study
 
 
-def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> tuple:
-    """(verdict, e at T/2, e at the end, growth rate [1/s] of an unstable run or None) of an
-    energy error series."""
+def growth_rate(times: np.ndarray, error: np.ndarray) -> tuple:
+    """(λ, σ) [1/s]: the rate at which the error's envelope grows faster than linearly over the
+    second half of the series, and its standard error. The envelope E_k is the largest |e| up to
+    t_k at WINDOWS equal times; λ is the least-squares slope of ln(E_k / t_k) against t_k. Linear
+    drift gives λ = 0, a bounded error λ < 0 (about −1/t), an error growing as e^{μt} λ → μ − 1/t.
+    (nan, nan) for fewer than four samples in the second half."""
+    times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
+    if len(times) < 8 or not times[-1] > times[0]:
+        return math.nan, math.nan
+    grid = np.linspace(times[0], times[-1], WINDOWS + 1)[1:]
+    envelope = np.maximum.accumulate(error)[np.searchsorted(times, grid, side="right") - 1]
+    second = grid >= 0.5 * (times[0] + times[-1])
+    if second.sum() < 4 or envelope[second][0] <= 1e-300:
+        return (0.0, 0.0) if second.sum() >= 4 else (math.nan, math.nan)
+    x, y = grid[second], np.log(envelope[second] / (grid[second] - times[0]))
+    (slope, _), residuals, *_ = np.polyfit(x, y, 1, full=True)
+    spread = math.sqrt(float(residuals[0]) / (len(x) - 2)) if len(residuals) else 0.0
+    return float(slope), spread / math.sqrt(float(np.sum((x - x.mean()) ** 2)))
+
+
+def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> dict:
+    """The verdict on an energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
+    "energy_end" (up to the end), "growth_rate" λ and "growth_error" σ [1/s] (``growth_rate``),
+    "doubling" [s]: the margin of a stable run, the shortest time in which its error could double
+    beyond linear drift at λ + 3σ (None: no growth beyond linear drift within the fit's error)}."""
     times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
     end = times[-1] if len(times) else 0.0
-    half = error[times <= 0.5 * end + 1e-9].max() if len(times) else math.nan
-    last = error.max() if len(error) else math.nan
-    faster_than_linear = last > LINEAR_LIMIT * max(half, 1e-12)
-    verdict = "stable" if completed and end >= horizon - 1e-9 and not faster_than_linear else "unstable"
-    growth = None
-    second = times >= 0.5 * end
-    if verdict == "unstable" and second.sum() > 4 and np.all(error[second] > 0):
-        rate = float(np.polyfit(times[second], np.log(error[second]), 1)[0])
-        growth = rate if rate > 0 else None         # a jump that then settles has no growth rate
-    return verdict, float(half), float(last), growth
+    half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
+    last = float(error.max()) if len(error) else math.nan
+    rate, sigma = growth_rate(times, error)
+    growing = math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma
+    stable = completed and end >= horizon - 1e-9 and not growing
+    upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
+    return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
+            "growth_rate": None if not math.isfinite(rate) else rate,
+            "growth_error": None if not math.isfinite(sigma) else sigma,
+            "doubling": math.log(2.0) / upper if stable and upper > GROWTH_FLOOR else None}
 
 
 def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float, horizon: float) -> dict:
@@ -126,11 +151,9 @@ def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float,
     energy = np.asarray(expression.evaluate(lambda c: data[c]), float) if len(data) else np.zeros(0)
     error = energy - energy[0] if len(energy) else energy
     times = np.asarray(data["time"]) if len(data) else np.zeros(0)
-    verdict, half, last, growth = classify(times, error, horizon, result.completed)
     stride = max(1, len(times) // 1000)
-    return {"verdict": verdict, "energy_half": half, "energy_end": last, "growth_rate": growth,
-            "completed": result.completed, "end": float(times[-1]) if len(times) else 0.0,
-            "error": result.error, "wall_s": result.stepping_time,
+    return {**classify(times, error, horizon, result.completed), "completed": result.completed,
+            "end": float(times[-1]) if len(times) else 0.0, "error": result.error, "wall_s": result.stepping_time,
             "series": [times[::stride].tolist(), error[::stride].tolist()]}
 
 
@@ -168,6 +191,21 @@ def largest_stable_steps(rows: list) -> dict:
     return out
 
 
+def growth_cell(r: dict) -> str:
+    """A row's growth rate λ ± σ [1/s] as the reports print it ('' without one)."""
+    rate, sigma = r.get("growth_rate"), r.get("growth_error")
+    return "" if rate is None else f"{rate:.2g} ± {sigma or 0.0:.1g}"
+
+
+def margin_cell(r: dict) -> str:
+    """A stable row's margin as the reports print it: "no growth" (beyond linear drift, within
+    the fit's error), or the doubling time."""
+    if r.get("verdict") != "stable":
+        return ""
+    doubling = r.get("doubling")
+    return "no growth" if doubling is None else f"doubles in ≥ {doubling:.3g} s"
+
+
 def write_report(study: "Study", rows: list, out: Path, interrupted: bool = False) -> Path:
     """stability.json (strict JSON), stability.md and energy.png into ``out`` (``interrupted``:
     ``rows`` are the runs that finished before Ctrl-C or SIGTERM)."""
@@ -177,16 +215,17 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     atomic_write(out / "stability.json", strict_json({"horizon": study.horizon, "interrupted": interrupted,
                                                       "rows": rows}, indent=None))
     best = largest_stable_steps(rows)
-    md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| at T/2 and T; "
-          f"unstable: failed, or e(T) > {LINEAR_LIMIT:g} e(T/2).", "",
-          "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth [1/s] | note |",
-          "|---|---|---|---|---|---|---|---|"]
+    md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
+          f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
+          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ; margin: the shortest time the error of a stable run could take to "
+          f"double beyond linear drift (λ + 3σ).", "",
+          "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
-        growth = r.get("growth_rate")
         md.append(f"| {r['case']} | {r['scheme']} | {r['step'] * 1e3:g} | {r['verdict']} | "
-                  f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | "
-                  f"{'' if growth is None else f'{growth:.3g}'} | {note} |")
+                  f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | {growth_cell(r)} | "
+                  f"{margin_cell(r)} | {note} |")
     md += ["", "Largest stable step (every smaller step of the study stable too):", "",
            "| case | scheme | largest stable step [ms] |", "|---|---|---|"]
     md += [f"| {case} | {scheme} | {'none' if h is None else f'{h * 1e3:g}'} |" for (case, scheme), h in best.items()]

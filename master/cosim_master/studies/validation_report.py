@@ -7,6 +7,7 @@ from pathlib import Path
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.scenario.model import Scenario
+from cosim_master.studies.stability import margin_cell
 from cosim_master.studies.validation import ESTIMATE_SAFETY, _by_variant, observed_orders, recommend, richardson
 
 
@@ -94,9 +95,9 @@ def _markdown(result):
             status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if rate else "")
                       + (f", stopped at {long['end']:.4g} s" if not long["completed"] else ""))
         elif long is not None and long.get("measure", "energy balance") == "energy balance":
-            status += f", stable over {long['horizon']:g} s (ΔE {long['energy_end']:.3g} J)"
+            status += f", stable over {long['horizon']:g} s (ΔE {long['energy_end']:.3g} J, {margin_cell(long)})"
         elif long is not None:
-            status += f", no growth over {long['horizon']:g} s"
+            status += f", no growth over {long['horizon']:g} s ({margin_cell(long)})"
         cells = []
         for v in result["variables"]:
             m = r["metrics"].get(v)
