@@ -105,11 +105,14 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e8 N/m, Jacobi with held inputs
-    1.25 ms at 1e7 N/m and no step at 1e8."""
+    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e7 N/m and 2.5 ms above, Jacobi
+    with held inputs 1.25 ms at 1e7 N/m and no step at 1e8."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
-    load_scenario(CRANE, settings={"payload.k": 1e8})
+    load_scenario(CRANE, settings={"payload.k": 1e7})
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e7"):
+        load_scenario(CRANE, settings={"payload.k": 1e8})
+    load_scenario(CRANE, step=0.0025, settings={"payload.k": 1e8})
     with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 3e6"):
         load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 1e7})
     load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings={"payload.k": 1e7})
