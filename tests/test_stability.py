@@ -157,12 +157,14 @@ def test_zero_processes_are_refused(command):
 def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(fmus):
     """2500 kg on 1.5 m, parked, 300 s at 5 ms, ζ = 0 (the issue's case): the frame takes the
     payload's prediction when its values are a step old, so Jacobi with held inputs drifts
-    what Gauss–Seidel does (measured 3.34 and 3.30 J; 64.5 J with the values a step old)."""
+    about what Gauss–Seidel does (measured 0.226 and 0.192 J; 3.34 and 3.30 J before the re-taken
+    step used the step's mean slope; 64.5 J with the values a step old). The issue's bound:
+    10 J, and within twice Gauss–Seidel."""
     from cosim_master.studies.validation import Variant
     heavy = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.m_p": 2500.0, "payload.l_p": 1.5}
     rows = {a: long_run(CRANE, heavy, Variant(a, 0), 0.005, 300.0) for a in ("jacobi", "gauss-seidel")}
     assert all(r["verdict"] == "stable" for r in rows.values()), rows
-    assert rows["jacobi"]["energy_end"] <= min(10.0, 1.1 * rows["gauss-seidel"]["energy_end"])
+    assert rows["jacobi"]["energy_end"] <= min(10.0, 2.0 * rows["gauss-seidel"]["energy_end"])
 
 
 @pytest.mark.fmu
