@@ -106,18 +106,19 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
     scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e7 N/m and 2.5 ms above, Jacobi
-    with held inputs 1.25 ms at 1e7 N/m and no step at 1e8."""
+    with held inputs 2.5 ms up to 3e6 N/m and no step above."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     load_scenario(CRANE, settings={"payload.k": 1e7})
     with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e7"):
         load_scenario(CRANE, settings={"payload.k": 1e8})
     load_scenario(CRANE, step=0.0025, settings={"payload.k": 1e8})
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 3e6"):
-        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 1e7})
-    load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings={"payload.k": 1e7})
-    with pytest.raises(ScenarioError, match="unstable at every step measured here"):
-        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e8})
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e6"):
+        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 3e6})
+    load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
+    for k in (1e7, 1e8):
+        with pytest.raises(ScenarioError, match="unstable at every step measured here"):
+            load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": k})
     load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
 
 
@@ -173,8 +174,9 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
     ("gauss-seidel", 0.005, {"payload.k": 8e6, "payload.m_p": 3500.0, "payload.l_p": 7.0, "payload.x_T0": 5.5}),
     ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
     ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
-    ("jacobi", 0.00125, {"payload.k": 6e6, "payload.m_p": 1000.0, "payload.l_p": 1.2, "payload.x_T0": 5.0}),
-], ids=["GS 5e7 800 kg 2 m at 2.5 ms", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms", "Jacobi 6e6 at 1.25 ms"])
+    ("jacobi", 0.005, {"payload.k": 9e5, "payload.m_p": 2000.0, "payload.l_p": 2.0, "payload.x_T0": 7.5}),
+], ids=["GS 5e7 800 kg 2 m at 2.5 ms", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms",
+        "Jacobi 9e5 2000 kg 2 m at 5 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
     crane's [[limits]] allow: the run is accepted, completes 150 s parked with ζ = 0 and its
