@@ -94,6 +94,24 @@ def test_the_compiled_payload_step_is_the_python_one(libraries, profile):
     assert len(unit_a.contacts.events) == (3 if profile == 1 else 0)
 
 
+def test_the_compiled_slack_bounce_is_the_python_one(libraries):
+    """A payload that bounces past the cable's unstretched length and is caught again (3 static
+    stretches down, θ0 = 0.3): the steps cut where the cable slackens and where it is taut again
+    are the same in C, bit for bit, over 2 s (the C's free path hands such a step to the contact
+    path, as it does a buffer's)."""
+    def bounce(library):
+        p = PayloadParameters(profile=0, x_T0=6.0, theta0=0.3, phi0=0.1)
+        unit = PayloadModel(PayloadParameters(**{**p.__dict__, "delta0": 3.0 * p.static_stretch}), library=library)
+        rows = []
+        for k in range(400):
+            unit.take_girder(GirderPoint())
+            unit.step(0.005 * k, 0.005, coupled=False)
+            rows.append(list(unit.y))
+        return np.array(rows)
+    a, b = bounce(None), bounce(libraries["payload"])
+    assert a[:, 3].min() < -0.1 and np.array_equal(a, b)
+
+
 def test_missing_or_broken_libraries_mean_the_reference_path(tmp_path, monkeypatch):
     """An FMU finds its compiled step on sys.path (its resources folder); none there, or one
     that does not load, means the numpy/Python path."""

@@ -189,6 +189,28 @@ def test_a_refused_step_leaves_the_state_unchanged():
     assert unit.y == failing
 
 
+def test_a_slack_bounce_converges_at_rk4_s_order():
+    """Released 3 static stretches down on a still girder at θ0 = 0.3, φ0 = 0.1: the payload
+    bounces up 0.108 m past the cable's unstretched length, flies free and is caught again.
+    With the step cut where the cable slackens and where it is taut again, the state at 2 s
+    converges with the step as RK4 does (measured x_T 6.285303, 6.284984, 6.284968, 6.284967 m
+    at 5, 2.5, 1.25, 0.625 ms; not cut, 6.28126, 6.28411, 6.28524, 6.28490) and the energy holds
+    (1.7e-5 J at 1.25 ms; 3.7e-3 J not cut)."""
+    def state_at_2s(h):
+        p = PayloadParameters(profile=0, x_T0=6.0, theta0=0.3, phi0=0.1)
+        unit = PayloadModel(PayloadParameters(**{**p.__dict__, "delta0": 3.0 * p.static_stretch}))
+        e0, lowest = unit.energy, 0.0
+        for k in range(int(round(2.0 / h))):
+            unit.take_girder(GirderPoint())
+            unit.step(k * h, h, coupled=False)
+            lowest = min(lowest, unit.y[3])
+        return np.array(unit.y[:8]), unit.energy - e0, lowest
+    (y1, _, lowest), (y2, _, _), (y3, e3, _), (y4, _, _) = (state_at_2s(h) for h in (0.005, 0.0025, 0.00125, 0.000625))
+    assert lowest < -0.1                                  # it went slack, 0.108 m
+    d1, d2, d3 = (np.abs(y - y4).max() for y in (y1, y2, y3))
+    assert d2 < d1 / 8 and d3 < d2 / 4 and abs(e3) < 1e-4, (d1, d2, d3, e3)
+
+
 def test_bang_bang_12m_rigid_girder_matches_adaptive_reference_over_20s():
     """Issue check: 5 ms RK4 against DOP853 on the symbolic equations, through 4 buffer contacts.
     Measured 2.8e-6 rad (θ), 1.0e-7 rad (φ), 9.4e-6 m (x_T); targets 1e-4 rad and 1 mm."""

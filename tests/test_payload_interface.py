@@ -141,25 +141,28 @@ def test_a_frame_takes_the_payload_s_values_for_its_step_s_end():
 def test_a_slack_cable_lets_the_payload_fly_free_and_catches_it_again():
     """Released 2 cm above its unstretched length (δ = −0.02 m) on a still girder, straight
     below the trolley: the payload falls freely (δ = δ0 + g t²/2, exact for RK4 on a parabola)
-    until the cable is taut, then swings on it; the energy, with the cable's ½k max(δ, 0)², is
-    conserved through the catch and 2 s of bouncing on it (measured 1.2e-6 of the fall's m g Δ
-    at 0.5 ms; the step across the catch is not cut, so this is first order in h)."""
+    until the cable is taut, then bounces on it; the RK4 step is cut where δ = 0 (the catch is
+    located as a buffer contact is), so the energy, with the cable's ½k max(δ, 0)², is conserved
+    through the catch and 2 s of bouncing at the paper's step: measured 1.26e-6 of the fall's
+    m g Δ at 5 ms and 3.95e-8 at 2.5 ms (2.5e-4 and 2.4e-4 when the step was not cut)."""
     from crane_payload import PayloadModel
     params = PayloadParameters(profile=0, x_T0=6.0, theta0=0.0, phi0=0.0, k=2.5e5)
-    model = PayloadModel(params)
-    model.y[3] = -0.02
-    model.follow_girder(GirderPoint())
-    e0 = model.energy
-    h, t = 0.0005, 0.0
-    while model.y[3] < -1e-4:
+    errors = []
+    for h in (0.005, 0.0025):
+        model = PayloadModel(params)
+        model.y[3] = -0.02
         model.follow_girder(GirderPoint())
-        model.step(t, h)
-        t += h
-        assert model.y[3] == pytest.approx(-0.02 + 0.5 * params.g * t * t, abs=1e-12)
-        if model.y[3] <= 0.0:
-            assert model.tension == 0.0 and model.cable_force == (0.0, 0.0, 0.0)
-    for _ in range(4000):                                # 2 s on the cable after the catch
-        model.follow_girder(GirderPoint())
-        model.step(t, h)
-        t += h
-    assert abs(model.energy - e0) < 1e-5 * params.m_p * params.g * 0.02
+        e0, t = model.energy, 0.0
+        while model.y[3] < -1e-4:
+            model.follow_girder(GirderPoint())
+            model.step(t, h)
+            t += h
+            if model.y[3] <= 0.0:                        # a step that ends in free flight
+                assert model.y[3] == pytest.approx(-0.02 + 0.5 * params.g * t * t, abs=1e-12)
+                assert model.tension == 0.0 and model.cable_force == (0.0, 0.0, 0.0)
+        for _ in range(int(round(2.0 / h))):            # 2 s on the cable after the catch
+            model.follow_girder(GirderPoint())
+            model.step(t, h)
+            t += h
+        errors.append(abs(model.energy - e0) / (params.m_p * params.g * 0.02))
+    assert errors[0] < 5e-6 and errors[1] < errors[0] / 8, errors

@@ -1,5 +1,5 @@
 /* The trolley-payload unit's step in C: integrator.py's advance (drive switches, buffer contacts
- * located by bisection, internal steps resolving the cable's stretching) and model.py's check,
+ * and slack cables located by bisection, internal steps resolving the cable's stretching) and model.py's check,
  * corrected (the step taken again along the frame's path), dynamic_stiffness and look_ahead, over
  * the compiled RK4 (crane_payload/kernel.c). tests/test_native.py holds them to the Python. */
 #include <math.h>
@@ -36,7 +36,7 @@ static double switch_fraction(const Model *m, const double *y, double t, double 
     for (int i = 0; i < 48; i++) {
         const double mid = 0.5 * (lo + hi);
         payload_rk4(m->p, y, t, mid * h, force, held, mode, y_mid);
-        if (payload_buffer_mode(m->p, y_mid[0], y_mid[4]) == mode)
+        if (payload_contact_mode(m->p, y_mid) == mode)
             lo = mid;
         else
             hi = mid;
@@ -44,30 +44,36 @@ static double switch_fraction(const Model *m, const double *y, double t, double 
     return hi;
 }
 
-/* integrator._contact_step: one RK4 step of size h, cut where the buffer mode switches and
- * refined in contact */
+/* dynamics.buffer_side: the end buffer pushing in a contact mode */
+static int buffer_side(int mode)
+{
+    return mode > 1 ? mode - 4 : mode;
+}
+
+/* integrator._contact_step: one RK4 step of size h, cut where the contact mode switches and
+ * refined in buffer contact */
 static void contact_step(Model *m, State *s, double *y, double t, double h, const double *force, const double *held)
 {
     const double end = t + h;
-    int mode = payload_buffer_mode(m->p, y[0], y[4]);
+    int mode = payload_contact_mode(m->p, y);
     const double h_contact = 2 * PI / sqrt(fmax(m->p[7], 1e-300) / m->p[0]) / 20.0;
     double y1[10];
     while (end - t > 1e-12 * fmax(1.0, fabs(end))) {
-        double step = mode == 0 ? end - t : fmin(end - t, h_contact);
+        double step = buffer_side(mode) == 0 ? end - t : fmin(end - t, h_contact);
         payload_rk4(m->p, y, t, step, force, held, mode, y1);
-        int new_mode = payload_buffer_mode(m->p, y1[0], y1[4]);
+        int new_mode = payload_contact_mode(m->p, y1);
         if (new_mode != mode) {
             const double f = switch_fraction(m, y, t, step, force, held, mode);
             if (f * step > 1e-12) {
                 step *= f;
                 payload_rk4(m->p, y, t, step, force, held, mode, y1);
-                new_mode = payload_buffer_mode(m->p, y1[0], y1[4]);
+                new_mode = payload_contact_mode(m->p, y1);
             }
         }
         t += step;
         memcpy(y, y1, sizeof y1);
         mode = new_mode;
-        track(m, s, t, y[0], mode);
+        track(m, s, t, y[0], buffer_side(mode));
     }
 }
 

@@ -119,6 +119,9 @@ class GirderPoint:
     slope: tuple = (0.0, 0.0, 0.0)
 
 
+SLACK = 4      # added to a contact mode while the cable is slack
+
+
 def buffer_mode(p: PayloadParameters, x: float, xd: float) -> int:
     """+1 / −1 while the upper / lower end buffer pushes, else 0."""
     if x > p.x_max and p.k_b * (x - p.x_max) + p.c_b * xd > 0.0:
@@ -128,12 +131,23 @@ def buffer_mode(p: PayloadParameters, x: float, xd: float) -> int:
     return 0
 
 
+def contact_mode(p: PayloadParameters, y: Sequence[float]) -> int:
+    """The state's contact mode: ``buffer_mode``, plus SLACK while the cable is slack (δ ≤ 0).
+    An RK4 step holds it, so that the buffers' and the cable's forces are smooth inside the step,
+    and a step that ends in another mode is cut where it switches (integrator.py)."""
+    return buffer_mode(p, y[0], y[4]) + (SLACK if y[3] <= 0.0 else 0)
+
+
+def buffer_side(mode: int) -> int:
+    """The end buffer pushing in a contact mode: +1, −1 or 0."""
+    return mode - SLACK if mode > 1 else mode
+
+
 def buffer_force(p: PayloadParameters, x: float, xd: float, mode: int | None = None) -> float:
     """End-buffer force on the trolley [N] (docs/model.md §3): beyond x_max (x_min) a spring–damper
-    −k_b(x − x_max) − c_b ẋ that only pushes. With ``mode`` given (see buffer_mode) the force
-    of that mode is returned unclamped, smooth in the state, for use inside an RK4 step."""
-    if mode is None:
-        mode = buffer_mode(p, x, xd)
+    −k_b(x − x_max) − c_b ẋ that only pushes. With a contact ``mode`` given (``contact_mode``) the
+    force of its buffer is returned unclamped, smooth in the state, for use inside an RK4 step."""
+    mode = buffer_mode(p, x, xd) if mode is None else buffer_side(mode)
     if mode > 0:
         return -p.k_b * (x - p.x_max) - p.c_b * xd
     if mode < 0:
@@ -146,8 +160,9 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
     """Time derivative of the state y = [x, θ, φ, δ, ẋ, θ̇, φ̇, δ̇, W_drive, W_buffer].
 
     f_drive [N] is the drive force, ``girder`` a GirderPoint (a⁰ and s' are used), ``mode``
-    the buffer mode held over a step (None: from the state). The last two entries integrate
-    the drive and buffer work, f ẋ and F_b ẋ.
+    the contact mode held over a step (``contact_mode``; None: from the state): held taut, the
+    cable pulls kδ also where δ has just turned negative, until the step is cut there. The last
+    two entries integrate the drive and buffer work, f ẋ and F_b ẋ.
     """
     x, th, ph, de, xd, thd, phd, ded = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
     st, ct, sp, cp = sin(th), cos(th), sin(ph), cos(ph)
@@ -158,7 +173,7 @@ def derivatives(p: PayloadParameters, y: Sequence[float], f_drive: float, girder
     etx, ety = ct * cp, st * cp
     epx, epy, epz = -st * sp, ct * sp, -cp
     fb = buffer_force(p, x, xd, mode)
-    kd = tension(p, de)
+    kd = tension(p, de) if mode is None else (0.0 if mode > 1 else p.k * de)
     xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - p.m_T * (ax * tx + ay * ty + az * tz))
            / (p.m_T * (tx * tx + ty * ty + tz * tz)))
     w_tt, w_tp, w_pp = thd * thd, 2.0 * thd * phd, phd * phd

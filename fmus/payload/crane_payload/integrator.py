@@ -3,17 +3,18 @@
 The step [t, t + H] is cut at the profile's switch times (compared with a 1e-9 s tolerance,
 hosts keep time in integer nanoseconds), each piece is covered by equal RK4 steps no longer
 than ``max_step``. Inside a piece the bang-bang force is the constant value of that piece,
-the harmonic force is evaluated at the stage times. The buffer's mode (pushing or not) is held
-over each RK4 step, so its force is smooth inside the step; a step whose end is in another
-mode is cut where the mode switches (entry at x_max / x_min, release where the spring–damper
-would start to pull), found by bisection on RK4 steps. Steps in contact are refined to a
-twentieth of the buffer's period.
+the harmonic force is evaluated at the stage times. The contact mode (a buffer pushing or not,
+the cable taut or slack: ``dynamics.contact_mode``) is held over each RK4 step, so the forces
+are smooth inside the step; a step whose end is in another mode is cut where the mode switches
+(entry at x_max / x_min, release where the spring–damper would start to pull, the cable going
+slack or taut again at δ = 0), found by bisection on RK4 steps. Steps in buffer contact are
+refined to a twentieth of the buffer's period.
 """
 from dataclasses import dataclass, field, replace
 from math import ceil, cos, pi, sin, sqrt
 from typing import NamedTuple
 
-from .dynamics import Drive, GirderPoint, PayloadParameters, buffer_mode, derivatives
+from .dynamics import Drive, GirderPoint, PayloadParameters, buffer_side, contact_mode, derivatives
 
 SWITCH_TOLERANCE = 1e-9   # s
 
@@ -103,7 +104,7 @@ def _switch_fraction(p, y, t, h, force, girder, mode, rk4):
     for _ in range(48):
         mid = 0.5 * (lo + hi)
         y_mid = rk4(p, y, t, mid * h, force, girder, mode)
-        if buffer_mode(p, y_mid[0], y_mid[4]) == mode:
+        if contact_mode(p, y_mid) == mode:
             lo = mid
         else:
             hi = mid
@@ -137,7 +138,7 @@ def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, g
         n = max(1, ceil((b - a) / h_max - 1e-9))
         free = None
         if kernel is not None and (not contacts.events or contacts.events[-1].released):
-            free = kernel.free_steps(y, a, b, n, force, girder)     # None once a buffer pushes
+            free = kernel.free_steps(y, a, b, n, force, girder)     # None once a buffer pushes or the cable slackens
         if free is not None:
             y = free
             continue
@@ -147,22 +148,22 @@ def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, g
 
 
 def _contact_step(p, y, t, h, force, girder, contacts, rk4):
-    """One RK4 step of size h, cut where the buffer mode switches and refined in contact."""
+    """One RK4 step of size h, cut where the contact mode switches and refined in buffer contact."""
     end = t + h
-    mode = buffer_mode(p, y[0], y[4])
+    mode = contact_mode(p, y)
     h_contact = 2 * pi / sqrt(max(p.k_b, 1e-300) / p.m_T) / 20.0
     while end - t > 1e-12 * max(1.0, abs(end)):
-        step = end - t if mode == 0 else min(end - t, h_contact)
+        step = end - t if buffer_side(mode) == 0 else min(end - t, h_contact)
         y1 = rk4(p, y, t, step, force, girder, mode)
-        new_mode = buffer_mode(p, y1[0], y1[4])
+        new_mode = contact_mode(p, y1)
         if new_mode != mode:
             s = _switch_fraction(p, y, t, step, force, girder, mode, rk4)
             if s * step > 1e-12:
                 step *= s
                 y1 = rk4(p, y, t, step, force, girder, mode)
-                new_mode = buffer_mode(p, y1[0], y1[4])
+                new_mode = contact_mode(p, y1)
         t += step
         y = y1
         mode = new_mode
-        contacts.track(p, t, y[0], mode)
+        contacts.track(p, t, y[0], buffer_side(mode))
     return y

@@ -6,7 +6,8 @@
  *   y      the 10-entry state x, theta, phi, delta, their rates, drive work, buffer work
  *   force  [value, omega]: the drive force is value (omega = 0) or value sin(omega t) [N]
  *   girder [a0_u, a0_v, a0_w, slope_u, slope_v, slope_w], held over the step
- *   mode   the end-buffer mode held over the step (+1 upper, -1 lower, 0 free)
+ *   mode   the contact mode held over the step: the end buffer pushing (+1 upper, -1 lower,
+ *          0 free), plus SLACK while the cable is slack (dynamics.contact_mode)
  * payload_rk4 writes the state after h [s] from t [s] into out (10); the functions after it
  * compute other parts of the unit the same way (their comments name the Python they mirror).
  */
@@ -14,8 +15,12 @@
 
 #include "kernel.h"
 
+#define SLACK 4
+
 static double buffer_force(const double *p, double x, double xd, int mode)
 {
+    if (mode > 1)
+        mode -= SLACK;                                  /* dynamics.buffer_side */
     if (mode > 0)
         return -p[7] * (x - p[6]) - p[8] * xd;
     if (mode < 0)
@@ -32,10 +37,15 @@ static int buffer_mode(const double *p, double x, double xd)
     return 0;
 }
 
-/* dynamics.buffer_mode: +1 / -1 while the upper / lower end buffer pushes, else 0 */
-int payload_buffer_mode(const double *p, double x, double xd)
+/* dynamics.contact_mode: the buffer mode, plus SLACK while the cable is slack */
+static int contact_mode(const double *p, const double *y)
 {
-    return buffer_mode(p, x, xd);
+    return buffer_mode(p, y[0], y[4]) + (y[3] <= 0.0 ? SLACK : 0);
+}
+
+int payload_contact_mode(const double *p, const double *y)
+{
+    return contact_mode(p, y);
 }
 
 static void derivatives(const double *p, const double *y, double f_drive, const double *girder, int mode,
@@ -51,7 +61,7 @@ static void derivatives(const double *p, const double *y, double f_drive, const 
     const double etx = ct * cp, ety = st * cp;
     const double epx = -st * sp, epy = ct * sp, epz = -cp;
     const double fb = buffer_force(p, x, xd, mode);
-    const double kd = de > 0.0 ? k * de : 0.0;          /* a slack cable pulls nothing */
+    const double kd = mode > 1 ? 0.0 : k * de;          /* a slack cable pulls nothing */
     const double xdd = ((f_drive + fb + kd * (ex * tx + ey * ty + ez * tz) - m_T * (ax * tx + ay * ty + az * tz))
                         / (m_T * (tx * tx + ty * ty + tz * tz)));
     const double w_tt = thd * thd, w_tp = 2.0 * thd * phd, w_pp = phd * phd;
@@ -98,8 +108,9 @@ void payload_rk4(const double *p, const double *y, double t, double h, const dou
 
 
 /* integrator.advance over one piece [a, b] of a step in n equal RK4 steps while both end
- * buffers stay free (integrator._contact_step in mode 0). Writes the state at b into out and
- * returns 0, or returns 1 as soon as a buffer would push (out is then not usable). */
+ * buffers stay free and the cable taut (integrator._contact_step in mode 0). Writes the state at
+ * b into out and returns 0, or returns 1 as soon as a buffer would push or the cable slacken
+ * (out is then not usable). */
 int payload_free_steps(const double *p, const double *y, double a, double b, int n, const double *force,
                        const double *girder, double *out)
 {
@@ -109,12 +120,12 @@ int payload_free_steps(const double *p, const double *y, double a, double b, int
     for (int i = 0; i < n; i++) {
         double t = a + (b - a) * i / n;
         const double end = t + (b - a) / n;
-        if (buffer_mode(p, out[0], out[4]) != 0)
+        if (contact_mode(p, out) != 0)
             return 1;
         while (end - t > 1e-12 * fmax(1.0, fabs(end))) {
             const double step = end - t;
             payload_rk4(p, out, t, step, force, girder, 0, w);
-            if (buffer_mode(p, w[0], w[4]) != 0)
+            if (contact_mode(p, w) != 0)
                 return 1;
             for (int j = 0; j < 10; j++)
                 out[j] = w[j];
@@ -168,7 +179,7 @@ void payload_observables(const double *p, const double *y, double f_drive, const
 {
     const double m_T = p[0], m_p = p[1], l_p = p[2], k = p[3], g = p[4];
     double d[10];
-    const int mode = buffer_mode(p, y[0], y[4]);
+    const int mode = contact_mode(p, y);
     derivatives(p, y, f_drive, girder, mode, d);
     const double xdd = d[4];
     const double th = y[1], ph = y[2], de = y[3], xd = y[4], thd = y[5], phd = y[6], ded = y[7];

@@ -9,6 +9,6 @@ int payload_free_steps(const double *p, const double *y, double a, double b, int
 void payload_reanchor(const double *p, const double *y, const double *old, const double *new_, double *out);
 void payload_observables(const double *p, const double *y, double f_drive, const double *girder, const double *point,
                          double height, const double *datum, double *out);
-int payload_buffer_mode(const double *p, double x, double xd);
+int payload_contact_mode(const double *p, const double *y);
 
 #endif
