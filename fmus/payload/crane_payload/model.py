@@ -210,17 +210,15 @@ def _predicted_anchor(g: GirderPoint, y0: list, y: list, h: float) -> tuple:
 
 def corrected(p: PayloadParameters, before: tuple, y: list, girder: GirderPoint,
               kernel: CompiledPayload | None = None) -> PayloadState:
-    """The latest step taken again along the girder path the frame reported (``girder``, the
-    point at its end) instead of the held one: with the girder's slope s̄' the mean of its values
-    at the step's start and end, and its mean acceleration ā = 2 (s − s₀ − h ṡ₀ − Δx s̄') / h²
-    (v, w; u as held: the girder's axial acceleration taken from the frame would move the
-    trolley's inertia load with it, an explicit loop that grows with 1e8 N/m ropes), which puts
-    the trolley point where the frame has it. ``before`` = (state, t, h) of
-    the step's start, ``y`` its end. For a step the frame takes as Newmark's average acceleration
-    this is the frame's own path; the payload then moved with the girder it really had, the
-    cable is not stretched by each step's prediction error, and the wheels' normal force, which
-    tilts with the slope, works on the trolley's travel with the step's mean slope, not its
-    start's (held, that work is first order in the step: docs/model.md §3)."""
+    """The latest step taken again along the girder path the frame reported (``girder``: the
+    point at the step's end) instead of the held one: the slope s̄' the mean of the reported
+    slopes at the step's start and end, and the mean acceleration ā = 2 (s − s₀ − h ṡ₀ − Δx s̄')/h²
+    (v, w) that puts the trolley point where the frame has it; ``before`` = (state, t, h) of the
+    step's start, ``y`` its end. This is Newmark's average-acceleration path, the frame's own: the
+    payload moved with the girder it really had, and the wheels' normal force works on the
+    trolley's travel with the step's mean slope (held at the start's, that work is first order:
+    docs/model.md §3). Along u, a⁰ stays held: taken from the frame it would move the trolley's
+    inertia load with it, an explicit loop that grows with 1e8 N/m ropes."""
     start, t, h = before
     g = start.girder
     slope = tuple(0.5 * (a + b) for a, b in zip(g.slope, girder.slope))
@@ -231,7 +229,7 @@ def corrected(p: PayloadParameters, before: tuple, y: list, girder: GirderPoint,
 
 def _taken_with(p: PayloadParameters, start: PayloadState, a0: list, slope: tuple, t: float, h: float,
                 kernel: CompiledPayload | None) -> PayloadState:
-    """``step_state`` from ``start`` with the girder acceleration a⁰ and slope s' held instead of its own."""
+    """``step_state`` from ``start`` holding the girder acceleration a⁰ and slope s' given."""
     g = start.girder
     return step_state(p, replace(start, girder=GirderPoint(g.s, g.sd, tuple(a0), tuple(slope))), t, h, kernel)
 
