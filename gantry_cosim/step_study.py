@@ -33,9 +33,9 @@ def _reference_job(name, path, step, stop, settings=None):
 def own_horizon_check(runs: list, variables: list, validation: Validation, tolerance: float,
                       stop: float) -> dict:
     """Without [validation] horizon each run is checked over its own length for growth faster
-    than linear (stability.classify, from the growth rate of its envelope): of its energy balance when an energy is declared, else of
-    its largest difference to the next finer run, counted only once that difference exceeds the
-    tolerance (a tiny error may grow harmlessly)."""
+    than linear (stability.classify, from the growth rate of its envelope): of its energy balance
+    when an energy is declared, else of its largest difference to the next finer run, counted
+    only once that difference exceeds the tolerance (a tiny error may grow harmlessly)."""
     from cosim_master.studies.stability import classify
     from cosim_master.studies.validation import _by_variant, _on_grid
     for items in _by_variant(runs).values():
@@ -55,7 +55,8 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
                 continue
             found = classify(t, series, stop, r.completed)
             verdict = found["verdict"] if significant or not r.completed else "stable"
-            r.long_run = {**found, "verdict": verdict, "completed": r.completed, "end": float(t[-1]), "error": r.error, "horizon": stop,
+            r.long_run = {**found, "verdict": verdict, "completed": r.completed, "end": float(t[-1]),
+                          "error": r.error, "horizon": stop,
                           "measure": "energy balance" if validation.energy_tree is not None
                           else "difference to the next finer step"}
             r.unstable = r.unstable or verdict == "unstable"

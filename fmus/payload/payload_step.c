@@ -44,12 +44,6 @@ static double switch_fraction(const Model *m, const double *y, double t, double 
     return hi;
 }
 
-/* dynamics.buffer_side: the end buffer pushing in a contact mode */
-static int buffer_side(int mode)
-{
-    return mode > 1 ? mode - 4 : mode;
-}
-
 /* integrator._contact_step: one RK4 step of size h, cut where the contact mode switches and
  * refined in buffer contact */
 static void contact_step(Model *m, State *s, double *y, double t, double h, const double *force, const double *held)
@@ -59,7 +53,7 @@ static void contact_step(Model *m, State *s, double *y, double t, double h, cons
     const double h_contact = 2 * PI / sqrt(fmax(m->p[7], 1e-300) / m->p[0]) / 20.0;
     double y1[10];
     while (end - t > 1e-12 * fmax(1.0, fabs(end))) {
-        double step = buffer_side(mode) == 0 ? end - t : fmin(end - t, h_contact);
+        double step = payload_buffer_side(mode) == 0 ? end - t : fmin(end - t, h_contact);
         payload_rk4(m->p, y, t, step, force, held, mode, y1);
         int new_mode = payload_contact_mode(m->p, y1);
         if (new_mode != mode) {
@@ -73,7 +67,7 @@ static void contact_step(Model *m, State *s, double *y, double t, double h, cons
         t += step;
         memcpy(y, y1, sizeof y1);
         mode = new_mode;
-        track(m, s, t, y[0], buffer_side(mode));
+        track(m, s, t, y[0], payload_buffer_side(mode));
     }
 }
 

@@ -17,10 +17,15 @@
 
 #define SLACK 4
 
+/* dynamics.buffer_side: the end buffer pushing in a contact mode (+1, -1 or 0) */
+int payload_buffer_side(int mode)
+{
+    return mode > 1 ? mode - SLACK : mode;
+}
+
 static double buffer_force(const double *p, double x, double xd, int mode)
 {
-    if (mode > 1)
-        mode -= SLACK;                                  /* dynamics.buffer_side */
+    mode = payload_buffer_side(mode);
     if (mode > 0)
         return -p[7] * (x - p[6]) - p[8] * xd;
     if (mode < 0)

@@ -10,5 +10,6 @@ void payload_reanchor(const double *p, const double *y, const double *old, const
 void payload_observables(const double *p, const double *y, double f_drive, const double *girder, const double *point,
                          double height, const double *datum, double *out);
 int payload_contact_mode(const double *p, const double *y);
+int payload_buffer_side(int mode);
 
 #endif

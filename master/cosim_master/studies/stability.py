@@ -10,7 +10,8 @@ standard error σ.
 - ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
   beyond linear drift, measured, not a ratio of two instants);
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
-  error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth beyond linear within the fit's error).
+  error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth
+  beyond linear within the fit's error).
 
 The largest stable step of each scheme and case is the report's answer (docs/stability.md).
 """
@@ -153,7 +154,8 @@ def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float,
     times = np.asarray(data["time"]) if len(data) else np.zeros(0)
     stride = max(1, len(times) // 1000)
     return {**classify(times, error, horizon, result.completed), "completed": result.completed,
-            "end": float(times[-1]) if len(times) else 0.0, "error": result.error, "wall_s": result.stepping_time,
+            "end": float(times[-1]) if len(times) else 0.0, "error": result.error,
+            "wall_s": result.stepping_time,
             "series": [times[::stride].tolist(), error[::stride].tolist()]}
 
 
