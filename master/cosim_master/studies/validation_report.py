@@ -92,7 +92,8 @@ def _markdown(result):
         long = r.get("long_run")
         if long is not None and long["verdict"] == "unstable":
             rate = long.get("growth_rate")
-            status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if rate else "")
+            growing = rate is not None and rate > 0          # a stopped run may have no growth rate
+            status = (f"unstable over {long['horizon']:g} s" + (f" (growth {rate:.2g}/s)" if growing else "")
                       + (f", stopped at {long['end']:.4g} s" if not long["completed"] else ""))
         elif long is not None and long.get("measure", "energy balance") == "energy balance":
             status += f", stable over {long['horizon']:g} s (ΔE {long['energy_end']:.3g} J, {margin_cell(long)})"
