@@ -107,11 +107,13 @@ FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(next_)?(load_x|s_ref_[vw])")
 STIFFNESS_COLUMNS = re.compile(r"payload\.K_(yy|yz|zz)")
 
 
-def _check(native, reference, frame=False):
-    """The deviations, each within its bound (``frame``: every column is the frame's)."""
+def _check(native, reference, frame=False, looser=None):
+    """The deviations, each within its bound (``frame``: every column is the frame's; ``looser``:
+    {column: bound} where a case's column is a small difference of large terms)."""
     found = deviations(native, reference)
     bound = {c: STIFFNESS if STIFFNESS_COLUMNS.fullmatch(c) else FRAME if frame or FRAME_COLUMNS.fullmatch(c)
              else TOLERANCE for c in found}
+    bound.update(looser or {})
     assert all(found[c] <= bound[c] for c in found), {c: v for c, v in found.items() if v > bound[c]}
     return found
 
@@ -120,15 +122,23 @@ CASES = {
     "12 m bang-bang": (CRANE, {}),
     "12 m bang-bang, reduced frame": (CRANE, {"settings": {"frame.n_modes": 20}}),
     "200 s parked, zeta = 0": (CRANE, {"stop": 200.0, "settings": {"payload.profile": 0, "payload.x_T0": 6.0}}),
+    "steel rope, 5 ms beyond its stretching": (CRANE, {"stop": 20.0, "settings": {
+        "payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}}),
     "closed loop": (CONTROL, {}),
 }
+
+
+# On a 1e8 N/m rope the stretch rate (peak 2.8e-4 m/s) is a difference of the payload's velocity
+# terms (0.4 m/s) and its energy (peak 0.074 J) one of terms of 1e3 J: measured 4.1e-13 m/s and
+# 7.6e-11 J, 1e-12 and 8e-14 of those terms, 1.5e-9 and 1.0e-9 of the columns' peaks.
+LOOSER = {"steel rope, 5 ms beyond its stretching": {"payload.delta_d": 1e-8, "payload.energy": 1e-8}}
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_the_native_units_give_the_pythonfmu_units_results(monkeypatch, fmus, case):
     path, overrides = CASES[case]
     native, reference = _pair(monkeypatch, path, **overrides)
-    found = _check(native, reference)
+    found = _check(native, reference, looser=LOOSER.get(case))
     assert len(found) > 40              # every output of every unit was compared
 
 

@@ -139,6 +139,27 @@ def test_internal_step_refines_the_communication_step():
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
+def test_an_axial_mode_the_step_does_not_resolve_is_damped_as_rk4_damps_it():
+    """The payload bouncing on its cable (θ = φ = 0: a linear oscillator in δ) decays by RK4's
+    amplification |R(iωh)| per internal step: negligibly where the communication step resolves
+    the mode (the paper's cable, ω H = 0.07), by up to 0.6 % per internal step where it does not
+    (a steel rope, 1e8 N/m with 200 kg: ω H = 3.5, four internal steps of ω h = 0.88)."""
+    def rk4_gain(z):
+        return abs(1 + 1j * z - z * z / 2 - 1j * z**3 / 6 + z**4 / 24)
+
+    H, steps = 0.005, 200
+    for k, m_p, internal in ((2.5e5, 1200.0, 1), (1e8, 200.0, 4)):
+        static = m_p * 9.81 / k
+        params = PayloadParameters(profile=0, x_T0=6.0, theta0=0.0, phi0=0.0, k=k, m_p=m_p,
+                                   delta0=static * 1.001)
+        omega = math.sqrt(k / m_p)
+        _, history, _, _ = run(params, steps, H)
+        amplitude = np.hypot(history[:, 3] - static, history[:, 7] / omega)
+        expected = rk4_gain(omega * H / internal) ** (internal * steps)
+        assert amplitude[-1] / amplitude[0] == pytest.approx(expected, rel=1e-9)
+    assert expected < 0.1                  # the steel rope's bounce decays to 9 % within a second
+
+
 def test_bang_bang_travel_and_release_at_13s():
     params = PayloadParameters(profile=1, bb_distance=6.0)
     unit, history, _, _ = run(params, 4000, 0.005)

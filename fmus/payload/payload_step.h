@@ -9,6 +9,7 @@
 #define PI 3.14159265358979323846
 #define SWITCH_TOLERANCE 1e-9    /* s: hosts keep time in integer nanoseconds */
 #define AXIAL_RESOLUTION 0.3     /* omega h of an internal RK4 step on the cable's stretching modes */
+#define UNRESOLVED_AXIAL 1.0     /* omega h of one where the communication step does not resolve them */
 #define STIFFNESS_PROBE 1e-3     /* m/s2: model.STIFFNESS_PROBE */
 enum { INPUT = 0, BANG_BANG = 1, HARMONIC = 2 };
 

@@ -25,7 +25,7 @@ _DESCRIPTIONS = {
     "x_min": ("m", "left end buffer position"), "x_max": ("m", "right end buffer position"),
     "k_b": ("N/m", "end buffer stiffness"), "c_b": ("N.s/m", "end buffer damping"),
     "max_step": ("s", "largest internal RK4 step; <= 0: the communication step; shorter where the cable's "
-                 "stretching needs it (omega h <= 0.3)"),
+                 "stretching needs it (omega h <= 0.3; <= 1 where omega H > 1)"),
 }
 
 
