@@ -105,14 +105,16 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e7 N/m and 2.5 ms above, Jacobi
-    with held inputs 2.5 ms up to 3e6 N/m and no step above."""
+    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e7 N/m and above with up to
+    1200 kg, 2.5 ms for heavier payloads on it, Jacobi with held inputs 2.5 ms up to 3e6 N/m
+    and no step above."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     load_scenario(CRANE, settings={"payload.k": 1e7})
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e7"):
-        load_scenario(CRANE, settings={"payload.k": 1e8})
-    load_scenario(CRANE, step=0.0025, settings={"payload.k": 1e8})
+    load_scenario(CRANE, settings={"payload.k": 1e8})
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e7 and payload.m_p > 1200"):
+        load_scenario(CRANE, settings={"payload.k": 1e8, "payload.m_p": 2500.0})
+    load_scenario(CRANE, step=0.0025, settings={"payload.k": 1e8, "payload.m_p": 2500.0})
     with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e6"):
         load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 3e6})
     load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
@@ -125,14 +127,15 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
 @pytest.mark.fmu
 @pytest.mark.parametrize("rope, step", [({"payload.k": 1e7}, 0.005),
                                         ({"payload.k": 1e7, "payload.m_p": 2500.0, "payload.l_p": 10.0}, 0.005),
-                                        ({"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}, 0.0025)],
+                                        ({"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}, 0.005)],
                          ids=["1e7 N/m, 1200 kg on 1 m", "1e7 N/m, 2500 kg on 10 m", "1e8 N/m, 200 kg on 0.5 m"])
 def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, step):
     """Gauss–Seidel at the largest step the crane's limits allow (5 ms up to 1e7 N/m), ζ = 0,
     parked, 300 s: the energy error does not grow faster than linearly (the stability study's
-    growth rate) and stays below 1 J (measured over 1000 s: 0.133 J, 0.52 J, 6.4e-4 J; before the
+    growth rate) and stays below 1 J (measured over 1000 s: 0.133 J, 0.52 J, 0.0034 J; before the
     re-taken step used the step's mean slope, 1e7 N/m drifted 5.7 J and 2500 kg on 10 m went
-    slack at 145 s). 1e8 N/m at 5 ms grows (6e-3 /s) and is refused."""
+    slack at 145 s; before the payload damped the stretching its step does not resolve, 1e8 N/m
+    with 200 kg grew at 6e-3 /s). Heavier payloads on a rope above 1e7 N/m are refused at 5 ms."""
     from cosim_master.studies.validation import Variant
     settings = {"payload.profile": 0, "payload.x_T0": 6.0, **rope}
     load_scenario(CRANE, step=step, settings=settings)                      # allowed by the limits
@@ -141,7 +144,7 @@ def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, 
                                                                                      row["energy_end"])
     if rope["payload.k"] > 1e7:
         with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s"):
-            load_scenario(CRANE, step=0.005, settings=settings)
+            load_scenario(CRANE, step=0.005, settings={**settings, "payload.m_p": 2500.0})
 
 
 @pytest.mark.parametrize("command", ["stability", "validate-steps"])
@@ -170,12 +173,12 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
 
 @pytest.mark.fmu
 @pytest.mark.parametrize("algorithm, step, case", [
-    ("gauss-seidel", 0.0025, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
+    ("gauss-seidel", 0.005, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
     ("gauss-seidel", 0.005, {"payload.k": 8e6, "payload.m_p": 3500.0, "payload.l_p": 7.0, "payload.x_T0": 5.5}),
     ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
     ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
     ("jacobi", 0.005, {"payload.k": 9e5, "payload.m_p": 2000.0, "payload.l_p": 2.0, "payload.x_T0": 7.5}),
-], ids=["GS 5e7 800 kg 2 m at 2.5 ms", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms",
+], ids=["GS 5e7 800 kg 2 m", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms",
         "Jacobi 9e5 2000 kg 2 m at 5 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
