@@ -36,28 +36,35 @@ def built_fmus() -> Path:
     return Path(os.environ.get(FMU_DIR_VARIABLE) or Path(__file__).resolve().parent.parent / "build" / "fmus")
 
 
-def bench_scenario(algorithm: str, stop: float, fmus: str | None = None) -> object:
+# a steel rope the communication step does not resolve (ω H = 3.5 at 5 ms): the payload's four
+# internal RK4 steps per pass (docs/model.md §3) instead of the paper's cable's one
+STEEL_ROPE = {"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}
+
+
+def bench_scenario(algorithm: str, stop: float, fmus: str | None = None, settings: dict | None = None) -> object:
     """The benchmark's scenario, recording the paper's columns (the girder stations the
     animation needs left out, so the figures compare with earlier rounds'; recording them costs
     docs/performance.md's "recording the girder's shape"); ``fmus``: a folder to take its FMUs
-    from (the pythonfmu builds)."""
+    from (the pythonfmu builds); ``settings``: parameter overrides ("instance.variable": value)."""
     from cosim_master import load_scenario, parse_scenario
     from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
     if fmus:
         os.environ[FMU_DIR_VARIABLE] = str(fmus)
-    scenario = load_scenario(SCENARIO, algorithm=algorithm, stop=stop)
+    scenario = load_scenario(SCENARIO, algorithm=algorithm, stop=stop, settings=settings)
     raw = copy.deepcopy(scenario.raw)
     raw["output"]["variables"] = [v for v in raw["output"]["variables"] if ".girder_" not in v]
     return parse_scenario(raw, scenario.source)
 
 
-def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None = None) -> dict:
+def master(algorithm: str, stop: float, compiled: bool = True, fmus: str | None = None,
+           settings: dict | None = None) -> dict:
     """``compiled``: the step loop in the compiled core (master/cosim_master/running/core.py), else in Python;
-    ``fmus``: the folder of the FMUs (default: the scenario's, the native builds)."""
+    ``fmus``: the folder of the FMUs (default: the scenario's, the native builds); ``settings``:
+    parameter overrides."""
     from cosim_master import run
     pin()
-    result = run(bench_scenario(algorithm, stop, fmus), "base", compiled=compiled)
+    result = run(bench_scenario(algorithm, stop, fmus, settings), "base", compiled=compiled)
     if not result.completed:
         raise RuntimeError(result.error)
     return {"stepping_s": result.stepping_time, "steps": result.steps, "peak_mb": peak_mb()}

@@ -8,6 +8,7 @@ CASES = {
     "master_python_gauss_seidel": "native FMUs, the master's step loop in Python",
     "raw_gauss_seidel": "native FMUs, bare fmpy loop, Gauss–Seidel",
     "master_jacobi": "native FMUs under this master, Jacobi",
+    "master_steel_rope": "native FMUs under this master, Gauss–Seidel, a 1e8 N/m rope with 200 kg",
     "ecos_jacobi": "ecos on the exported SSP, Jacobi",
     "libcosim_jacobi": "libcosim on the exported SSP, Jacobi",
     "direct_compiled": "Python models called directly, compiled steps",
@@ -26,6 +27,9 @@ def _targets(report):
     rows.append(("pythonfmu builds ÷ native FMUs, this master", "≥ 6",
                  f"{d['pythonfmu_over_native']:.2f} ({c['master_pythonfmu_gauss_seidel']['real_time_factor']:.0f}× "
                  f"against {c['master_gauss_seidel']['real_time_factor']:.0f}× real time)"))
+    rows.append(("a steel rope (1e8 N/m, 200 kg: four internal RK4 steps per pass) ÷ the paper's cable",
+                 "reported", f"{d['steel_rope_over_paper_cable']:.2f} "
+                 f"({c['master_steel_rope']['real_time_factor']:.0f}× real time)"))
     if "master_over_c_host" in d:
         rows.append(("this master ÷ the plain C host, same native FMUs", "≤ 1.3",
                      f"{d['master_over_c_host']:.2f} (C host {c['c_host_gauss_seidel']['real_time_factor']:.0f}× "
