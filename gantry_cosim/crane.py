@@ -31,7 +31,7 @@ class TrolleyValues:
         with its current stiffness, as the FMU's next_ outputs give them (its current values
         before the first step)."""
         self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
-        self.load = girder_load(payload.p, payload.y, self.xdd, payload.girder)
+        self.load = girder_load(payload.p, payload.y, self.xdd, payload.point)
         self.stiffness, self.reference = riding_load(*payload.stiffness, *payload.anchor[0][1:])
         if ahead and payload.ahead is not None:
             self.x, self.xd, self.xdd, *load, s_v, s_w = payload.ahead

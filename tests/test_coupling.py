@@ -35,6 +35,19 @@ def test_parked_trolley_energy_drifts_at_most_linearly(algorithm, bound):
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_fast_trolley_under_a_heavy_payload_keeps_its_energy(algorithm):
+    """5000 kg on 10 m of the paper's cable, parked, 30 s at 5 ms: the 50 kg trolley swings at
+    up to 8.6 m/s under the payload, so the girder's a⁰ and slope change within a step. The
+    payload's outputs at the step's end use them extrapolated there (model.extrapolated);
+    with the ones held from the step's start the energy error grew by first order (measured
+    |ΔE| at 30 s: 4.14 J under Gauss–Seidel, 8.09 J under Jacobi; halving with the step). Bound
+    0.5 J, about 3x what is measured with them (0.141 J and 0.181 J; the monolithic reference,
+    the exchange converged every step: 0.015 J at 40 s)."""
+    e = energy_history(algorithm, 30.0, profile=0, x_T0=6.0, m_p=5000.0, l_p=10.0)
+    assert e.max() < 0.5, e.max()
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_the_in_process_coupling_is_the_two_fmu_run(fmus, algorithm):
     """DirectCrane (the numpy models with the exchange of gantry_cosim.crane, the one copy the
     monolithic reference and the benchmark use) against the two native FMUs under the master,

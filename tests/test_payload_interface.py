@@ -93,7 +93,7 @@ def test_the_prediction_is_the_next_step_when_the_girder_does_what_was_predicted
     params = PayloadParameters(profile=1, bb_distance=3.0, bb_start=0.0)
     one, two = _stepped(params, steps=40), _stepped(params, steps=41)
     xdd = two.acceleration
-    expected = (two.y[0], two.y[4], xdd, *girder_load(two.p, two.y, xdd, two.girder), two.anchor[0][1],
+    expected = (two.y[0], two.y[4], xdd, *girder_load(two.p, two.y, xdd, two.point), two.anchor[0][1],
                 two.anchor[0][2])
     assert one.ahead == expected
 

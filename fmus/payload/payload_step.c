@@ -227,9 +227,22 @@ void trolley_dynamic_stiffness(Model *m, State *s)
     s->stiffness[2] = -c * column[1][1];
 }
 
+/* model.extrapolated: the girder's a0 and slope `ahead` s after the start of the step holding
+ * `girder`, on the line through the previous step's (`prior`); 0 without a previous step */
+int trolley_extrapolated(const Start *prior, const double *girder, double ahead, double *out)
+{
+    if (prior->taken == 0.0)
+        return 0;
+    const double r = ahead / prior->h;
+    for (int i = 0; i < 6; i++)
+        out[i] = girder[6 + i] + r * (girder[6 + i] - prior->girder[6 + i]);
+    return 1;
+}
+
 /* model.look_ahead: the next step of h from the predicted girder point with the held a0, slope and
- * input force; into s->ahead, or has_ahead = 0 if the physics refuses it */
-void trolley_look_ahead(Model *m, State *s, double h)
+ * input force, its outputs with the girder's a0 and slope `ending` (NULL: the held ones); into
+ * s->ahead, or has_ahead = 0 if the physics refuses it */
+void trolley_look_ahead(Model *m, State *s, double h, const double *ending)
 {
     Start from = {.f_input = s->f_input, .contacts = s->contacts, .last = s->last, .t = s->time, .h = h};
     memcpy(from.y, s->y, sizeof from.y);
@@ -242,7 +255,7 @@ void trolley_look_ahead(Model *m, State *s, double h)
     if (!s->has_ahead)
         return;
     trolley_predict(from.girder, s->y, y, h, anchor);
-    payload_observables(m->p, y, force, from.girder + 6, anchor, m->height, s->datum, o);
+    payload_observables(m->p, y, force, ending ? ending : from.girder + 6, anchor, m->height, s->datum, o);
     const double ahead[8] = {y[0], y[4], o[0], o[1], o[2], o[3], anchor[1], anchor[2]};
     memcpy(s->ahead, ahead, sizeof ahead);
 }

@@ -35,6 +35,7 @@ typedef struct {                 /* everything a step changes, as doubles (the F
     double stiffness[3];         /* the latest step's dynamic stiffness K_yy, K_yz, K_zz (0 before it) */
     double time;                 /* the time the state holds for */
     double ahead[8], has_ahead;  /* model.look_ahead: x_T, xd_T, xdd_T, load (3), s_ref (v, w) */
+    double ending[6], has_ending; /* model.extrapolated: the girder's a0 and slope at the step's end */
 } State;
 
 struct Model {
@@ -54,6 +55,7 @@ int trolley_refused(const Model *m, Instance *inst, const double *y, double t);
 void trolley_predict(const double *g, const double *y0, const double *y, double h, double *anchor);
 int trolley_correct(Model *m, Instance *inst, State *s, const double *girder);
 void trolley_dynamic_stiffness(Model *m, State *s);
-void trolley_look_ahead(Model *m, State *s, double h);
+int trolley_extrapolated(const Start *prior, const double *girder, double ahead, double *out);
+void trolley_look_ahead(Model *m, State *s, double h, const double *ending);
 
 #endif

@@ -152,6 +152,7 @@ Status model_step(Model *m, Instance *inst, double t, double h)
         memcpy(s.girder, girder, sizeof s.girder);
     }
     s.f_input = inst->values[VR_f_x];
+    const Start prior = s.before;
     Start *b = &s.before;
     memcpy(b->y, s.y, sizeof b->y);
     memcpy(b->girder, s.girder, sizeof b->girder);
@@ -167,7 +168,9 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     const int released = m->n_released;
     s.time = t + h;
     trolley_dynamic_stiffness(m, &s);
-    trolley_look_ahead(m, &s, h);
+    double later[6];
+    s.has_ending = trolley_extrapolated(&prior, s.girder, h, s.ending);
+    trolley_look_ahead(m, &s, h, trolley_extrapolated(&prior, s.girder, 2.0 * h, later) ? later : NULL);
     m->n_released = released;
     m->state = s;
     for (int i = 0; i < m->n_released; i++) {
@@ -181,7 +184,8 @@ void model_outputs(Model *m, Instance *inst)
 {
     const State *s = &m->state;
     double o[16], *v = inst->values;
-    payload_observables(m->p, s->y, s->f_drive, s->girder + 6, s->anchor, m->height, s->datum, o);
+    payload_observables(m->p, s->y, s->f_drive, s->has_ending != 0.0 ? s->ending : s->girder + 6, s->anchor,
+                        m->height, s->datum, o);
     if (s->before.taken != 0.0)
         memcpy(o + 4, s->stiffness, 3 * sizeof(double));
     const double values[] = {s->y[0], s->y[4], o[0], o[1], o[2], o[3], o[4], o[5], o[6], s->anchor[1], s->anchor[2],

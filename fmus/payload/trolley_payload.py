@@ -106,8 +106,9 @@ class TrolleyPayload(ModelSlave):
                       "as the latest; values_time before the first step or when the prediction is refused)"),
     ) + tuple(Var(f"next_{name}", unit, depends=depends,
                   description=f"{name} predicted for next_time (the next step taken from the predicted girder point "
-                  "with the held girder acceleration and input force): a frame stepped with this unit's values of "
-                  "its step's start takes these") for name, unit, depends in _AHEAD)
+                  "with the held girder acceleration and input force, the girder's acceleration and slope "
+                  "extrapolated to its end): a frame stepped with this unit's values of its step's start takes "
+                  "these") for name, unit, depends in _AHEAD)
 
     def build(self) -> None:
         library = self.compiled_step("crane_payload", kernel, "Python")

@@ -15,8 +15,9 @@ class PayloadState:
     girder point held over the step, the anchor (s, ṡ) the state refers to, the input and
     applied drive forces [N], the buffer contacts, the height datum of the energy and whether
     the first step was taken; ``before`` = (state, t, h) of the latest step's start,
-    ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``) and
-    ``ahead`` the values predicted for the next step's end (``look_ahead``)."""
+    ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``),
+    ``ahead`` the values predicted for the next step's end (``look_ahead``) and ``ending`` the
+    girder's a⁰ and s' at the step's end (``extrapolated``; None: the held ones)."""
     y: list
     girder: GirderPoint
     anchor: tuple
@@ -28,6 +29,7 @@ class PayloadState:
     before: tuple | None = None
     stiffness: tuple | None = None
     ahead: tuple | None = None
+    ending: tuple | None = None
 
 
 class StepFailure(Exception):
@@ -61,7 +63,7 @@ class PayloadModel:
         self.f_drive = self.initial_force(0.0)
         self.contacts = Contacts()
         self.datum = (0.0, 0.0)
-        self.before = self.dynamic = self.ahead = None
+        self.before = self.dynamic = self.ahead = self.ending = None
         self.start(self.girder)
 
     def initial_force(self, t: float) -> float:
@@ -106,36 +108,38 @@ class PayloadModel:
     def step(self, t: float, h: float, coupled: bool = True) -> None:
         """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged). With
         ``coupled`` (the FMU's step) also what the unit gives a frame stepped beside it: the
-        step's start for ``follow_girder``, its dynamic stiffness and the prediction of the next
-        (three more passes); without (the monolithic reference), none of them."""
-        start = self.state(copy=False)
+        step's start for ``follow_girder``, its dynamic stiffness, the girder's a⁰ and s' at the
+        step's end and the prediction of the next (three more passes); without (the monolithic
+        reference, which sets the girder's end values itself), none of them."""
+        start, prior = self.state(copy=False), self.before
         new = step_state(self.p, start, t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
-        self.before = self.dynamic = self.ahead = None
+        self.before = self.dynamic = self.ahead = self.ending = None
         if coupled:
             self.before = (replace(start, before=None), t, h)
             self.dynamic = dynamic_stiffness(self.p, start, new, t, h, self.kernel)
-            self.ahead = look_ahead(self.p, new, t + h, h, self.kernel)
+            self.ending = extrapolated(start.girder, prior, h)
+            self.ahead = look_ahead(self.p, new, t + h, h, self.kernel, extrapolated(start.girder, prior, 2.0 * h))
 
     def state(self, copy: bool = True) -> "PayloadState":
         """Everything a step changes: an independent copy (for rollback), or with
         ``copy=False`` a view for ``step_state``, which changes nothing it is given."""
         y, contacts = (list(self.y), self.contacts.copy()) if copy else (self.y, self.contacts)
         return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started,
-                            self.before, self.dynamic, self.ahead)
+                            self.before, self.dynamic, self.ahead, self.ending)
 
     def set_state(self, state: "PayloadState") -> None:
         """Continue from ``state`` (which stays unchanged)."""
         self.y, self.contacts = list(state.y), state.contacts.copy()
         self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
         self.f_input, self.f_drive = state.f_input, state.f_drive
-        self.before, self.dynamic, self.ahead = state.before, state.stiffness, state.ahead
+        self.before, self.dynamic, self.ahead, self.ending = state.before, state.stiffness, state.ahead, state.ending
 
     # --- outputs -------------------------------------------------------------------------
     @property
     def acceleration(self) -> float:
-        """ẍ_T [m/s²] at the current state with the held girder inputs and the applied force."""
-        return derivatives(self.p, self.y, self.f_drive, self.girder)[4]
+        """ẍ_T [m/s²] at the current state on the girder ``point`` with the applied force."""
+        return derivatives(self.p, self.y, self.f_drive, self.point)[4]
 
     @property
     def cable_force(self) -> tuple:
@@ -149,8 +153,10 @@ class PayloadModel:
 
     @property
     def point(self) -> GirderPoint:
-        """The girder point the state refers to: the anchor with the held a⁰ and s'."""
-        return GirderPoint(self.anchor[0], self.anchor[1], self.girder.a0, self.girder.slope)
+        """The girder point the state refers to: the anchor with a⁰ and s' at the step's end
+        (``ending``), before there are two steps to extrapolate from the held ones."""
+        a0, slope = self.ending or (self.girder.a0, self.girder.slope)
+        return GirderPoint(self.anchor[0], self.anchor[1], a0, slope)
 
     @property
     def tension(self) -> float:
@@ -169,7 +175,7 @@ class PayloadModel:
         on the trolley (3), the tension, the buffer force, the payload position (3), the energy]
         at the current state (SI; see the properties of the same names)."""
         if self.kernel is not None:
-            values = self.kernel.observables(self.y, self.f_drive, self.girder, self.anchor, self.height, self.datum)
+            values = self.kernel.observables(self.y, self.f_drive, self.point, self.anchor, self.height, self.datum)
             values[4:7] = self.stiffness
             return values
         p, y, point = self.p, self.y, self.point
@@ -258,19 +264,36 @@ def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadSta
     return (-c * columns[0][0], -0.5 * c * (columns[0][1] + columns[1][0]), -c * columns[1][1])
 
 
+def extrapolated(girder: GirderPoint, prior: tuple | None, ahead: float) -> tuple | None:
+    """(a⁰, s') of the girder ``ahead`` [s] after the start of the step that holds ``girder``
+    (the frame's values there), on the line through the previous step's held ones (``prior`` =
+    (state, t, h) of that step's start); None without a previous step. Held over the step, a⁰
+    and s' are the start's: the load and ẍ_T at the step's end taken with them were a step
+    behind the frame, a first-order energy error where the trolley runs fast under a heavy
+    payload (5000 kg on 10 m of the paper's cable, parked: 26.3 J over 200 s; 0.81 J with these)."""
+    if prior is None:
+        return None
+    previous, r = prior[0].girder, ahead / prior[2]
+    return (tuple(a + r * (a - b) for a, b in zip(girder.a0, previous.a0)),
+            tuple(a + r * (a - b) for a, b in zip(girder.slope, previous.slope)))
+
+
 def look_ahead(p: PayloadParameters, end: PayloadState, t: float, h: float,
-               kernel: CompiledPayload | None = None) -> tuple | None:
+               kernel: CompiledPayload | None = None, ending: tuple | None = None) -> tuple | None:
     """(x_T, ẋ_T, ẍ_T, load (3), s_ref (v, w)) the unit predicts for t + h [s] from the state
     ``end`` at t: the next step of h taken from the predicted girder point (the anchor) with the
-    held a⁰, s' and input force; None if the physics refuses it. A host that steps the frame with
-    the values of the step's start (Jacobi) gives the frame these instead (docs/model.md §4)."""
+    held a⁰, s' and input force, its ẍ_T and load with the girder's a⁰ and s' at t + h
+    (``ending``, from ``extrapolated``; None: the held ones); None if the physics refuses it. A
+    host that steps the frame with the values of the step's start (Jacobi) gives the frame these
+    instead (docs/model.md §4)."""
     g = end.girder
     start = replace(end, girder=GirderPoint(end.anchor[0], end.anchor[1], g.a0, g.slope))
     try:
         new = step_state(p, start, t, h, kernel)
     except StepFailure:
         return None
-    point = GirderPoint(new.anchor[0], new.anchor[1], g.a0, g.slope)
+    a0, slope = ending or (g.a0, g.slope)
+    point = GirderPoint(new.anchor[0], new.anchor[1], a0, slope)
     xdd = derivatives(p, new.y, new.f_drive, point)[4]
     return (new.y[0], new.y[4], xdd, *girder_load(p, new.y, xdd, point), new.anchor[0][1], new.anchor[0][2])
 
