@@ -132,7 +132,7 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
 def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, step):
     """Gauss–Seidel at the largest step the crane's limits allow (5 ms up to 1e7 N/m), ζ = 0,
     parked, 300 s: the energy error does not grow faster than linearly (the stability study's
-    growth rate) and stays below 1 J (measured over 1000 s: 0.133 J, 0.52 J, 0.0034 J; before the
+    growth rate) and stays below 1 J (measured over 1000 s: 0.127 J, 0.49 J, 0.0034 J; before the
     re-taken step used the step's mean slope, 1e7 N/m drifted 5.7 J and 2500 kg on 10 m went
     slack at 145 s; before the payload damped the stretching its step does not resolve, 1e8 N/m
     with 200 kg grew at 6e-3 /s). Heavier payloads on a rope above 1e7 N/m are refused at 5 ms."""
@@ -161,8 +161,9 @@ def test_zero_processes_are_refused(command):
 def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(fmus):
     """2500 kg on 1.5 m, parked, 300 s at 5 ms, ζ = 0 (the issue's case): the frame takes the
     payload's prediction when its values are a step old, so Jacobi with held inputs drifts
-    about what Gauss–Seidel does (measured 0.226 and 0.192 J; 3.34 and 3.30 J before the re-taken
-    step used the step's mean slope; 64.5 J with the values a step old). The issue's bound:
+    about what Gauss–Seidel does (measured in-process 0.154 and 0.154 J; 0.226 and 0.192 J before
+    the outputs took the girder's end values, 3.34 and 3.30 J before the re-taken step used the
+    step's mean slope; 64.5 J with the values a step old). The issue's bound:
     10 J, and within twice Gauss–Seidel."""
     from cosim_master.studies.validation import Variant
     heavy = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.m_p": 2500.0, "payload.l_p": 1.5}
