@@ -154,7 +154,7 @@ class PayloadModel:
     @property
     def point(self) -> GirderPoint:
         """The girder point the state refers to: the anchor with a⁰ and s' at the step's end
-        (``ending``), before there are two steps to extrapolate from the held ones."""
+        (``ending``; the held ones until two steps give a line to extrapolate on)."""
         a0, slope = self.ending or (self.girder.a0, self.girder.slope)
         return GirderPoint(self.anchor[0], self.anchor[1], a0, slope)
 
