@@ -16,7 +16,10 @@ CRANE = REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"
 def test_linear_drift_is_stable_and_exponential_growth_is_not():
     """The verdict rests on the growth rate of the error's envelope beyond linear drift, which
     for these series is known: 0 for a line, −1/t for a bounded error, μ − 1/t for e^{μt} (the
-    fit over the second half, t from 100 to 200 s: 1/t between 0.005 and 0.01)."""
+    fit over the second half, t from 100 to 200 s: 1/t between 0.005 and 0.01). A divergence
+    that saturated before the second half (a payload thrown about on a slack rope: Jacobi with a
+    1e7 N/m rope at 5 ms, 2.2 J at 9 s, 5.5e3 J at 30 s, 1.5e4 J at 60 s) grew steadily in a
+    quarter of the run: unstable; a loss (energy removed, not created) is not."""
     t = np.linspace(0, 200, 2001)
     line = classify(t, 0.01 * t, 200, True)
     assert line["verdict"] == "stable" and abs(line["growth_rate"]) < 1e-9 and line["energy_end"] == pytest.approx(2.0)
@@ -31,6 +34,10 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     drift = classify(t, 0.01 * t * (1 + 0.1 * np.sin(3 * t)), 200, True)   # a wobbling line
     assert drift["verdict"] == "stable" and drift["doubling"] > 200
     assert classify(t[:500], 0.01 * t[:500], 200, False)["verdict"] == "unstable"       # stopped early
+    saturated = classify(t, np.minimum(1e-3 * np.exp(0.15 * t), 1e4), 200, True)   # flat from 107 s on
+    assert saturated["growth_rate"] < 0 and saturated["verdict"] == "unstable"       # grew ×1800 in 50-100 s
+    loss = classify(t, -0.01 * t - 50.0 * (t > 60), 200, True)       # a loss in the second quarter, then drift
+    assert loss["verdict"] == "stable"
 
 
 def test_largest_stable_step_needs_every_smaller_step_stable():

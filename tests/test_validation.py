@@ -132,9 +132,10 @@ def test_adaptive_stepping_controls_the_error_of_a_known_solution(fmus):
 
 def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, tmp_path):
     """A steel rope (k = 1e7 N/m), the trolley parked: over 2 s every step is accurate, but run
-    60 s Jacobi diverges at 10 and 5 ms (measured: the payload flying at the trolley at 4.88 and
-    14.36 s, the energy balance at 1.7e5 and 3.8e4 J) while
-    Gauss–Seidel stays bounded (|ΔE| 0.44 J at 5 ms)."""
+    60 s Jacobi diverges at 10 and 5 ms (measured: at 10 ms the payload flying at the trolley at
+    4.92 s; at 5 ms the energy balance from 2.2 J at 9 s to 5.5e3 J at 30 s, then thrown about
+    on the slack rope to 1.5e4 J at 60 s, a divergence that saturated: the verdict's burst rule)
+    while Gauss–Seidel stays bounded (|ΔE| 0.11 J at 5 ms)."""
     scenario = tmp_path / "stiff.toml"
     scenario.write_text(f'extends = "{REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"}"\n'
                         "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e7 }\n"
@@ -143,8 +144,8 @@ def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, 
                             stop=2.0, out=tmp_path / "out", log=lambda m: None)
     jacobi, serial = by(report, "jacobi", 0), by(report, "gauss-seidel", 0)
     for h in (0.01, 0.005):
-        assert jacobi[h]["unstable"] and jacobi[h]["long_run"]["end"] < 60.0
-        assert jacobi[h]["long_run"]["growth_rate"] > 0
+        assert jacobi[h]["unstable"] and jacobi[h]["long_run"]["verdict"] == "unstable"
+        assert jacobi[h]["long_run"]["energy_end"] > 1e4 or jacobi[h]["long_run"]["end"] < 60.0
     assert not serial[0.005]["unstable"] and serial[0.005]["long_run"]["verdict"] == "stable"
     assert report["recommended"]["jacobi (p=0)"] is None
     assert "unstable over 60 s" in (tmp_path / "out" / "study.md").read_text()

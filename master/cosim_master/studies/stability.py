@@ -8,7 +8,9 @@ which e's envelope grows faster than linear drift over the run's second half, wi
 standard error σ.
 
 - ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
-  beyond linear drift, measured, not a ratio of two instants);
+  beyond linear drift, measured, not a ratio of two instants), or the energy it created grew
+  steadily more than BURST times beyond linear drift within a quarter of the run after the first
+  (a divergence that saturated before the second half: a payload thrown about on a slack rope);
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
   error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth
   beyond linear within the fit's error).
@@ -34,6 +36,7 @@ from cosim_master.studies.validation import Variant
 
 GROWTH_FLOOR = 1e-4     # 1/s: slower growth (an e-folding in more than 10⁴ s, about 3 h) counts as drift
 WINDOWS = 40            # envelope samples over a run
+BURST = 3.0             # growth beyond linear drift within a quarter of a run that counts as divergence
 
 
 def scheme_label(scheme: Variant) -> str:
@@ -101,37 +104,53 @@ def load_study(path: Path | str) -> "Study":
     return study
 
 
-def growth_rate(times: np.ndarray, error: np.ndarray) -> tuple:
+def growth_rate(times: np.ndarray, error: np.ndarray, window: tuple = (0.5, 1.0)) -> tuple:
     """(λ, σ) [1/s]: the rate at which the error's envelope grows faster than linearly over the
-    second half of the series, and its standard error. The envelope E_k is the largest |e| up to
-    t_k at WINDOWS equal times; λ is the least-squares slope of ln(E_k / t_k) against t_k. Linear
-    drift gives λ = 0, a bounded error λ < 0 (about −1/t), an error growing as e^{μt} λ → μ − 1/t.
-    (nan, nan) for fewer than four samples in the second half."""
+    ``window`` (fractions of the run; default its second half), and its standard error. The
+    envelope E_k is the largest |e| up to t_k at WINDOWS equal times; λ is the least-squares
+    slope of ln(E_k / t_k) against t_k. Linear drift gives λ = 0, a bounded error λ < 0 (about
+    −1/t), an error growing as e^{μt} λ → μ − 1/t. (nan, nan) for fewer than four samples in
+    the window."""
     times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
     if len(times) < 8 or not times[-1] > times[0]:
         return math.nan, math.nan
     grid = np.linspace(times[0], times[-1], WINDOWS + 1)[1:]
     envelope = np.maximum.accumulate(error)[np.searchsorted(times, grid, side="right") - 1]
-    second = grid >= 0.5 * (times[0] + times[-1])
-    if second.sum() < 4 or envelope[second][0] <= 1e-300:
-        return (0.0, 0.0) if second.sum() >= 4 else (math.nan, math.nan)
-    x, y = grid[second], np.log(envelope[second] / (grid[second] - times[0]))
+    span = times[-1] - times[0]
+    inside = (grid >= times[0] + window[0] * span - 1e-9 * span) & (grid <= times[0] + window[1] * span + 1e-9 * span)
+    if inside.sum() < 4 or envelope[inside][0] <= 1e-300:
+        return (0.0, 0.0) if inside.sum() >= 4 else (math.nan, math.nan)
+    x, y = grid[inside], np.log(envelope[inside] / (grid[inside] - times[0]))
     (slope, _), residuals, *_ = np.polyfit(x, y, 1, full=True)
     spread = math.sqrt(float(residuals[0]) / (len(x) - 2)) if len(residuals) else 0.0
     return float(slope), spread / math.sqrt(float(np.sum((x - x.mean()) ** 2)))
 
 
+def _burst(times: np.ndarray, error: np.ndarray) -> bool:
+    """Whether the energy the run created (the positive part of the signed error: a coupling
+    instability creates energy, dissipation only removes it) grew steadily (λ > 3σ) more than
+    BURST times beyond linear drift within one of the run's last three quarters."""
+    created, quarter = np.maximum(np.asarray(error, float), 0.0), 0.25 * (times[-1] - times[0])
+    for start in (0.25, 0.5, 0.75):
+        rate, sigma = growth_rate(times, created, (start, start + 0.25))
+        if math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma and rate * quarter > math.log(BURST):
+            return True
+    return False
+
+
 def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> dict:
-    """The verdict on an energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
+    """The verdict on a (signed) energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
     "energy_end" (up to the end), "growth_rate" λ and "growth_error" σ [1/s] (``growth_rate``),
     "doubling" [s]: the margin of a stable run, the shortest time in which its error could double
     beyond linear drift at λ + 3σ (None: no growth beyond linear drift within the fit's error)}."""
-    times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
+    times, signed = np.asarray(times, float), np.asarray(error, float)
+    error = np.abs(signed)
     end = times[-1] if len(times) else 0.0
     half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
     last = float(error.max()) if len(error) else math.nan
     rate, sigma = growth_rate(times, error)
     growing = math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma
+    growing = growing or (len(times) >= 8 and times[-1] > times[0] and _burst(times, signed))
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
@@ -219,7 +238,8 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
-          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ; margin: the shortest time the error of a stable run could take to "
+          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ, or the energy created grew steadily more than {BURST:g} times "
+          f"beyond linear drift within a later quarter of the run; margin: the shortest time the error of a stable run could take to "
           f"double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
           "|---|---|---|---|---|---|---|---|---|"]
