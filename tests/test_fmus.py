@@ -171,6 +171,8 @@ def test_frame_standalone_holds_its_static_deflection(fmus):
     ("FlexibleFrame", {"L_b": -1.0}, "span = -1.0 must be > 0"),
     ("FlexibleFrame", {"n_girder": 0}, "n_girder = 0"),
     ("FlexibleFrame", {"leg_Iz": 0.0}, "leg.Iz = 0.0"),
+    ("FlexibleFrame", {"rho_inf_high": 1.5}, "rho_inf_high = 1.5 must be in [0, 1]"),
+    ("FlexibleFrame", {"f_high": -1.0}, "f_high = -1.0 must be ≥ 0"),
 ])
 def test_bad_parameters_fail_initialisation_naming_the_value(fmus, name, parameters, message):
     """Logged as an error when initialisation ends (the master raises on it), and every step

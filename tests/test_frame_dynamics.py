@@ -37,7 +37,7 @@ def test_moving_force_on_simply_supported_beam_matches_series_solution():
 
 
 def free_vibration(zeta, m_T, steps=1500, h=0.005, rho_inf=1.0):
-    model = FrameModel(GantryGeometry().mesh(), m_T=m_T, zeta=zeta, rho_inf=rho_inf)
+    model = FrameModel(GantryGeometry().mesh(), m_T=m_T, zeta=zeta, rho_inf=rho_inf, rho_inf_high=rho_inf)
     x = 4.3
     state = model.initial_state(x, 0.0, 0.0, np.array([3e3, -2e4, 1e3]))   # pre-loaded, then released
     f = np.zeros(3)
@@ -103,22 +103,26 @@ def physical_shapes(mesh, mats, x):
     return out
 
 
-@pytest.mark.parametrize("rho_inf", [1.0, 0.8])
-def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_inf):
+@pytest.mark.parametrize("rho_inf, rho_inf_high", [(1.0, 1.0), (0.8, 0.8), (0.9, 0.7)])
+def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_inf, rho_inf_high):
     """docs/model.md's frame equation (trolley mass riding in v and w, a load with a stiffness
     about a reference displacement), damped, with the matrices of each time level, integrated
-    by the generalized-α method written densely in physical coordinates from Chung & Hulbert's
-    balance, against the fast modal/Woodbury integrator. At ρ∞ = 1 the oracle is also the
-    paper's Newmark-β in Bathe's form (Table 1's a0…a7, matrices at t+Δt, damping in the load)."""
+    by the generalized-α method written densely from Chung & Hulbert's balance, each mode's
+    equation (the rows of Φᵀ(…)) with its own α_m, α_f, β, γ (ρ∞ up to f_high, ρ∞,high above),
+    against the fast modal/Woodbury integrator. At ρ∞ = 1 the oracle is also the paper's
+    Newmark-β in Bathe's form (Table 1's a0…a7, matrices at t+Δt, damping in the load)."""
     mesh = GantryGeometry(n_girder=8, n_leg=2).mesh()
     m_T, zeta, h = 50.0, 0.03, 0.004
-    model = FrameModel(mesh, m_T=m_T, zeta=zeta, rho_inf=rho_inf)
+    model = FrameModel(mesh, m_T=m_T, zeta=zeta, rho_inf=rho_inf, rho_inf_high=rho_inf_high)
     mats = assemble(mesh)
     M, K = mats.M.toarray(), mats.K.toarray()
     w = model.omega
     fac = 2 * zeta / (w[0] + w[1])
     C = fac * w[0] * w[1] * M + fac * K
-    am, af = (2 * rho_inf - 1) / (rho_inf + 1), rho_inf / (rho_inf + 1)
+    band = w > 2 * np.pi * 30.0                             # the default f_high
+    assert 0 < band.sum() < w.size
+    rho = np.where(band, rho_inf_high, rho_inf)
+    am, af = (2 * rho - 1) / (rho + 1), rho / (rho + 1)
     gamma, beta = 0.5 - am + af, 0.25 * (1 - am + af) ** 2
 
     def inputs(t):
@@ -150,23 +154,30 @@ def test_modal_woodbury_integrator_equals_dense_physical_generalized_alpha(rho_i
     q, qd, qdd = phi @ state.eta, phi @ state.eta_d, phi @ state.eta_dd
     Mt, Ct, Kt, F = matrices(0.0, with_stiffness=False)
     np.testing.assert_allclose(Mt @ qdd + Ct @ qd + Kt @ q, F, atol=1e-9 * np.abs(F).max())   # EOM at t0
+    eta, eta_d, eta_dd = state.eta.copy(), state.eta_d.copy(), state.eta_dd.copy()
+    modal = [phi.T @ X @ phi for X in (Mt, Ct, Kt)] + [phi.T @ F]
     for k in range(1, 151):
         t = k * h
-        Mn, Cn, Kn, Fn = Mt, Ct, Kt, F
+        Mn, Cn, Kn, Fn = modal
         Mt, Ct, Kt, F = matrices(t)
-        d_pred, v_pred = q + h * qd + h * h * (0.5 - beta) * qdd, qd + h * (1 - gamma) * qdd
-        lhs = (1 - am) * Mt + (1 - af) * (gamma * h * Ct + beta * h * h * Kt)
-        rhs = ((1 - af) * (F - Ct @ v_pred - Kt @ d_pred) - am * Mn @ qdd
-               - af * (Cn @ qd + Kn @ q - Fn))
-        qdd_new = np.linalg.solve(lhs, rhs)
-        if rho_inf == 1.0:
+        modal = [phi.T @ X @ phi for X in (Mt, Ct, Kt)] + [phi.T @ F]
+        Mm, Cm, Km, Fm = modal
+        d_pred, v_pred = eta + h * eta_d + h * h * (0.5 - beta) * eta_dd, eta_d + h * (1 - gamma) * eta_dd
+        lhs = (1 - am)[:, None] * Mm + (1 - af)[:, None] * (Cm * (gamma * h) + Km * (beta * h * h))
+        rhs = ((1 - af) * (Fm - Cm @ v_pred - Km @ d_pred) - am * (Mn @ eta_dd)
+               - af * (Cn @ eta_d + Kn @ eta - Fn))
+        a_new = np.linalg.solve(lhs, rhs)
+        if rho_inf == rho_inf_high == 1.0:
+            q, qd, qdd = phi @ eta, phi @ eta_d, phi @ eta_dd
             a0, a1, a2, a3, a4, a5 = 4 / h**2, 2 / h, 4 / h, 1.0, 1.0, 0.0     # Table 1, β = 1/4, γ = 1/2
             R = F + Mt @ (a0 * q + a2 * qd + a3 * qdd) + Ct @ (a1 * q + a4 * qd + a5 * qdd)
             q_bathe = np.linalg.solve(Kt + a0 * Mt + a1 * Ct, R)
-            np.testing.assert_allclose(d_pred + beta * h * h * qdd_new, q_bathe, atol=1e-9 * np.abs(q_bathe).max())
-        q, qd, qdd = d_pred + beta * h * h * qdd_new, v_pred + gamma * h * qdd_new, qdd_new
+            q_new = phi @ (d_pred + beta * h * h * a_new)
+            np.testing.assert_allclose(q_new, q_bathe, atol=1e-9 * np.abs(q_bathe).max())
+        eta, eta_d, eta_dd = d_pred + beta * h * h * a_new, v_pred + gamma * h * a_new, a_new
         x, xd, xdd, load = inputs(t)
         state, _ = model.step(state, h, x, xd, xdd, load, stiffness, reference(t))
+    q, qd, qdd = phi @ eta, phi @ eta_d, phi @ eta_dd
     np.testing.assert_allclose(phi @ state.eta, q, rtol=0, atol=1e-9 * np.abs(q).max())
     np.testing.assert_allclose(phi @ state.eta_d, qd, rtol=0, atol=1e-8 * np.abs(qd).max())
 

@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from crane_frame import FrameModel, GantryGeometry, riding_load
+from crane_frame import FrameModel, GantryGeometry, generalized_alpha, riding_load
 from crane_frame import kernel as frame_kernel
 from crane_payload import GirderPoint, PayloadModel, PayloadParameters
 from crane_payload import kernel as payload_kernel
@@ -162,12 +162,13 @@ class _Section(ctypes.Structure):
 class _Parameters(ctypes.Structure):
     _fields_ = [("span", _D), ("height", _D), ("base", _D), ("n_girder", _I), ("n_leg", _I), ("girder", _Section),
                 ("leg", _Section), ("clamped_feet", _I), ("m_T", _D), ("zeta", _D), ("rho_inf", _D), ("g", _D),
-                ("rigid", _I), ("n_modes", _I)]
+                ("rho_inf_high", _D), ("f_high", _D), ("rigid", _I), ("n_modes", _I)]
 
 
 class _Frame(ctypes.Structure):       # setup.h's Frame, field for field
-    _fields_ = ([("n", _I), ("n_free", _I), ("elements", _I), ("span", _D), ("m_T", _D), ("g", _D),
-                 ("alpha_m", _D), ("alpha_f", _D), ("beta", _D), ("gamma", _D), ("damped", _I), ("rigid", _I)]
+    _fields_ = ([("n", _I), ("n_free", _I), ("elements", _I), ("span", _D), ("m_T", _D), ("g", _D)]
+                + [(k, _D * 2) for k in ("alpha_m", "alpha_f", "beta", "gamma")]
+                + [("high", _I), ("damped", _I), ("rigid", _I)]
                 + [(k, _P) for k in ("omega2", "c", "phi", "poly", "x0", "length", "EIz", "cp", "cp_curvature")]
                 + [("cp_EIz", _D)] + [(k, _P) for k in ("R", "Rm", "feet", "frequencies_hz")])
 
@@ -188,7 +189,7 @@ def _c_frame(library, zeta=0.0, n_modes=0, clamped=False, mesh=(24, 8)):
     g = GantryGeometry(n_girder=mesh[0], n_leg=mesh[1])
     section = lambda s: _Section(s.A, s.Iy, s.Iz, s.J, s.E, s.G, s.rho)       # noqa: E731
     p = _Parameters(g.span, g.height, g.base, mesh[0], mesh[1], section(g.girder), section(g.leg), int(clamped),
-                    50.0, zeta, 0.9, 9.81, 0, n_modes)
+                    50.0, zeta, 0.9, 9.81, 0.7, 30.0, 0, n_modes)
     why = ctypes.create_string_buffer(256)
     frame = library.frame_new(ctypes.byref(p), why)
     assert frame, why.value
@@ -218,6 +219,12 @@ def test_the_c_set_up_of_the_frame_equals_numpys(setup_library, zeta, n_modes, c
     assert np.max(np.abs(omega2 / model.integrator.omega2 - 1)) < 1e-8
     assert np.max(np.abs(omega2[:10] / model.integrator.omega2[:10] - 1)) < lowest
     np.testing.assert_allclose(np.ctypeslib.as_array(f.c, (n,)), model.integrator.c, rtol=1e-8, atol=0)
+    i = model.integrator                       # the two bands of generalized-alpha parameters: 0.9, 0.7
+    assert f.high == i.high
+    bands = generalized_alpha(np.array([0.9, 0.7]))
+    for name, band in zip(("alpha_m", "alpha_f", "beta", "gamma"), bands):
+        np.testing.assert_allclose(list(getattr(f, name)), band, rtol=1e-15)
+        assert np.all(getattr(i, name)[:i.high] == band[0]) and np.all(getattr(i, name)[i.high:] == band[1])
     poly = np.ctypeslib.as_array(f.poly, (elements, 432))
     assert relative(poly, model._girder_poly.reshape(elements, -1)) < 1e-13
     phi = np.ctypeslib.as_array(f.phi, (elements, n, 12))

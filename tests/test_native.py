@@ -145,6 +145,9 @@ def test_the_native_units_give_the_pythonfmu_units_results(monkeypatch, fmus, ca
 # standalone start values that set each unit moving (the frame's default rests in equilibrium,
 # where its rates are round-off around zero)
 STANDALONE = {"FlexibleFrame": {"undeformed_start": True, "zeta": 0.01, "load_y": -1.2e4}}
+# with no lateral load the standalone frame's lateral slope is round-off on both sides (6e-14 rad,
+# the modes' set-ups differing in the last digits): 1.7e-8 of the slopes' largest (3.5e-6)
+STANDALONE_LOOSER = {"FlexibleFrame": {"slope_w": 5e-8}}
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -158,7 +161,7 @@ def test_each_native_unit_standalone_equals_its_reference(fmus, fmus3, name):
         native = simulate_fmu(str(path), output_interval=0.005, start_values=start)
         expected = simulate_fmu(str(folder / path.name), output_interval=0.005, start_values=start)
         assert native.shape == expected.shape
-        _check(native, expected, frame=name == "FlexibleFrame")
+        _check(native, expected, frame=name == "FlexibleFrame", looser=STANDALONE_LOOSER.get(name))
 
 
 @pytest.fixture(scope="module")

@@ -112,16 +112,13 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms, a steel rope Gauss–Seidel at 5 ms up to 1e7 N/m and above with up to
-    1200 kg, 2.5 ms for heavier payloads on it, Jacobi with held inputs 2.5 ms up to 3e6 N/m
-    and no step above."""
+    scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms, Jacobi with held inputs 2.5 ms up to
+    3e6 N/m and no step above."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     load_scenario(CRANE, settings={"payload.k": 1e7})
     load_scenario(CRANE, settings={"payload.k": 1e8})
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e7 and payload.m_p > 1200"):
-        load_scenario(CRANE, settings={"payload.k": 1e8, "payload.m_p": 2500.0})
-    load_scenario(CRANE, step=0.0025, settings={"payload.k": 1e8, "payload.m_p": 2500.0})
+    load_scenario(CRANE, settings={"payload.k": 1e8, "payload.m_p": 5000.0})
     with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e6"):
         load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 3e6})
     load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
@@ -142,16 +139,31 @@ def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, 
     growth rate) and stays below 1 J (measured over 1000 s: 0.127 J, 0.49 J, 0.0034 J; before the
     re-taken step used the step's mean slope, 1e7 N/m drifted 5.7 J and 2500 kg on 10 m went
     slack at 145 s; before the payload damped the stretching its step does not resolve, 1e8 N/m
-    with 200 kg grew at 6e-3 /s). Heavier payloads on a rope above 1e7 N/m are refused at 5 ms."""
+    with 200 kg grew at 6e-3 /s)."""
     from cosim_master.studies.validation import Variant
     settings = {"payload.profile": 0, "payload.x_T0": 6.0, **rope}
     load_scenario(CRANE, step=step, settings=settings)                      # allowed by the limits
     row = long_run(CRANE, settings, Variant("gauss-seidel", 0), step, 300.0)
     assert row["verdict"] == "stable" and row["energy_end"] <= 1.0, row["error"] or (row["energy_half"],
                                                                                      row["energy_end"])
-    if rope["payload.k"] > 1e7:
-        with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s"):
-            load_scenario(CRANE, step=0.005, settings={**settings, "payload.m_p": 2500.0})
+
+
+@pytest.mark.fmu
+def test_a_heavy_payload_on_a_steel_rope_runs_at_the_papers_step(fmus):
+    """5000 kg on 10 m of a 1e8 N/m rope, parked, ζ = 0, Gauss–Seidel at 5 ms: the rope couples
+    the payload to girder modes of 50-100 Hz (ω Δt 1.6-3.2), which the frame's rho_inf_high
+    (0.7 above f_high = 30 Hz) damps. It completes 60 s with no growth (its cable slackens
+    and re-tensions in the first 30 s, and the loss of those impacts into the damped modes,
+    1828 J measured, then stays); with one rho_inf for every mode (0.9) the same run diverges
+    (the trolley thrown off the girder at 32.2 s)."""
+    from cosim_master.studies.validation import Variant
+    settings = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e8, "payload.m_p": 5000.0, "payload.l_p": 10.0}
+    load_scenario(CRANE, settings=settings)                                 # allowed by the limits
+    row = long_run(CRANE, settings, Variant("gauss-seidel", 0), 0.005, 60.0)
+    assert row["verdict"] == "stable", (row["error"], row["energy_half"], row["energy_end"])
+    assert abs(row["energy_end"] - row["energy_half"]) < 0.01 * row["energy_end"]
+    one = long_run(CRANE, {**settings, "frame.rho_inf_high": 0.9}, Variant("gauss-seidel", 0), 0.005, 60.0)
+    assert one["verdict"] == "unstable" and one["error"], one
 
 
 @pytest.mark.parametrize("command", ["stability", "validate-steps"])

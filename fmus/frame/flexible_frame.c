@@ -19,7 +19,7 @@ struct Model {
     double *state;               /* x (3, n), balance (n), point (24), dissipated, x_T: the FMU state */
     double *next;                /* the step's new x, balance and point (the same size: the two swap) */
     double h;                    /* the step size d_inv and M_e are for (0: none yet) */
-    double *d_inv, *M_e;         /* (n), (elements, 12, 12) */
+    double *d_inv, *M_e;         /* (n), (elements, 2, 12, 12): per band */
     double *stations;            /* (STATIONS, 3, n): rows of the girder's u, v, w at the stations */
 };
 
@@ -57,6 +57,10 @@ static int check_parameters(Instance *inst)
         problem(inst, "zeta = %s must be in [0, 1)", repr(v[VR_zeta], text));
     if (!(v[VR_rho_inf] >= 0 && v[VR_rho_inf] <= 1))
         problem(inst, "rho_inf = %s must be in [0, 1]", repr(v[VR_rho_inf], text));
+    if (!(v[VR_rho_inf_high] >= 0 && v[VR_rho_inf_high] <= 1))
+        problem(inst, "rho_inf_high = %s must be in [0, 1]", repr(v[VR_rho_inf_high], text));
+    if (!(v[VR_f_high] >= 0))
+        problem(inst, "f_high = %s must be \xe2\x89\xa5 0", repr(v[VR_f_high], text));
     return inst->problems[0] != '\0';
 }
 
@@ -78,8 +82,8 @@ Model *model_new(Instance *inst)
         v[VR_L_b], v[VR_H_F], v[VR_base], (int)v[VR_n_girder], (int)v[VR_n_leg],
         {v[VR_girder_A], v[VR_girder_Iy], v[VR_girder_Iz], v[VR_girder_J], v[VR_E], v[VR_G], v[VR_rho]},
         {v[VR_leg_A], v[VR_leg_Iy], v[VR_leg_Iz], v[VR_leg_J], v[VR_E], v[VR_G], v[VR_rho]},
-        v[VR_clamped_feet] != 0.0, v[VR_m_T], v[VR_zeta], v[VR_rho_inf], GRAVITY, v[VR_rigid] != 0.0,
-        (int)v[VR_n_modes]};
+        v[VR_clamped_feet] != 0.0, v[VR_m_T], v[VR_zeta], v[VR_rho_inf], GRAVITY, v[VR_rho_inf_high], v[VR_f_high],
+        v[VR_rigid] != 0.0, (int)v[VR_n_modes]};
     char why[256];
     Model *m = calloc(1, sizeof *m);
     if (!m)
@@ -95,7 +99,7 @@ Model *model_new(Instance *inst)
     m->state = calloc((size_t)4 * m->n + 26, sizeof(double));
     m->next = calloc((size_t)4 * m->n + 26, sizeof(double));
     m->d_inv = malloc(sizeof(double) * m->n);
-    m->M_e = malloc(sizeof(double) * 144 * m->frame->elements);
+    m->M_e = malloc(sizeof(double) * 288 * m->frame->elements);
     m->stations = malloc(sizeof(double) * STATIONS * 3 * (m->n ? m->n : 1));
     double *S = malloc(sizeof(double) * 9 * (m->n ? m->n : 1));
     if (!m->state || !m->next || !m->d_inv || !m->M_e || !m->stations || !S) {
@@ -181,7 +185,8 @@ int model_initialize(Model *m, Instance *inst)
     for (int q = 0; q < 3; q++)
         Na[q] = mr[q] * dot(n, N + q * n, eta_dd);
     for (int i = 0; i < n; i++)
-        balance[i] = (fr->alpha_m - fr->alpha_f) * (eta_dd[i] + Na[0] * N[i] + Na[1] * N[n + i] + Na[2] * N[2 * n + i]);
+        balance[i] = (fr->alpha_m[i >= fr->high] - fr->alpha_f[i >= fr->high])
+                     * (eta_dd[i] + Na[0] * N[i] + Na[1] * N[n + i] + Na[2] * N[2 * n + i]);
     /* the trolley point (model._point), the energy and the midpoint */
     for (int q = 0; q < 3; q++) {
         const double slope = dot(n, N1 + q * n, eta);
@@ -230,24 +235,29 @@ int model_initialize(Model *m, Instance *inst)
     return 0;
 }
 
-/* d_inv = 1 / diag of the effective matrix and M_e = Phi_e diag(d_inv) Phi_e^T for step h */
+/* d_inv = 1 / diag of the effective matrix and M_e = Phi_e diag(d_inv) Phi_e^T over each band's
+ * modes for step h */
 static void step_matrices(Model *m, double h)
 {
     const Frame *fr = m->frame;
     const int n = m->n;
-    for (int i = 0; i < n; i++)
-        m->d_inv[i] = 1.0 / ((1.0 - fr->alpha_m) + (1.0 - fr->alpha_f) * (fr->gamma * h * fr->c[i]
-                                                                           + fr->beta * h * h * fr->omega2[i]));
+    for (int i = 0; i < n; i++) {
+        const int g = i >= fr->high;
+        m->d_inv[i] = 1.0 / ((1.0 - fr->alpha_m[g]) + (1.0 - fr->alpha_f[g]) * (fr->gamma[g] * h * fr->c[i]
+                                                                                 + fr->beta[g] * h * h * fr->omega2[i]));
+    }
     for (int e = 0; e < fr->elements; e++) {
         const double *phi = fr->phi + (size_t)e * n * 12;
-        double *M = m->M_e + (size_t)e * 144;
-        memset(M, 0, sizeof(double) * 144);
-        for (int i = 0; i < n; i++)
+        double *M = m->M_e + (size_t)e * 288;
+        memset(M, 0, sizeof(double) * 288);
+        for (int i = 0; i < n; i++) {
+            double *Mg = M + 144 * (i >= fr->high);
             for (int k = 0; k < 12; k++) {
                 const double pk = phi[12 * (size_t)i + k] * m->d_inv[i];
                 for (int l = 0; l < 12; l++)
-                    M[12 * k + l] += pk * phi[12 * (size_t)i + l];
+                    Mg[12 * k + l] += pk * phi[12 * (size_t)i + l];
             }
+        }
     }
     m->h = h;
 }
@@ -290,16 +300,17 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     const double f[3] = {TIMED(load_x), TIMED(load_y) - fr->m_T * fr->g, TIMED(load_z)};
     const double K[9] = {0.0, 0.0, 0.0, 0.0, AT_END(K_yy), AT_END(K_yz), 0.0, AT_END(K_yz), AT_END(K_zz)};
     const double ref[3] = {0.0, TIMED(s_ref_v), TIMED(s_ref_w)};
-    const double coef[10] = {fr->m_T, fr->alpha_m, fr->alpha_f, fr->beta, fr->gamma, (double)fr->damped, xi, h,
-                             TIMED(xd_T), TIMED(xdd_T)};
+    const double coef[15] = {fr->m_T, fr->alpha_m[0], fr->alpha_f[0], fr->beta[0], fr->gamma[0], fr->alpha_m[1],
+                             fr->alpha_f[1], fr->beta[1], fr->gamma[1], (double)fr->damped, xi, h, TIMED(xd_T),
+                             TIMED(xdd_T), (double)fr->high};
 #undef TIMED
 #undef AT_END
     const int singular = frame_step(n, fr->phi + (size_t)e * n * 12, fr->poly + (size_t)e * 432,
-                                    m->M_e + (size_t)e * 144, fr->cp, fr->R ? fr->R + (size_t)e * 144 : NULL,
+                                    m->M_e + (size_t)e * 288, fr->cp, fr->R ? fr->R + (size_t)e * 144 : NULL,
                                     fr->Rm ? fr->Rm + (size_t)e * 48 : NULL, coef, f, K, ref, fr->omega2, fr->c,
                                     m->d_inv, X(m), BALANCE(m), m->next, m->next + 3 * n, m->next + 4 * n);
     if (singular) {
-        report(inst, STATUS_ERROR, "singular 3 x 3 system in the frame step at t = %.9g s", t);
+        report(inst, STATUS_ERROR, "singular system in the frame step at t = %.9g s", t);
         return STATUS_ERROR;
     }
     const double energy = m->next[4 * n + 16];

@@ -10,11 +10,11 @@ from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missin
 
 try:
     import numpy as np
-    from crane_frame import RHO_INF, end_values, frame_from_parameters, kernel, riding_load
+    from crane_frame import F_HIGH, RHO_INF, RHO_INF_HIGH, end_values, frame_from_parameters, kernel, riding_load
 except ImportError as error:            # reported with the fix when initialisation ends
     np, kernel, frame_from_parameters = None, None, missing("FlexibleFrame", error)
     end_values = None
-    RHO_INF = math.nan                  # never used: the unit cannot run without its model
+    RHO_INF = RHO_INF_HIGH = F_HIGH = math.nan     # never used: the unit cannot run without its model
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
 _REFERENCE = ("s_ref_v", "s_ref_w")
@@ -67,8 +67,12 @@ class FlexibleFrame(ModelSlave):
         Var("leg_J", "m4", 1.539e-5, "leg torsion constant"),
         Var("clamped_feet", start=False, description="feet clamped (else pinned)", kind=bool),
         Var("zeta", "1", 0.0, "Rayleigh damping ratio at the first two natural frequencies"),
-        Var("rho_inf", "1", RHO_INF, "integrator's spectral radius at infinite frequency (generalized-alpha): 1 is the "
-            "paper's Newmark-beta (beta = 1/4, gamma = 1/2); below 1 damps modes the step does not resolve"),
+        Var("rho_inf", "1", RHO_INF, "integrator's spectral radius at infinite frequency (generalized-alpha) for the "
+            "modes up to f_high: 1 is the paper's Newmark-beta (beta = 1/4, gamma = 1/2); below 1 damps modes the step "
+            "does not resolve"),
+        Var("rho_inf_high", "1", RHO_INF_HIGH, "the same for the modes above f_high, which a stiff rope couples to a "
+            "heavy payload at frequencies a 5 ms step does not resolve; rho_inf_high = rho_inf: one scheme for all"),
+        Var("f_high", "Hz", F_HIGH, "natural frequency above which a mode takes rho_inf_high"),
         Var("m_T", "kg", 50.0, "trolley mass riding on the girder"),
         Var("rigid", start=False, description="rigid frame: q = 0", kind=bool),
         Var("undeformed_start", start=False,

@@ -2,7 +2,7 @@
 from .assembly import assemble, modes, rayleigh
 from .mesh import GantryGeometry, Mesh, Section, beam_mesh
 from .model import FrameModel, GirderPoint, end_values, frame_from_parameters, riding_load
-from .newmark import RHO_INF, ModalState, MovingMassIntegrator, generalized_alpha
+from .newmark import F_HIGH, RHO_INF, RHO_INF_HIGH, ModalState, MovingMassIntegrator, generalized_alpha
 
 __all__ = ["FrameModel", "frame_from_parameters", "assemble", "beam_mesh", "modes", "rayleigh", "GantryGeometry", "Mesh", "ModalState", "MovingMassIntegrator", "Section",
            "GirderPoint", "end_values", "generalized_alpha", "riding_load"]

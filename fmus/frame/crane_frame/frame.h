@@ -13,6 +13,7 @@ typedef struct {
     Section girder, leg;
     int clamped_feet;
     double m_T, zeta, rho_inf, g;
+    double rho_inf_high, f_high;     /* the modes above f_high [Hz] take rho_inf_high */
     int rigid, n_modes;              /* n_modes 0: every mode */
 } FrameParameters;
 
@@ -21,7 +22,9 @@ typedef struct {
     int n_free;                      /* free DOFs */
     int elements;                    /* girder elements */
     double span;
-    double m_T, g, alpha_m, alpha_f, beta, gamma;
+    double m_T, g;
+    double alpha_m[2], alpha_f[2], beta[2], gamma[2];   /* generalized-alpha of modes [0, high) and [high, n) */
+    int high;
     int damped, rigid;
     double *omega2, *c;              /* (n): Omega^2 [1/s2], modal damping [1/s] */
     double *phi;                     /* (elements, n, 12): modal rows of each girder element's DOFs, transposed */

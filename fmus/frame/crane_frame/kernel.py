@@ -36,20 +36,23 @@ class CompiledStep:
         self._poly = np.ascontiguousarray(girder_poly.reshape(len(girder_poly), -1))
         self._cp = np.ascontiguousarray(midpoint_rows)
         self._integrator = integrator
-        self._coef = np.array([integrator.m_T, integrator.alpha_m, integrator.alpha_f, integrator.beta,
-                               integrator.gamma, float(integrator.damped), 0.0, 0.0, 0.0, 0.0])
+        i, last = integrator, integrator.omega2.size - 1     # the two bands' parameters: first and last mode's
+        self._coef = np.array([i.m_T, i.alpha_m[0], i.alpha_f[0], i.beta[0], i.gamma[0], i.alpha_m[last],
+                               i.alpha_f[last], i.beta[last], i.gamma[last], float(i.damped), 0.0, 0.0, 0.0, 0.0,
+                               float(i.high)])
         self._f, self._K, self._ref = np.zeros(3), np.zeros((3, 3)), np.zeros(3)
-        self._by_step = {}                 # h → (d_inv (n), M_e (elements, 12, 12), their addresses)
+        self._by_step = {}                 # h → (d_inv (n), M_e (elements, 2, 12, 12), their addresses)
         self._block = ctypes.c_double * (4 * self.n + 24)     # a new state: η, η̇, η̈, balance, point
         self._residual = None if residual is None else (np.ascontiguousarray(residual.blocks),
                                                          np.ascontiguousarray(residual.midpoint_blocks))
         self._residual_address = (None, None) if residual is None else tuple(a.ctypes.data for a in self._residual)
-        self._strides = (self._phi[0].nbytes, self._poly[0].nbytes, 144 * 8)
+        self._strides = (self._phi[0].nbytes, self._poly[0].nbytes, 288 * 8, 144 * 8)
         self._address = tuple(a.ctypes.data for a in (self._phi, self._poly, self._cp, self._coef, self._f, self._K,
                                                        self._ref, integrator.omega2, integrator.c))
 
     def _step_matrices(self, h):
-        """(d_inv, M_e, their addresses) for step h, computed once per h."""
+        """(d_inv, M_e, their addresses) for step h, computed once per h: M_e per element and band
+        (the modes below and from ``integrator.high``), Φ_e diag(d_inv) Φ_eᵀ over the band's modes."""
         known = self._by_step.get(h)
         if known is None:
             if len(self._by_step) > 32:
@@ -57,7 +60,9 @@ class CompiledStep:
             i = self._integrator
             d_inv = 1.0 / ((1.0 - i.alpha_m) + (1.0 - i.alpha_f) * (i.gamma * h * i.c + i.beta * h * h * i.omega2))
             d_inv = np.ascontiguousarray(d_inv)
-            m_e = np.ascontiguousarray(np.einsum("enk,n,enl->ekl", self._phi, d_inv, self._phi))
+            bands = (slice(0, i.high), slice(i.high, None))
+            m_e = np.ascontiguousarray(np.stack([np.einsum("enk,n,enl->ekl", self._phi[:, b], d_inv[b], self._phi[:, b])
+                                                 for b in bands], axis=1))
             known = self._by_step[h] = (d_inv, m_e, d_inv.ctypes.data, m_e.ctypes.data)
         return known
 
@@ -67,7 +72,7 @@ class CompiledStep:
         (a ModalState) with the trolley in girder element e at ξ."""
         _, _, d_inv, m_e = self._step_matrices(h)
         coef = self._coef
-        coef[6], coef[7], coef[8], coef[9] = xi, h, xd, xdd
+        coef[10], coef[11], coef[12], coef[13] = xi, h, xd, xdd
         self._f[:] = f
         if stiffness is not None:
             self._K[:] = stiffness
@@ -80,14 +85,14 @@ class CompiledStep:
         out = self._block()
         address = ctypes.addressof(out)
         phi, poly, cp, coef_, f_, K, ref, omega2, c = self._address
-        s_phi, s_poly, s_m = self._strides
+        s_phi, s_poly, s_m, s_r = self._strides
         r, rm = self._residual_address
         if r is not None:
-            r, rm = r + e * s_m, rm + e * 48 * 8
+            r, rm = r + e * s_r, rm + e * 48 * 8
         status = self._call(n, phi + e * s_phi, poly + e * s_poly, m_e + e * s_m, cp, r, rm, coef_, f_,
                             K if stiffness is not None else None, ref, omega2, c, d_inv, x_address,
                             x_address + 24 * n, address, address + 24 * n, address + 32 * n)
         if status:
-            raise FloatingPointError("singular 3×3 system in the frame step")
+            raise FloatingPointError("singular 6×6 system in the frame step")
         values = np.frombuffer(out)
         return values[:3 * n].reshape(3, n), values[3 * n:4 * n], values[4 * n:], address

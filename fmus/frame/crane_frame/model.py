@@ -13,7 +13,7 @@ import numpy as np
 from .assembly import assemble, modes, rayleigh
 from .beam import shape_functions
 from .kernel import CompiledStep
-from .newmark import GRAVITY, RHO_INF, ModalState, MovingMassIntegrator
+from .newmark import F_HIGH, GRAVITY, RHO_INF, RHO_INF_HIGH, ModalState, MovingMassIntegrator
 from .reduction import ResidualFlexibility, truncated_modes
 
 _I3, _ZERO3 = np.eye(3), np.zeros(3)
@@ -39,13 +39,15 @@ class FrameModel:
 
     mesh: a ``Mesh`` whose girder runs along +x from x = 0 (e.g. ``GantryGeometry().mesh()``);
     zeta: Rayleigh damping ratio at the first two modes; ``rigid`` gives q ≡ 0; rho_inf: the
-    integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py);
+    integrator's spectral radius at infinite frequency (1: the paper's Newmark-β; see newmark.py)
+    for the modes up to f_high [Hz], rho_inf_high for those above;
     library: the compiled step (kernel.c loaded, ``kernel.declare``d), None for numpy (the reference); n_modes:
     keep the lowest n_modes modes and correct the trolley point statically for the others
     (reduction.py; 0: every mode, no correction).
     """
 
-    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=RHO_INF, library=None, n_modes=0):
+    def __init__(self, mesh, m_T=50.0, zeta=0.0, rigid=False, g=GRAVITY, rho_inf=RHO_INF, library=None, n_modes=0,
+                 rho_inf_high=RHO_INF_HIGH, f_high=F_HIGH):
         if not m_T >= 0 or not np.isfinite(m_T):
             raise ValueError(f"m_T = {m_T!r} must be ≥ 0")
         if not 0 <= zeta < 1:
@@ -59,7 +61,8 @@ class FrameModel:
         self.matrices = assemble(self.mesh)
         self.omega, self.phi = truncated_modes(self.matrices, n_modes) if n_modes else modes(self.matrices)
         a, b = rayleigh(zeta, self.omega[0], self.omega[1])
-        self.integrator = MovingMassIntegrator(self.omega, a + b * self.omega**2, m_T, g, rho_inf)
+        self.integrator = MovingMassIntegrator(self.omega, a + b * self.omega**2, m_T, g, rho_inf, rho_inf_high,
+                                               f_high)
         index = self.matrices.reduced_index(self.mesh.n_dof)
         girder = self.mesh.girder_elements
         self._girder_x0 = self.mesh.nodes[self.mesh.elements[girder, 0], 0]
@@ -323,4 +326,4 @@ def frame_from_parameters(v: dict, library: ctypes.PyDLL | None = None) -> "Fram
         leg=Section(A=v["leg_A"], Iy=v["leg_Iy"], Iz=v["leg_Iz"], J=v["leg_J"], **material),
         clamped_feet=v["clamped_feet"])
     return FrameModel(geometry.mesh(), m_T=v["m_T"], zeta=v["zeta"], rigid=v["rigid"], rho_inf=v["rho_inf"],
-                      library=library, n_modes=v["n_modes"])
+                      library=library, n_modes=v["n_modes"], rho_inf_high=v["rho_inf_high"], f_high=v["f_high"])

@@ -15,12 +15,15 @@ that load against the girder displacement and s_L the displacement L was evaluat
 
 The integrator is the generalized-α method (Chung & Hulbert 1993): the equation of motion is
 balanced as (1 − α_m)[M η̈]ₙ₊₁ + α_m[M η̈]ₙ + (1 − α_f)[C η̇ + K η − F]ₙ₊₁ + α_f[…]ₙ = 0 with
-Newmark's update (β, γ), all four from the spectral radius ρ∞ at infinite frequency. ρ∞ = 1
-gives α_m = α_f = ½, β = ¼, γ = ½: the paper's trapezoidal Newmark-β, the equation of motion
-enforced at t + Δt with the matrices there. ρ∞ < 1 damps the modes the step does not resolve
-(ωΔt ≫ 1) and leaves the resolved ones second-order accurate. The mass, moving-mass and K_L
-terms are a rank-3 change of the effective matrix, solved with the Woodbury identity, so
-nothing is refactored.
+Newmark's update (β, γ), all four from the spectral radius ρ∞ at infinite frequency, chosen per
+mode: ρ∞ for the modes up to f_high, ρ∞,high above (the modal equations are uncoupled but for
+the trolley's terms, so each mode may take its own). ρ∞ = 1 gives α_m = α_f = ½, β = ¼, γ = ½:
+the paper's trapezoidal Newmark-β, the equation of motion enforced at t + Δt with the matrices
+there. ρ∞ < 1 damps the modes the step does not resolve (ωΔt ≫ 1) and leaves the resolved
+ones second-order accurate. The mass, moving-mass and K_L terms couple the modes through the
+girder point: a rank-6 change of the diagonal effective matrix (the mass terms weighted by each
+mode's 1 − α_m, the others by its 1 − α_f), solved with the Woodbury identity, so nothing is
+refactored.
 """
 from typing import Sequence
 
@@ -31,13 +34,17 @@ _I3 = np.eye(3)
 _RIDING = np.array([0.0, 1.0, 1.0])              # the trolley's mass moves with the girder in v, w
 
 
-# the default spectral radius at infinite frequency: 1 is the paper's Newmark-β; 0.9 damps the
-# modes a step does not resolve (docs/model.md)
+# the default spectral radii at infinite frequency: 1 is the paper's Newmark-β; 0.9 damps the
+# modes a step does not resolve, 0.7 the modes above F_HIGH, which a stiff rope couples to a heavy
+# payload at frequencies the paper's step does not resolve (docs/model.md)
 RHO_INF = 0.9
+RHO_INF_HIGH = 0.7
+F_HIGH = 30.0           # Hz
 
 
-def generalized_alpha(rho_inf: float) -> tuple:
-    """(α_m, α_f, β, γ) of the generalized-α method for spectral radius ρ∞ ∈ [0, 1]."""
+def generalized_alpha(rho_inf: float | np.ndarray) -> tuple:
+    """(α_m, α_f, β, γ) of the generalized-α method for spectral radius ρ∞ ∈ [0, 1] (or an
+    array of them, elementwise)."""
     alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
     alpha_f = rho_inf / (rho_inf + 1.0)
     gamma = 0.5 - alpha_m + alpha_f
@@ -98,19 +105,27 @@ class MovingMassIntegrator:
     """Generalized-α (ρ∞; 1: Newmark-β with β = 1/4, γ = 1/2) on modal coordinates with a
     moving trolley mass.
 
-    omega: natural frequencies [rad/s]; damping: modal damping diag(c) [1/s]; m_T [kg].
-    Point shapes ``shapes`` are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
+    omega: natural frequencies [rad/s], ascending; damping: modal damping diag(c) [1/s]; m_T
+    [kg]; rho_inf for the modes up to f_high [Hz], rho_inf_high above (``high``: the first of
+    them). ``alpha_m``, ``alpha_f``, ``beta``, ``gamma``: per mode (n). Point shapes ``shapes``
+    are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
     """
 
-    def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=RHO_INF):
-        if not 0.0 <= rho_inf <= 1.0:
-            raise ValueError(f"rho_inf = {rho_inf!r} must be in [0, 1]")
-        self.omega2 = np.asarray(omega, float) ** 2
+    def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=RHO_INF, rho_inf_high=RHO_INF_HIGH, f_high=F_HIGH):
+        for name, value in (("rho_inf", rho_inf), ("rho_inf_high", rho_inf_high)):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} = {value!r} must be in [0, 1]")
+        if not f_high >= 0:
+            raise ValueError(f"f_high = {f_high!r} must be ≥ 0")
+        omega = np.asarray(omega, float)
+        self.omega2 = omega ** 2
         self.c = np.asarray(damping, float)
         self.damped = bool(self.c.any())
         self.m_T = float(m_T)
         self.g = float(g)
-        self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho_inf)
+        self.high = int(np.searchsorted(omega, 2.0 * np.pi * f_high, side="right"))
+        rho = np.where(np.arange(omega.size) < self.high, float(rho_inf), float(rho_inf_high))
+        self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho)
         self._diagonal = {}                       # step h → 1 / diag of the effective matrix
 
     def load(self, load: Sequence[float]) -> np.ndarray:
@@ -157,19 +172,21 @@ class MovingMassIntegrator:
         point = m * ((2 * xd) * (N1 @ v) + (xd * xd) * (N2 @ d) + xdd * (N1 @ d))
         if stiffness is not None:
             point = point + stiffness @ (N @ d)
-        rhs = (cf * (f - point)) @ N - cf * (self.c * v + self.omega2 * d) - state.balance
-        W = (ca * m)[:, None] * N + (cf * gamma * h * 2 * xd * m)[:, None] * N1 \
-            + (cf * beta * h * h * m)[:, None] * (xd * xd * N2 + xdd * N1)
+        rhs = cf * ((f - point) @ N) - cf * (self.c * v + self.omega2 * d) - state.balance
+        # the girder point's terms in η̈ₙ₊₁: μ = m N η̈ (inertia, weighted by 1 − α_m) and φ = W_f η̈
+        # (moving mass and K_L through η̇ₙ₊₁ and ηₙ₊₁, weighted by 1 − α_f)
+        W_f = (2 * xd * m)[:, None] * N1 * (gamma * h) + (m[:, None] * (xd * xd * N2 + xdd * N1)) * (beta * h * h)
         if stiffness is not None:
-            W = W + (cf * beta * h * h) * (stiffness @ N)
+            W_f = W_f + (stiffness @ N) * (beta * h * h)
         d_inv = self._diagonal.get(h)
         if d_inv is None:
             if len(self._diagonal) > 32:
                 self._diagonal.clear()
             d_inv = self._diagonal[h] = 1.0 / (ca + cf * (gamma * h * self.c + beta * h * h * self.omega2))
         y = rhs * d_inv
-        Z = N * d_inv
-        a = y - solve3(_I3 + W @ Z.T, W @ y) @ Z
+        V = np.vstack([m[:, None] * N, W_f])                     # (μ, φ) = V η̈
+        Z = np.vstack([N * (ca * d_inv), N * (cf * d_inv)])       # η̈ = y − (μ, φ) Z
+        a = y - np.linalg.solve(np.eye(6) + V @ Z.T, V @ y) @ Z
         x_new = np.array([d + (beta * h * h) * a, v + (gamma * h) * a, a])
         mass = self._mass(shapes, a)
         balance = am * mass - (af / cf) * (state.balance + ca * mass)

@@ -191,11 +191,17 @@ Frame *frame_new(const FrameParameters *p, char *problem)
     }
     for (int i = 0; i < n; i++)
         omega[i] /= 2 * 3.14159265358979323846;
-    /* newmark.generalized_alpha */
-    f->alpha_m = (2.0 * p->rho_inf - 1.0) / (p->rho_inf + 1.0);
-    f->alpha_f = p->rho_inf / (p->rho_inf + 1.0);
-    f->gamma = 0.5 - f->alpha_m + f->alpha_f;
-    f->beta = 0.25 * (1.0 - f->alpha_m + f->alpha_f) * (1.0 - f->alpha_m + f->alpha_f);
+    /* newmark.generalized_alpha for each band; modes ascend, so the first above f_high starts band 1 */
+    f->high = 0;
+    while (f->high < n && omega[f->high] <= p->f_high)
+        f->high++;
+    for (int g = 0; g < 2; g++) {
+        const double rho = g ? p->rho_inf_high : p->rho_inf;
+        f->alpha_m[g] = (2.0 * rho - 1.0) / (rho + 1.0);
+        f->alpha_f[g] = rho / (rho + 1.0);
+        f->gamma[g] = 0.5 - f->alpha_m[g] + f->alpha_f[g];
+        f->beta[g] = 0.25 * (1.0 - f->alpha_m[g] + f->alpha_f[g]) * (1.0 - f->alpha_m[g] + f->alpha_f[g]);
+    }
     f->m_T = p->m_T, f->g = p->g, f->rigid = p->rigid;
     /* the girder elements' modal rows, in the kernel's layout (n, 12) per element */
     dofs = malloc(sizeof(int) * 12 * f->elements);
