@@ -196,9 +196,12 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
     ("gauss-seidel", 0.005, {"payload.k": 5e7, "payload.m_p": 800.0, "payload.l_p": 2.0, "payload.x_T0": 4.5}),
     ("gauss-seidel", 0.005, {"payload.k": 8e6, "payload.m_p": 3500.0, "payload.l_p": 7.0, "payload.x_T0": 5.5}),
     ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
+    ("gauss-seidel", 0.005, {"payload.k": 1e8, "payload.m_p": 4500.0, "payload.l_p": 1.5, "payload.x_T0": 7.5}),
+    ("gauss-seidel", 0.005, {"payload.k": 6e7, "payload.m_p": 3000.0, "payload.l_p": 4.0, "payload.x_T0": 5.0}),
     ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
     ("jacobi", 0.005, {"payload.k": 9e5, "payload.m_p": 2000.0, "payload.l_p": 2.0, "payload.x_T0": 7.5}),
-], ids=["GS 5e7 800 kg 2 m", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "Jacobi 2e6 at 2.5 ms",
+], ids=["GS 5e7 800 kg 2 m", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "GS 1e8 4500 kg 1.5 m",
+        "GS 6e7 3000 kg 4 m", "Jacobi 2e6 at 2.5 ms",
         "Jacobi 9e5 2000 kg 2 m at 5 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
