@@ -38,6 +38,8 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     assert saturated["growth_rate"] < 0 and saturated["verdict"] == "unstable"       # grew ×1800 in 50-100 s
     loss = classify(t, -0.01 * t - 50.0 * (t > 60), 200, True)       # a loss in the second quarter, then drift
     assert loss["verdict"] == "stable"
+    crossing = classify(t, np.minimum(0.01 * (t - 45.0), 0.55), 200, True)   # through zero, then bounded: the
+    assert crossing["verdict"] == "stable"                         # energy created grows from nothing, the error not
 
 
 def test_largest_stable_step_needs_every_smaller_step_stable():

@@ -10,7 +10,8 @@ standard error σ.
 - ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
   beyond linear drift, measured, not a ratio of two instants), or the energy it created grew
   steadily more than BURST times beyond linear drift within a quarter of the run after the first
-  (a divergence that saturated before the second half: a payload thrown about on a slack rope);
+  (the error and its positive part both: a divergence that saturated before the second half, a
+  payload thrown about on a slack rope);
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
   error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth
   beyond linear within the fit's error).
@@ -127,13 +128,15 @@ def growth_rate(times: np.ndarray, error: np.ndarray, window: tuple = (0.5, 1.0)
 
 
 def _burst(times: np.ndarray, error: np.ndarray) -> bool:
-    """Whether the energy the run created (the positive part of the signed error: a coupling
-    instability creates energy, dissipation only removes it) grew steadily (λ > 3σ) more than
-    BURST times beyond linear drift within one of the run's last three quarters."""
-    created, quarter = np.maximum(np.asarray(error, float), 0.0), 0.25 * (times[-1] - times[0])
+    """Whether, within one of the run's last three quarters, both the error's envelope and the
+    envelope of the energy the run created (the error's positive part: a coupling instability
+    creates energy, dissipation only removes it) grew steadily (λ > 3σ) more than BURST times
+    beyond linear drift."""
+    quarter = 0.25 * (times[-1] - times[0])
     for start in (0.25, 0.5, 0.75):
-        rate, sigma = growth_rate(times, created, (start, start + 0.25))
-        if math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma and rate * quarter > math.log(BURST):
+        window = (start, start + 0.25)
+        if all(math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma and rate * quarter > math.log(BURST)
+               for rate, sigma in (growth_rate(times, e, window) for e in (error, np.maximum(error, 0.0)))):
             return True
     return False
 
@@ -238,8 +241,8 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
-          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ, or the energy created grew steadily more than {BURST:g} times "
-          f"beyond linear drift within a later quarter of the run; margin: the shortest time the error of a stable run could take to "
+          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ, or the error and the energy created both grew steadily more than "
+          f"{BURST:g} times beyond linear drift within a later quarter of the run; margin: the shortest time the error of a stable run could take to "
           f"double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
           "|---|---|---|---|---|---|---|---|---|"]
