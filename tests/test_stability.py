@@ -115,15 +115,21 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
     scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms, Jacobi with held inputs 2.5 ms up to
-    3e6 N/m and no step above."""
+    2e6 N/m, 1.25 ms up to 3e6 N/m (3e6 N/m grew at 2.5 ms over 1000 s, 6.5e-4 /s) and no step
+    above."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     load_scenario(CRANE, settings={"payload.k": 1e7})
     load_scenario(CRANE, settings={"payload.k": 1e8})
     load_scenario(CRANE, settings={"payload.k": 1e8, "payload.m_p": 5000.0})
     with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e6"):
-        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 3e6})
-    load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
+        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 2e6})
+    load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 2e6})
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 2e6"):
+        load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
+    load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings={"payload.k": 3e6})
+    with pytest.raises(ScenarioError, match="unstable at every step measured here"):
+        load_scenario(CRANE, algorithm="jacobi", extrapolation=1, step=0.00125, settings={"payload.k": 3e6})
     for k in (1e7, 1e8):
         with pytest.raises(ScenarioError, match="unstable at every step measured here"):
             load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": k})
