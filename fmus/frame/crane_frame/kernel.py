@@ -36,10 +36,9 @@ class CompiledStep:
         self._poly = np.ascontiguousarray(girder_poly.reshape(len(girder_poly), -1))
         self._cp = np.ascontiguousarray(midpoint_rows)
         self._integrator = integrator
-        i, last = integrator, integrator.omega2.size - 1     # the two bands' parameters: first and last mode's
-        self._coef = np.array([i.m_T, i.alpha_m[0], i.alpha_f[0], i.beta[0], i.gamma[0], i.alpha_m[last],
-                               i.alpha_f[last], i.beta[last], i.gamma[last], float(i.damped), 0.0, 0.0, 0.0, 0.0,
-                               float(i.high)])
+        i = integrator
+        self._coef = np.array([i.m_T, *(p[0] for p in i.bands), *(p[1] for p in i.bands), float(i.damped),
+                               0.0, 0.0, 0.0, 0.0, float(i.high)])
         self._f, self._K, self._ref = np.zeros(3), np.zeros((3, 3)), np.zeros(3)
         self._by_step = {}                 # h → (d_inv (n), M_e (elements, 2, 12, 12), their addresses)
         self._block = ctypes.c_double * (4 * self.n + 24)     # a new state: η, η̇, η̈, balance, point
@@ -58,8 +57,7 @@ class CompiledStep:
             if len(self._by_step) > 32:
                 self._by_step.clear()
             i = self._integrator
-            d_inv = 1.0 / ((1.0 - i.alpha_m) + (1.0 - i.alpha_f) * (i.gamma * h * i.c + i.beta * h * h * i.omega2))
-            d_inv = np.ascontiguousarray(d_inv)
+            d_inv = np.ascontiguousarray(i.inverse_diagonal(h))
             bands = (slice(0, i.high), slice(i.high, None))
             m_e = np.ascontiguousarray(np.stack([np.einsum("enk,n,enl->ekl", self._phi[:, b], d_inv[b], self._phi[:, b])
                                                  for b in bands], axis=1))

@@ -107,8 +107,9 @@ class MovingMassIntegrator:
 
     omega: natural frequencies [rad/s], ascending; damping: modal damping diag(c) [1/s]; m_T
     [kg]; rho_inf for the modes up to f_high [Hz], rho_inf_high above (``high``: the first of
-    them). ``alpha_m``, ``alpha_f``, ``beta``, ``gamma``: per mode (n). Point shapes ``shapes``
-    are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ, each for u, v, w.
+    them). ``bands``: (α_m, α_f, β, γ) of the two bands, each a pair; ``alpha_m``, ``alpha_f``,
+    ``beta``, ``gamma``: per mode (n). Point shapes ``shapes`` are (9, n): rows Ñᵀ, Ñ'ᵀ, Ñ''ᵀ,
+    each for u, v, w.
     """
 
     def __init__(self, omega, damping, m_T, g=GRAVITY, rho_inf=RHO_INF, rho_inf_high=RHO_INF_HIGH, f_high=F_HIGH):
@@ -124,9 +125,20 @@ class MovingMassIntegrator:
         self.m_T = float(m_T)
         self.g = float(g)
         self.high = int(np.searchsorted(omega, 2.0 * np.pi * f_high, side="right"))
-        rho = np.where(np.arange(omega.size) < self.high, float(rho_inf), float(rho_inf_high))
-        self.alpha_m, self.alpha_f, self.beta, self.gamma = generalized_alpha(rho)
+        self.bands = generalized_alpha(np.array([rho_inf, rho_inf_high], float))
+        band = (np.arange(omega.size) >= self.high).astype(int)
+        self.alpha_m, self.alpha_f, self.beta, self.gamma = (p[band] for p in self.bands)
         self._diagonal = {}                       # step h → 1 / diag of the effective matrix
+
+    def inverse_diagonal(self, h: float) -> np.ndarray:
+        """1 / diag of the effective matrix for step h [s] (n), computed once per h."""
+        d_inv = self._diagonal.get(h)
+        if d_inv is None:
+            if len(self._diagonal) > 32:
+                self._diagonal.clear()
+            d_inv = self._diagonal[h] = 1.0 / ((1.0 - self.alpha_m) + (1.0 - self.alpha_f) * (
+                self.gamma * h * self.c + self.beta * h * h * self.omega2))
+        return d_inv
 
     def load(self, load: Sequence[float]) -> np.ndarray:
         """The total load f = L − m_T g ŷ at the trolley point [N] (global axes)."""
@@ -178,11 +190,7 @@ class MovingMassIntegrator:
         W_f = (2 * xd * m)[:, None] * N1 * (gamma * h) + (m[:, None] * (xd * xd * N2 + xdd * N1)) * (beta * h * h)
         if stiffness is not None:
             W_f = W_f + (stiffness @ N) * (beta * h * h)
-        d_inv = self._diagonal.get(h)
-        if d_inv is None:
-            if len(self._diagonal) > 32:
-                self._diagonal.clear()
-            d_inv = self._diagonal[h] = 1.0 / (ca + cf * (gamma * h * self.c + beta * h * h * self.omega2))
+        d_inv = self.inverse_diagonal(h)
         y = rhs * d_inv
         V = np.vstack([m[:, None] * N, W_f])                     # (μ, φ) = V η̈
         Z = np.vstack([N * (ca * d_inv), N * (cf * d_inv)])       # η̈ = y − (μ, φ) Z

@@ -127,15 +127,19 @@ def growth_rate(times: np.ndarray, error: np.ndarray, window: tuple = (0.5, 1.0)
     return float(slope), spread / math.sqrt(float(np.sum((x - x.mean()) ** 2)))
 
 
+def _growing(rate: float, sigma: float) -> bool:
+    """Whether a fitted growth rate λ ± σ is growth beyond linear drift: λ > GROWTH_FLOOR and λ > 3σ."""
+    return math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma
+
+
 def _burst(times: np.ndarray, error: np.ndarray) -> bool:
     """Whether, within one of the run's last three quarters, both the error's envelope and the
     envelope of the energy the run created (the error's positive part: a coupling instability
-    creates energy, dissipation only removes it) grew steadily (λ > 3σ) more than BURST times
+    creates energy, dissipation only removes it) grew (``_growing``) more than BURST times
     beyond linear drift."""
-    quarter = 0.25 * (times[-1] - times[0])
     for start in (0.25, 0.5, 0.75):
         window = (start, start + 0.25)
-        if all(math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma and rate * quarter > math.log(BURST)
+        if all(_growing(rate, sigma) and rate * 0.25 * (times[-1] - times[0]) > math.log(BURST)
                for rate, sigma in (growth_rate(times, e, window) for e in (error, np.maximum(error, 0.0)))):
             return True
     return False
@@ -152,8 +156,7 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
     last = float(error.max()) if len(error) else math.nan
     rate, sigma = growth_rate(times, error)
-    growing = math.isfinite(rate) and rate > GROWTH_FLOOR and rate > 3.0 * sigma
-    growing = growing or (len(times) >= 8 and times[-1] > times[0] and _burst(times, signed))
+    growing = _growing(rate, sigma) or _burst(times, signed)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
