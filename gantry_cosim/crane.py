@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 import crane_frame
-from crane_frame import FrameModel, ModalState, riding_load
+from crane_frame import FrameModel, ModalState, riding_load, start_followed
 from crane_payload import GirderPoint, PayloadModel, girder_load
 
 
@@ -23,8 +23,9 @@ def girder_of(point: crane_frame.GirderPoint) -> GirderPoint:
 
 class TrolleyValues:
     """The payload unit's values for the frame: x_T, ẋ_T, ẍ_T, load (3), stiffness (3×3),
-    reference (3), taken when constructed (outputs change only in a step)."""
-    __slots__ = ("x", "xd", "xdd", "load", "stiffness", "reference")
+    reference (3), taken when constructed (outputs change only in a step); for a prediction also
+    the girder point (s_v, s_w, ṡ_v, ṡ_w) it starts from and its ``start_sensitivity`` (else None)."""
+    __slots__ = ("x", "xd", "xdd", "load", "stiffness", "reference", "start", "sensitivity")
 
     def __init__(self, payload, ahead: bool = False):
         """``ahead``: the values the payload predicts for its next step's end (``look_ahead``),
@@ -33,14 +34,23 @@ class TrolleyValues:
         self.x, self.xd, self.xdd = payload.y[0], payload.y[4], payload.acceleration
         self.load = girder_load(payload.p, payload.y, self.xdd, payload.point)
         self.stiffness, self.reference = riding_load(*payload.stiffness, *payload.anchor[0][1:])
+        self.start = self.sensitivity = None
         if ahead and payload.ahead is not None:
             self.x, self.xd, self.xdd, *load, s_v, s_w = payload.ahead
             self.load = tuple(load)
+            if payload.sensitivity is not None:
+                self.start = (*payload.anchor[0][1:], *payload.anchor[1][1:])
+                self.sensitivity = (*payload.sensitivity[0], *payload.sensitivity[1])
             self.reference[1:] = s_v, s_w
 
-    def step(self, frame: FrameModel, state: ModalState, h: float) -> tuple:
-        """The frame's step with these values: (state, trolley point)."""
-        return frame.step(state, h, self.x, self.xd, self.xdd, self.load, self.stiffness, self.reference)
+    def step(self, frame: FrameModel, state: ModalState, point, h: float) -> tuple:
+        """The frame's step from ``state`` and its trolley ``point`` with these values: (state,
+        trolley point)."""
+        load = self.load
+        if self.sensitivity is not None:
+            at = (point.s[1], point.s[2], point.sd[1], point.sd[2])
+            load = start_followed(load, 1.0, self.sensitivity, at, self.start)
+        return frame.step(state, h, self.x, self.xd, self.xdd, load, self.stiffness, self.reference)
 
     def vector(self) -> np.ndarray:
         return np.concatenate([[self.x, self.xd, self.xdd], self.load, self.stiffness.ravel(), self.reference])
@@ -88,7 +98,8 @@ class DirectCrane:
         p.step(t, h)
         t1 = time.perf_counter()
         self.values, self.ahead = TrolleyValues(p), TrolleyValues(p, ahead=True)
-        self.state, self.point = (held if self.algorithm == "jacobi" else self.values).step(self.frame, self.state, h)
+        chosen = held if self.algorithm == "jacobi" else self.values
+        self.state, self.point = chosen.step(self.frame, self.state, self.point, h)
         t2 = time.perf_counter()
         self.payload_time += t1 - t0
         self.frame_time += t2 - t1

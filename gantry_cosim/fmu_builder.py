@@ -159,7 +159,8 @@ TROLLEY_POINT = {
     "trolleyLoad": ("the trolley unit on the girder: position, load, its stiffness (trolley unit to frame)",
                     ["x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "K_yy", "K_yz", "K_zz", "s_ref_v",
                      "s_ref_w", "values_time", "next_time"] + [f"next_{name}" for name in (
-                         "x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "s_ref_v", "s_ref_w")]),
+                         "x_T", "xd_T", "xdd_T", "load_x", "load_y", "load_z", "s_ref_v", "s_ref_w")]
+                    + ["sd_ref_v", "sd_ref_w"] + [f"next_{a}_{b}" for a in ("Ks", "Cs") for b in ("yy", "yz", "zz")]),
 }
 TERMINALS = {"FlexibleFrame": TROLLEY_POINT, "TrolleyPayload": TROLLEY_POINT}
 

@@ -60,7 +60,7 @@ class MonolithicCrane:
             a0, slope = tuple(guess[6:9]), tuple(guess[9:12])
             p.girder = GirderPoint(p.girder.s, p.girder.sd, a0, slope)   # ẍ_T and the load at t + h
             values = TrolleyValues(p)
-            state, end_point = values.step(self.frame, self.state, h)
+            state, end_point = values.step(self.frame, self.state, self.point, h)
             now = np.concatenate([values.vector(), _vector(end_point)])
             if previous is not None and np.all(np.abs(now - previous) <= self.tolerance * (1 + np.abs(now))):
                 break

@@ -47,6 +47,17 @@ def test_a_fast_trolley_under_a_heavy_payload_keeps_its_energy(algorithm):
     assert e.max() < 0.5, e.max()
 
 
+def test_jacobi_with_held_inputs_runs_a_steel_rope_as_gauss_seidel_does():
+    """1e7 N/m (1 m of 16 mm steel rope), 1200 kg, parked, 20 s at 5 ms under Jacobi: the frame
+    takes the payload's prediction moved onto its own girder point at the step's start
+    (next_Ks_*, next_Cs_*). Without that move this diverged (measured 3.7 J at 10 s, 1.6e3 J at
+    20 s); with it 0.083 J at most, Gauss–Seidel 0.081 J. Bound 0.5 J: 6x that, 3000x below the
+    divergence."""
+    jacobi = energy_history("jacobi", 20.0, profile=0, x_T0=6.0, k=1e7)
+    seidel = energy_history("gauss-seidel", 20.0, profile=0, x_T0=6.0, k=1e7)
+    assert jacobi.max() < 0.5 and seidel.max() < 0.5, (jacobi.max(), seidel.max())
+
+
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_the_in_process_coupling_is_the_two_fmu_run(fmus, algorithm):
     """DirectCrane (the numpy models with the exchange of gantry_cosim.crane, the one copy the

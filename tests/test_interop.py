@@ -122,7 +122,7 @@ def test_export_carries_parameters_units_and_initial_inputs(exported):
     defined = {u.get("name"): u.find("ssc:BaseUnit", ns).attrib for u in ssd.iter(f"{{{ns['ssc']}}}Unit")}
     assert set(units) <= set(defined) and defined["N"] == {"kg": "1", "m": "1", "s": "-2"}   # SSP 1.0 §5.3
     assert ssd.get("name").isidentifier() and ssd.find("ssd:System", ns).get("name").isidentifier()
-    assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 33
+    assert len(list(ssd.iter(f"{{{ns['ssd']}}}Connection"))) == 41
     assert (exported["osp"].parent / "TrolleyPayload.fmu").exists()
 
 

@@ -102,17 +102,23 @@ def _pair(monkeypatch, path, **overrides):
 # The payload's dynamic stiffness K_* is a difference quotient of the cable force over a probe
 # of 1e-3 m/s² (model.STIFFNESS_PROBE), which changes the force by about 1e-7 of its value: the
 # states' 1e-12 differences come out about 1e4 times larger there (measured 7.1e-8, 12 m case).
+# Its start sensitivity next_Ks_*, next_Cs_* (model.start_sensitivity) is one of two predicted
+# loads over a larger probe, 0.1 m/s², whose difference is a smaller part of them (the payload
+# follows the girder partly): measured up to 1.0e-5 (Cs_zz, the lateral damping, 1e-2 N s/m on
+# the paper's cable), 1.2e-6 for the Ks; under Jacobi the frame takes them times its girder's
+# start offset from the prediction's, so the frame's columns stay within their 5e-9 there.
 TOLERANCE, FRAME, STIFFNESS = 1e-10, 5e-9, 1e-6
-FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(next_)?(load_x|s_ref_[vw])")
+FRAME_COLUMNS = re.compile(r"frame\..*|payload\.(next_)?(load_x|s_ref_[vw])|payload\.sd_ref_[vw]")
 STIFFNESS_COLUMNS = re.compile(r"payload\.K_(yy|yz|zz)")
+SENSITIVITY, SENSITIVITY_COLUMNS = 1e-4, re.compile(r"payload\.next_[KC]s_(yy|yz|zz)")
 
 
 def _check(native, reference, frame=False, looser=None):
     """The deviations, each within its bound (``frame``: every column is the frame's; ``looser``:
     {column: bound} where a case's column is a small difference of large terms)."""
     found = deviations(native, reference)
-    bound = {c: STIFFNESS if STIFFNESS_COLUMNS.fullmatch(c) else FRAME if frame or FRAME_COLUMNS.fullmatch(c)
-             else TOLERANCE for c in found}
+    bound = {c: STIFFNESS if STIFFNESS_COLUMNS.fullmatch(c) else SENSITIVITY if SENSITIVITY_COLUMNS.fullmatch(c)
+             else FRAME if frame or FRAME_COLUMNS.fullmatch(c) else TOLERANCE for c in found}
     bound.update(looser or {})
     assert all(found[c] <= bound[c] for c in found), {c: v for c, v in found.items() if v > bound[c]}
     return found
@@ -125,13 +131,17 @@ CASES = {
     "steel rope, 5 ms beyond its stretching": (CRANE, {"stop": 20.0, "settings": {
         "payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}}),
     "closed loop": (CONTROL, {}),
+    "steel rope under Jacobi (the frame takes the prediction)": (CRANE, {"stop": 20.0, "algorithm": "jacobi", "settings": {
+        "payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e7}}),
 }
 
 
 # On a 1e8 N/m rope the stretch rate (peak 2.8e-4 m/s) is a difference of the payload's velocity
 # terms (0.4 m/s) and its energy (peak 0.074 J) one of terms of 1e3 J: measured 4.1e-13 m/s and
 # 7.6e-11 J, 1e-12 and 8e-14 of those terms, 1.5e-9 and 1.0e-9 of the columns' peaks.
-LOOSER = {"steel rope, 5 ms beyond its stretching": {"payload.delta_d": 1e-8, "payload.energy": 1e-8}}
+# The same on 1e7 N/m under Jacobi: the stretch rate measured 1.9e-10 of its peak.
+LOOSER = {"steel rope, 5 ms beyond its stretching": {"payload.delta_d": 1e-8, "payload.energy": 1e-8},
+          "steel rope under Jacobi (the frame takes the prediction)": {"payload.delta_d": 1e-9}}
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -126,6 +126,37 @@ def test_the_dynamic_stiffness_is_the_cable_s_for_a_soft_cable_and_less_for_a_st
     assert 0.9 * steel.k < stiff.stiffness[0] < 0.99 * cable_stiffness(steel, stiff.y)[0]
 
 
+def test_the_prediction_moved_onto_the_frame_s_start_is_the_load_the_payload_then_computes():
+    """Coupled in-process under Gauss–Seidel (1e7 N/m, 1200 kg, parked, 1 s at 5 ms): the load
+    the payload predicts after its step to t + h for t + 2h (next_load, from the girder point it
+    predicted for t + h) against the load it computes at t + 2h after its step from the frame's
+    real point at t + h, both at the same end displacement (K). Moved onto the frame's point with the start
+    sensitivity (crane_frame.start_followed) the prediction's largest error falls from 13.4 N to
+    0.23 N (measured): bound a factor 20."""
+    from crane_frame import FrameModel, GantryGeometry, start_followed
+    from crane_payload import PayloadModel
+    from gantry_cosim.crane import DirectCrane, TrolleyValues, girder_of
+    crane = DirectCrane(FrameModel(GantryGeometry().mesh(), m_T=50.0), PayloadModel(PayloadParameters(
+        k=1e7, profile=0, x_T0=6.0)))
+    h, payload, previous, worst = 0.005, crane.payload, None, []
+    for k in range(200):
+        point = crane.point
+        payload.follow_girder(girder_of(point))
+        payload.step(k * h, h)
+        now = TrolleyValues(payload)
+        if previous is not None:
+            end = now.reference[1:]
+            predicted = np.array(previous.load[1:]) - previous.stiffness[1:, 1:] @ (end - previous.reference[1:])
+            at = (point.s[1], point.s[2], point.sd[1], point.sd[2])
+            moved = np.array(start_followed((0.0, *predicted), 1.0, previous.sensitivity, at, previous.start)[1:])
+            worst.append((np.abs(now.load[1:] - predicted).max(), np.abs(now.load[1:] - moved).max()))
+        previous = TrolleyValues(payload, ahead=True)
+        crane.state, crane.point = now.step(crane.frame, crane.state, point, h)
+    errors = np.array(worst[10:])
+    assert errors[:, 0].max() > 1.0                      # the prediction alone misses by newtons
+    assert errors[:, 1].max() <= errors[:, 0].max() / 20, errors.max(axis=0)
+
+
 def test_a_frame_takes_the_payload_s_values_for_its_step_s_end():
     """crane_frame.end_values: as given when they hold for the step's end (Gauss–Seidel with
     the payload first) or carry no times (unconnected), the prediction when they are those of
@@ -136,6 +167,18 @@ def test_a_frame_takes_the_payload_s_values_for_its_step_s_end():
     assert end_values(now, [0.0, 0.0, *ahead], 0.105) == now
     assert end_values(now, [0.1, 0.105, *ahead], 0.105) == pytest.approx(ahead, abs=1e-12)
     assert end_values(now, [0.1, 0.105, *ahead], 0.1025) == pytest.approx((2.0, 4.0), abs=1e-12)
+
+
+def test_the_frame_moves_the_prediction_s_share_of_the_load_onto_its_start():
+    """crane_frame.start_followed: (y, z) − w (Ks Δs + Cs Δṡ), x untouched, nothing when the
+    values are taken as given (w = 0): the arithmetic the C frame mirrors."""
+    from crane_frame import start_followed
+    load, sensitivity, reference = (1.0, 2.0, 3.0), (10.0, 1.0, 20.0, 100.0, 5.0, 200.0), (0.5, 0.25, 1.0, -1.0)
+    start = tuple(r + d for r, d in zip(reference, (1e-3, -2e-3, 1e-2, 2e-2)))
+    assert start_followed(load, 0.0, sensitivity, start, reference) == load
+    y = 2.0 - 0.5 * (10.0 * 1e-3 + 1.0 * -2e-3 + 100.0 * 1e-2 + 5.0 * 2e-2)
+    z = 3.0 - 0.5 * (1.0 * 1e-3 + 20.0 * -2e-3 + 5.0 * 1e-2 + 200.0 * 2e-2)
+    assert start_followed(load, 0.5, sensitivity, start, reference) == pytest.approx((1.0, y, z), abs=1e-14)
 
 
 def test_a_slack_cable_lets_the_payload_fly_free_and_catches_it_again():

@@ -114,25 +114,27 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 @pytest.mark.fmu
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
-    scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms, Jacobi with held inputs 2.5 ms up to
-    2e6 N/m, 1.25 ms up to 3e6 N/m (3e6 N/m grew at 2.5 ms over 1000 s, 6.5e-4 /s) and no step
-    above."""
+    scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms and Jacobi with held inputs at 5 ms up
+    to 1800 kg, heavier payloads on ropes above 1e6 N/m at 1.25 ms, and 2500 kg or more on more
+    than 5 m of a rope above 3e6 N/m at no step; the master's extrapolation (p = 1) no step above
+    1e6 N/m."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
-    load_scenario(CRANE, settings={"payload.k": 1e7})
-    load_scenario(CRANE, settings={"payload.k": 1e8})
-    load_scenario(CRANE, settings={"payload.k": 1e8, "payload.m_p": 5000.0})
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.0025 s here when payload.k > 1e6"):
-        load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 2e6})
-    load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 2e6})
-    with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 2e6"):
-        load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings={"payload.k": 3e6})
-    load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings={"payload.k": 3e6})
+    for rope in ({"payload.k": 1e7}, {"payload.k": 1e8}, {"payload.k": 1e8, "payload.m_p": 5000.0}):
+        load_scenario(CRANE, settings=rope)
+    for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 1800.0},
+                 {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
+        load_scenario(CRANE, algorithm="jacobi", settings=rope)
+    for heavy in ({"payload.k": 5e6, "payload.m_p": 2500.0, "payload.l_p": 2.0},
+                  {"payload.k": 2.5e6, "payload.m_p": 4000.0, "payload.l_p": 6.0}):
+        with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 1e6 and payload.m_p > 1800"):
+            load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings=heavy)
+        load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings=heavy)
+    with pytest.raises(ScenarioError, match="unstable at every step measured here"):
+        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 5e6, "payload.m_p": 5000.0,
+                                                                        "payload.l_p": 10.0})
     with pytest.raises(ScenarioError, match="unstable at every step measured here"):
         load_scenario(CRANE, algorithm="jacobi", extrapolation=1, step=0.00125, settings={"payload.k": 3e6})
-    for k in (1e7, 1e8):
-        with pytest.raises(ScenarioError, match="unstable at every step measured here"):
-            load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": k})
     load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")     # the study itself may go beyond
 
 
@@ -154,6 +156,23 @@ def test_a_steel_rope_parked_runs_with_no_growth_and_within_a_joule(fmus, rope, 
     row = long_run(CRANE, settings, Variant("gauss-seidel", 0), step, 300.0)
     assert row["verdict"] == "stable" and row["energy_end"] <= 1.0, row["error"] or (row["energy_half"],
                                                                                      row["energy_end"])
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("rope, bound", [({"payload.k": 1e7}, 0.5), ({"payload.k": 1e8}, 5.0)],
+                         ids=["1e7 N/m", "1e8 N/m"])
+def test_jacobi_with_held_inputs_runs_a_steel_rope_at_the_papers_step(fmus, rope, bound):
+    """The same FMU files under Jacobi with held inputs (libcosim's and ecos's fixed step),
+    1200 kg on 1 m, parked, ζ = 0, 5 ms, 300 s: the frame takes the payload's prediction moved
+    onto its girder point at the step's start (next_Ks_*, next_Cs_*), and the energy error does
+    not grow (measured 0.132 J and 1.72 J; before that move the same runs diverged at 14.7 s and
+    0.05 s). Bounds about 3x what is measured."""
+    from cosim_master.studies.validation import Variant
+    settings = {"payload.profile": 0, "payload.x_T0": 6.0, **rope}
+    load_scenario(CRANE, algorithm="jacobi", settings=settings)              # allowed by the limits
+    row = long_run(CRANE, settings, Variant("jacobi", 0), 0.005, 300.0)
+    assert row["verdict"] == "stable" and row["energy_end"] <= bound, row["error"] or (row["energy_half"],
+                                                                                       row["energy_end"])
 
 
 @pytest.mark.fmu
@@ -206,11 +225,13 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
     ("gauss-seidel", 0.005, {"payload.k": 4e6, "payload.m_p": 4000.0, "payload.l_p": 0.8, "payload.x_T0": 8.0}),
     ("gauss-seidel", 0.005, {"payload.k": 1e8, "payload.m_p": 4500.0, "payload.l_p": 1.5, "payload.x_T0": 7.5}),
     ("gauss-seidel", 0.005, {"payload.k": 6e7, "payload.m_p": 3000.0, "payload.l_p": 4.0, "payload.x_T0": 5.0}),
-    ("jacobi", 0.0025, {"payload.k": 2e6, "payload.m_p": 1500.0, "payload.l_p": 1.5, "payload.x_T0": 7.0}),
     ("jacobi", 0.005, {"payload.k": 9e5, "payload.m_p": 2000.0, "payload.l_p": 2.0, "payload.x_T0": 7.5}),
+    ("jacobi", 0.005, {"payload.k": 5e7, "payload.m_p": 1500.0, "payload.l_p": 3.0, "payload.x_T0": 5.0}),
+    ("jacobi", 0.00125, {"payload.k": 1.5e6, "payload.m_p": 3500.0, "payload.l_p": 4.0, "payload.x_T0": 5.5}),
+    ("jacobi", 0.00125, {"payload.k": 2e7, "payload.m_p": 3000.0, "payload.l_p": 1.5, "payload.x_T0": 6.5}),
 ], ids=["GS 5e7 800 kg 2 m", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "GS 1e8 4500 kg 1.5 m",
-        "GS 6e7 3000 kg 4 m", "Jacobi 2e6 at 2.5 ms",
-        "Jacobi 9e5 2000 kg 2 m at 5 ms"])
+        "GS 6e7 3000 kg 4 m", "Jacobi 9e5 2000 kg 2 m at 5 ms", "Jacobi 5e7 1500 kg 3 m at 5 ms",
+        "Jacobi 1.5e6 3500 kg 4 m at 1.25 ms", "Jacobi 2e7 3000 kg 1.5 m at 1.25 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
     crane's [[limits]] allow: the run is accepted, completes 150 s parked with ζ = 0 and its

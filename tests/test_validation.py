@@ -131,14 +131,13 @@ def test_adaptive_stepping_controls_the_error_of_a_known_solution(fmus):
 
 
 def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, tmp_path):
-    """A steel rope (k = 1e7 N/m), the trolley parked: over 2 s every step is accurate, but run
-    60 s Jacobi diverges at 10 and 5 ms (measured: at 10 ms the payload flying at the trolley at
-    4.92 s; at 5 ms the energy balance from 2.2 J at 9 s to 5.5e3 J at 30 s, then thrown about
-    on the slack rope to 1.5e4 J at 60 s, a divergence that saturated: the verdict's burst rule)
-    while Gauss–Seidel stays bounded (|ΔE| 0.11 J at 5 ms)."""
+    """5000 kg on 10 m of a steel rope (k = 1e8 N/m), the trolley parked: run 60 s, Jacobi with
+    held inputs diverges at every step (measured: the trolley thrown off the girder at 0.87 s at
+    5 ms, 3.46 s at 2.5 ms; docs/stability.md) while Gauss–Seidel at 5 ms stays bounded (the
+    loss of the slack cable's re-tensioning, 1.83e3 J, then no growth)."""
     scenario = tmp_path / "stiff.toml"
     scenario.write_text(f'extends = "{REPOSITORY / "scenarios" / "paper" / "bang-bang-12m.toml"}"\n'
-                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e7 }\n"
+                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, k = 1e8, m_p = 5000.0, l_p = 10.0 }\n"
                         "[validation]\nhorizon = 60.0\nuntil = 2.0\n")
     report = validate_steps(scenario, steps=(0.01, 0.005, 0.0025), algorithms=("gauss-seidel", "jacobi"),
                             stop=2.0, out=tmp_path / "out", log=lambda m: None)

@@ -262,7 +262,7 @@ static void step_matrices(Model *m, double h)
     m->h = h;
 }
 
-/* crane_frame.end_values: 0 if the trolley unit's values hold for the time end, else the weight
+/* crane_frame.prediction_weight: 0 if the trolley unit's values hold for the time end, else the weight
  * of its next_ values (at next_time) against them (at values_time), linear in time */
 static double end_weight(const Instance *inst, double end)
 {
@@ -297,7 +297,16 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     int e;
     double xi;
     frame_local(fr, x, &e, &xi);
-    const double f[3] = {TIMED(load_x), TIMED(load_y) - fr->m_T * fr->g, TIMED(load_z)};
+    /* crane_frame.start_followed: the prediction's part of the load moved onto the girder point at
+     * the step's start (s, sd v and w), from the one the prediction started from (s_ref, sd_ref) */
+    const double *start = POINT(m), *v = inst->values;
+    const double ds[4] = {start[1] - v[VR_s_ref_v], start[2] - v[VR_s_ref_w], start[4] - v[VR_sd_ref_v],
+                          start[5] - v[VR_sd_ref_w]};
+    const double follow_y = v[VR_next_Ks_yy] * ds[0] + v[VR_next_Ks_yz] * ds[1] + v[VR_next_Cs_yy] * ds[2]
+                            + v[VR_next_Cs_yz] * ds[3];
+    const double follow_z = v[VR_next_Ks_yz] * ds[0] + v[VR_next_Ks_zz] * ds[1] + v[VR_next_Cs_yz] * ds[2]
+                            + v[VR_next_Cs_zz] * ds[3];
+    const double f[3] = {TIMED(load_x), TIMED(load_y) - w * follow_y - fr->m_T * fr->g, TIMED(load_z) - w * follow_z};
     const double K[9] = {0.0, 0.0, 0.0, 0.0, AT_END(K_yy), AT_END(K_yz), 0.0, AT_END(K_yz), AT_END(K_zz)};
     const double ref[3] = {0.0, TIMED(s_ref_v), TIMED(s_ref_w)};
     const double coef[15] = {fr->m_T, fr->alpha_m[0], fr->alpha_f[0], fr->beta[0], fr->gamma[0], fr->alpha_m[1],

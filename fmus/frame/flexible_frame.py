@@ -10,10 +10,11 @@ from fmu_support import DefaultExperiment, ModelSlave, StepRejected, Var, missin
 
 try:
     import numpy as np
-    from crane_frame import F_HIGH, RHO_INF, RHO_INF_HIGH, end_values, frame_from_parameters, kernel, riding_load
+    from crane_frame import (F_HIGH, RHO_INF, RHO_INF_HIGH, end_values, frame_from_parameters, kernel,
+                             prediction_weight, riding_load, start_followed)
 except ImportError as error:            # reported with the fix when initialisation ends
     np, kernel, frame_from_parameters = None, None, missing("FlexibleFrame", error)
-    end_values = None
+    end_values = prediction_weight = start_followed = None
     RHO_INF = RHO_INF_HIGH = F_HIGH = math.nan     # never used: the unit cannot run without its model
 
 _STIFFNESS = ("K_yy", "K_yz", "K_zz")
@@ -21,6 +22,9 @@ _REFERENCE = ("s_ref_v", "s_ref_w")
 # the trolley unit's values it also predicts for a later time, in the order of its next_ outputs
 _AHEAD = (("x_T", "m"), ("xd_T", "m/s"), ("xdd_T", "m/s2"), ("load_x", "N"), ("load_y", "N"), ("load_z", "N"),
           ("s_ref_v", "m"), ("s_ref_w", "m"))
+# how the predicted load follows the girder point at the prediction's start (crane_frame.start_followed)
+_SENSITIVITY = (("Ks_yy", "N/m"), ("Ks_yz", "N/m"), ("Ks_zz", "N/m"), ("Cs_yy", "N.s/m"), ("Cs_yz", "N.s/m"),
+                ("Cs_zz", "N.s/m"))
 # what the initial (static) state follows in initialisation mode: positions the trolley's
 # place and load; velocities also its speed; accelerations and support forces its acceleration
 _AT_REST = ("x_T", "load_x", "load_y", "load_z")
@@ -96,7 +100,13 @@ class FlexibleFrame(ModelSlave):
         Var("next_time", "s", 0.0, "the time the next_ values hold for; when the values above are those of the "
             "step's start and next_time is later, the step takes the values at its end from the two (linear in "
             "time): a Jacobi host gives the frame the trolley unit's prediction, not its values a step old")) + tuple(
-        Var(f"next_{name}", unit, 0.0, f"the trolley unit's {name} predicted for next_time") for name, unit in _AHEAD)
+        Var(f"next_{name}", unit, 0.0, f"the trolley unit's {name} predicted for next_time") for name, unit in _AHEAD
+    ) + tuple(Var(f"sd_ref_{c}", "m/s", 0.0, f"velocity of the girder point the trolley unit's values refer to ({c}): "
+                  "with s_ref, the start of its prediction") for c in "vw") + tuple(
+        Var(f"next_{name}", unit, 0.0, f"{'stiffness' if name[0] == 'K' else 'damping'} {name[3:]} of the "
+            "predicted load against the girder's vertical and lateral "
+            f"{'displacement' if name[0] == 'K' else 'velocity'} at the step's start: taking the prediction, "
+            "(load_y, load_z) changes by -Ks (s - s_ref) - Cs (sd - sd_ref)") for name, unit in _SENSITIVITY)
     OUTPUTS = (_vector("s", "m", "girder displacement under the trolley")
                + _vector("sd", "m/s", "velocity of the girder point under the trolley", _MOVING)
                + _vector("a0", "m/s2", "girder acceleration under the trolley without the x_T-acceleration term",
@@ -131,9 +141,15 @@ class FlexibleFrame(ModelSlave):
 
     def _read_inputs(self, t, h=0.0):
         """(x_T, ẋ_T, ẍ_T, load, stiffness, reference) for the end of the step from t by h, from the
-        inputs (``end_values``)."""
+        inputs (``end_values``; the prediction's part of the load on the girder's start,
+        ``start_followed``)."""
         x, xd, xdd, lx, ly, lz, kyy, kyz, kzz, sv, sw, *timed = self.flat[self._input_slice]
+        timed, (sdv, sdw, *sensitivity) = timed[:2 + len(_AHEAD)], timed[2 + len(_AHEAD):]
+        weight, reference = prediction_weight(timed[0], timed[1], t + h), (sv, sw, sdv, sdw)
         x, xd, xdd, lx, ly, lz, sv, sw = end_values((x, xd, xdd, lx, ly, lz, sv, sw), timed, t + h)
+        if weight:
+            s, sd = self.point.s, self.point.sd
+            lx, ly, lz = start_followed((lx, ly, lz), weight, sensitivity, (s[1], s[2], sd[1], sd[2]), reference)
         if not -0.1 <= x <= self.model.span + 0.1:
             raise StepRejected(f"x_T = {x:.6g} m at t = {t:.9g} s: the trolley left the girder "
                                f"[0, {self.model.span:g}] by more than 0.1 m")

@@ -1,6 +1,7 @@
 /* The trolley-payload unit's step in C: integrator.py's advance (drive switches, buffer contacts
  * and slack cables located by bisection, internal steps resolving the cable's stretching) and model.py's check,
- * corrected (the step taken again along the frame's path), dynamic_stiffness and look_ahead, over
+ * corrected (the step taken again along the frame's path), dynamic_stiffness, look_ahead and
+ * start_sensitivity, over
  * the compiled RK4 (crane_payload/kernel.c). tests/test_native.py holds them to the Python. */
 #include <math.h>
 #include <stdio.h>
@@ -239,10 +240,9 @@ int trolley_extrapolated(const Start *prior, const double *girder, double ahead,
     return 1;
 }
 
-/* model.look_ahead: the next step of h from the predicted girder point with the held a0, slope and
- * input force, its outputs with the girder's a0 and slope `ending` (NULL: the held ones); into
- * s->ahead, or has_ahead = 0 if the physics refuses it */
-void trolley_look_ahead(Model *m, State *s, double h, const double *ending)
+/* model.look_ahead from the state s (its y, anchor, held girder, contacts): the 8 values into out;
+ * 0 if the physics refuses the step */
+static int predict(Model *m, const State *s, double h, const double *ending, double *out)
 {
     Start from = {.f_input = s->f_input, .contacts = s->contacts, .last = s->last, .t = s->time, .h = h};
     memcpy(from.y, s->y, sizeof from.y);
@@ -251,11 +251,58 @@ void trolley_look_ahead(Model *m, State *s, double h, const double *ending)
     State trial = *s;
     double y[10], anchor[6], o[16];
     const double force = step_from(m, &from, from.girder, &trial, y);
-    s->has_ahead = accepted(m, y);
-    if (!s->has_ahead)
-        return;
+    if (!accepted(m, y))
+        return 0;
     trolley_predict(from.girder, s->y, y, h, anchor);
     payload_observables(m->p, y, force, ending ? ending : from.girder + 6, anchor, m->height, s->datum, o);
     const double ahead[8] = {y[0], y[4], o[0], o[1], o[2], o[3], anchor[1], anchor[2]};
-    memcpy(s->ahead, ahead, sizeof ahead);
+    memcpy(out, ahead, sizeof ahead);
+    return 1;
+}
+
+/* model.look_ahead: the next step of h from the predicted girder point with the held a0, slope and
+ * input force, its outputs with the girder's a0 and slope `ending` (NULL: the held ones); into
+ * s->ahead, or has_ahead = 0 if the physics refuses it */
+void trolley_look_ahead(Model *m, State *s, double h, const double *ending)
+{
+    s->has_ahead = predict(m, s, h, ending, s->ahead);
+}
+
+/* model.start_sensitivity: Ks (3) and Cs (3) of the prediction s->ahead against the girder's
+ * displacement and velocity (v, w) at its start, its end held, into s->sensitivity;
+ * has_sensitivity = 0 if a probe is refused */
+void trolley_start_sensitivity(Model *m, State *s, const double *ending)
+{
+    const Start *b = &s->before;
+    const double h = b->h, ds = 0.5 * SENSITIVITY_PROBE * h * h, dv = 0.5 * SENSITIVITY_PROBE * h;
+    double column[4][2], g[12], y[10], taken[6], ahead[8];
+    s->has_sensitivity = 0.0;
+    for (int j = 1; j < 3; j++) {
+        State probe = *s;                            /* the latest step taken again towards s + ds */
+        memcpy(g, b->girder, sizeof g);
+        g[6 + j] += SENSITIVITY_PROBE;
+        step_from(m, b, g, &probe, y);
+        trolley_predict(g, b->y, y, h, taken);
+        g[6 + j] -= 2.0 * SENSITIVITY_PROBE;           /* the predicted step back to the same end */
+        memcpy(probe.girder, g, sizeof probe.girder);
+        memcpy(probe.anchor, s->anchor, sizeof probe.anchor);
+        probe.anchor[j] += ds;
+        payload_reanchor(m->p, y, taken, probe.anchor, probe.y);
+        if (!predict(m, &probe, h, ending, ahead))
+            return;
+        for (int i = 0; i < 2; i++)
+            column[2 * (j - 1)][i] = (s->ahead[4 + i] - ahead[4 + i]) / ds;
+        probe = *s;                                  /* the next step started faster by dv */
+        memcpy(probe.girder, g, sizeof probe.girder);
+        probe.anchor[3 + j] += dv;
+        payload_reanchor(m->p, s->y, s->anchor, probe.anchor, probe.y);
+        if (!predict(m, &probe, h, ending, ahead))
+            return;
+        for (int i = 0; i < 2; i++)
+            column[2 * (j - 1) + 1][i] = (s->ahead[4 + i] - ahead[4 + i]) / dv;
+    }
+    const double sensitivity[6] = {column[0][0], 0.5 * (column[0][1] + column[2][0]), column[2][1],
+                                   column[1][0], 0.5 * (column[1][1] + column[3][0]), column[3][1]};
+    memcpy(s->sensitivity, sensitivity, sizeof sensitivity);
+    s->has_sensitivity = 1.0;
 }

@@ -1,6 +1,7 @@
 /* The trolley-payload unit's state and model in C (model.py's PayloadState and PayloadModel),
  * shared by trolley_payload.c (the FMU's model calls) and payload_step.c (the step: integrator.py's
- * advance with the buffer contacts, model.py's check, corrected, dynamic_stiffness, look_ahead). */
+ * advance with the buffer contacts, model.py's check, corrected, dynamic_stiffness, look_ahead,
+ * start_sensitivity). */
 #ifndef PAYLOAD_STEP_H
 #define PAYLOAD_STEP_H
 
@@ -11,6 +12,7 @@
 #define AXIAL_RESOLUTION 0.3     /* omega h of an internal RK4 step on the cable's stretching modes */
 #define UNRESOLVED_AXIAL 1.0     /* omega h of one where the communication step does not resolve them */
 #define STIFFNESS_PROBE 1e-3     /* m/s2: model.STIFFNESS_PROBE */
+#define SENSITIVITY_PROBE 0.1    /* m/s2: model.SENSITIVITY_PROBE */
 enum { INPUT = 0, BANG_BANG = 1, HARMONIC = 2 };
 
 typedef struct {                 /* the latest end-buffer contact */
@@ -36,6 +38,7 @@ typedef struct {                 /* everything a step changes, as doubles (the F
     double time;                 /* the time the state holds for */
     double ahead[8], has_ahead;  /* model.look_ahead: x_T, xd_T, xdd_T, load (3), s_ref (v, w) */
     double ending[6], has_ending; /* model.extrapolated: the girder's a0 and slope at the step's end */
+    double sensitivity[6], has_sensitivity; /* model.start_sensitivity: Ks (3), Cs (3) of the prediction */
 } State;
 
 struct Model {
@@ -57,5 +60,6 @@ int trolley_correct(Model *m, Instance *inst, State *s, const double *girder);
 void trolley_dynamic_stiffness(Model *m, State *s);
 int trolley_extrapolated(const Start *prior, const double *girder, double ahead, double *out);
 void trolley_look_ahead(Model *m, State *s, double h, const double *ending);
+void trolley_start_sensitivity(Model *m, State *s, const double *ending);
 
 #endif

@@ -170,7 +170,11 @@ Status model_step(Model *m, Instance *inst, double t, double h)
     trolley_dynamic_stiffness(m, &s);
     double later[6];
     s.has_ending = trolley_extrapolated(&prior, s.girder, h, s.ending);
-    trolley_look_ahead(m, &s, h, trolley_extrapolated(&prior, s.girder, 2.0 * h, later) ? later : NULL);
+    const double *ending = trolley_extrapolated(&prior, s.girder, 2.0 * h, later) ? later : NULL;
+    trolley_look_ahead(m, &s, h, ending);
+    s.has_sensitivity = 0.0;
+    if (s.has_ahead != 0.0)
+        trolley_start_sensitivity(m, &s, ending);
     m->n_released = released;
     m->state = s;
     for (int i = 0; i < m->n_released; i++) {
@@ -206,6 +210,13 @@ void model_outputs(Model *m, Instance *inst)
     v[VR_next_time] = ahead ? s->time + s->before.h : s->time;
     for (int i = 0; i < 8; i++)
         v[next[i]] = ahead ? s->ahead[i] : values[now[i]];
+    /* the start of the prediction, and how its load follows the girder there (0 without it) */
+    v[VR_sd_ref_v] = s->anchor[4], v[VR_sd_ref_w] = s->anchor[5];
+    const int sensitivity[] = {VR_next_Ks_yy, VR_next_Ks_yz, VR_next_Ks_zz, VR_next_Cs_yy, VR_next_Cs_yz,
+                               VR_next_Cs_zz};
+    const int known = ahead && s->has_sensitivity != 0.0;
+    for (int i = 0; i < 6; i++)
+        v[sensitivity[i]] = known ? s->sensitivity[i] : 0.0;
 }
 
 void model_on_demand(Model *model, Instance *inst)

@@ -48,6 +48,9 @@ _LOAD_DEPENDS = ("f_x", "a0_u", "a0_v", "a0_w", "slope_u", "slope_v", "slope_w")
 _AHEAD = (("x_T", "m", ()), ("xd_T", "m/s", ()), ("xdd_T", "m/s2", ("f_x",) + _GIRDER[6:]),
           ("load_x", "N", _LOAD_DEPENDS), ("load_y", "N", ()), ("load_z", "N", ()), ("s_ref_v", "m", ("s_v",)),
           ("s_ref_w", "m", ("s_w",)))
+# how the predicted load follows the girder point at the prediction's start (model.start_sensitivity)
+_SENSITIVITY = (("Ks_yy", "N/m"), ("Ks_yz", "N/m"), ("Ks_zz", "N/m"), ("Cs_yy", "N.s/m"), ("Cs_yz", "N.s/m"),
+                ("Cs_zz", "N.s/m"))
 
 
 
@@ -108,7 +111,16 @@ class TrolleyPayload(ModelSlave):
                   description=f"{name} predicted for next_time (the next step taken from the predicted girder point "
                   "with the held girder acceleration and input force, the girder's acceleration and slope "
                   "extrapolated to its end): a frame stepped with this unit's values of its step's start takes "
-                  "these") for name, unit, depends in _AHEAD)
+                  "these") for name, unit, depends in _AHEAD) + tuple(
+        Var(f"sd_ref_{c}", "m/s", depends=(f"sd_{c}",),
+            description=f"velocity of the girder point the state and the load refer to ({c}): with s_ref, the start "
+            "of the prediction") for c in "vw") + tuple(
+        _state_output(f"next_{name}", unit, f"{'stiffness' if name[0] == 'K' else 'damping'} {name[3:]} of the "
+                      "predicted load (next_load_y, next_load_z) against the girder's vertical and lateral "
+                      f"{'displacement' if name[0] == 'K' else 'velocity'} at values_time, the end displacement "
+                      "held: it changes by -Ks (s - s_ref) - Cs (sd - sd_ref); a frame that takes the prediction "
+                      "takes it along the girder it starts from (0 before the first step)")
+        for name, unit in _SENSITIVITY)
 
     def build(self) -> None:
         library = self.compiled_step("crane_payload", kernel, "Python")
@@ -153,8 +165,10 @@ class TrolleyPayload(ModelSlave):
         now = (y[0], y[4], xdd, lx, ly, lz, point[1], point[2])
         at = self._time if m.before is None else m.before[1] + m.before[2]
         ahead = (at + m.before[2], *m.ahead) if m.ahead is not None else (at, *now)
+        sensitivity = m.sensitivity if m.ahead is not None and m.sensitivity is not None else ((0.0,) * 3,) * 2
         return (y[0], y[4], xdd, lx, ly, lz, kyy, kyz, kzz, point[1], point[2], fx, fy, fz, y[1], y[2], y[3], y[5],
-                y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9], at, *ahead)
+                y[6], y[7], tension, m.f_drive, buffer, px, py, pz, energy, y[8], y[9], at, *ahead,
+                *m.anchor[1][1:], *sensitivity[0], *sensitivity[1])
 
     def model_state(self) -> object:
         return self.model.state(), self.reported

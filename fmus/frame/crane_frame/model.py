@@ -289,16 +289,38 @@ def riding_load(k_yy: float, k_yz: float, k_zz: float, s_v: float, s_w: float) -
     return (np.array([[0.0, 0.0, 0.0], [0.0, k_yy, k_yz], [0.0, k_yz, k_zz]]), np.array([0.0, s_v, s_w]))
 
 
+def prediction_weight(values_time: float, next_time: float, end: float) -> float:
+    """How far [0: the values as given, 1: the prediction] the trolley unit's values for the
+    time ``end`` [s] lie towards its next_ values: 0 if the values hold for ``end`` (or nothing
+    is predicted), else linear in time from values_time to next_time, as flexible_frame.c does."""
+    tolerance = 1e-9 * max(1.0, abs(end))
+    if next_time <= values_time + tolerance or abs(end - values_time) <= tolerance:
+        return 0.0
+    return (end - values_time) / (next_time - values_time)
+
+
 def end_values(now: tuple, timed: list, end: float) -> tuple:
     """The trolley unit's values ``now`` for the time ``end`` [s]: as given if they hold for it,
     else taken linearly in time from them (at values_time) and its next_ values (at next_time,
     later), as flexible_frame.c does. ``timed`` = [values_time, next_time, next_ values]."""
-    values_time, next_time, ahead = timed[0], timed[1], timed[2:]
-    tolerance = 1e-9 * max(1.0, abs(end))
-    if next_time <= values_time + tolerance or abs(end - values_time) <= tolerance:
-        return now
-    w = (end - values_time) / (next_time - values_time)
-    return tuple(a + w * (b - a) for a, b in zip(now, ahead))
+    w = prediction_weight(timed[0], timed[1], end)
+    return now if w == 0.0 else tuple(a + w * (b - a) for a, b in zip(now, timed[2:]))
+
+
+def start_followed(load: tuple, weight: float, sensitivity: Sequence[float], start: Sequence[float],
+                   reference: Sequence[float]) -> tuple:
+    """``load`` (x, y, z) [N] with the weighted part of the trolley unit's prediction moved onto
+    the girder point at the step's start: (y, z) change by −weight (Ks Δs + Cs Δṡ), ``sensitivity``
+    = (Ks_yy, Ks_yz, Ks_zz [N/m], Cs_yy, Cs_yz, Cs_zz [N s/m]), Δ = ``start`` − ``reference``,
+    each (s_v, s_w [m], ṡ_v, ṡ_w [m/s]): the frame's girder point at the step's start and the one
+    the prediction started from (s_ref, sd_ref). The prediction then follows the girder the
+    payload will follow, not the one it predicted a step earlier (Jacobi: docs/model.md §4)."""
+    if weight == 0.0:
+        return load
+    ks_yy, ks_yz, ks_zz, cs_yy, cs_yz, cs_zz = sensitivity
+    dv, dw, dvd, dwd = (a - b for a, b in zip(start, reference))
+    return (load[0], load[1] - weight * (ks_yy * dv + ks_yz * dw + cs_yy * dvd + cs_yz * dwd),
+            load[2] - weight * (ks_yz * dv + ks_zz * dw + cs_yz * dvd + cs_zz * dwd))
 
 
 def _point_polynomial(t, length):

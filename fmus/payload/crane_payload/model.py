@@ -16,8 +16,9 @@ class PayloadState:
     applied drive forces [N], the buffer contacts, the height datum of the energy and whether
     the first step was taken; ``before`` = (state, t, h) of the latest step's start,
     ``stiffness`` its dynamic stiffness (K_yy, K_yz, K_zz) [N/m] (``dynamic_stiffness``),
-    ``ahead`` the values predicted for the next step's end (``look_ahead``) and ``ending`` the
-    girder's a⁰ and s' at the step's end (``extrapolated``; None: the held ones)."""
+    ``ahead`` the values predicted for the next step's end (``look_ahead``), ``sensitivity``
+    how their load follows the girder point at their step's start (``start_sensitivity``) and
+    ``ending`` the girder's a⁰ and s' at the step's end (``extrapolated``; None: the held ones)."""
     y: list
     girder: GirderPoint
     anchor: tuple
@@ -30,6 +31,7 @@ class PayloadState:
     stiffness: tuple | None = None
     ahead: tuple | None = None
     ending: tuple | None = None
+    sensitivity: tuple | None = None
 
 
 class StepFailure(Exception):
@@ -63,7 +65,7 @@ class PayloadModel:
         self.f_drive = self.initial_force(0.0)
         self.contacts = Contacts()
         self.datum = (0.0, 0.0)
-        self.before = self.dynamic = self.ahead = self.ending = None
+        self.before = self.dynamic = self.ahead = self.ending = self.sensitivity = None
         self.start(self.girder)
 
     def initial_force(self, t: float) -> float:
@@ -109,24 +111,28 @@ class PayloadModel:
         """Advance from t by h [s] (``step_state``); raise StepFailure (state unchanged). With
         ``coupled`` (the FMU's step) also what the unit gives a frame stepped beside it: the
         step's start for ``follow_girder``, its dynamic stiffness, the girder's a⁰ and s' at the
-        step's end and the prediction of the next (three more passes); without (the monolithic
-        reference, which sets the girder's end values itself), none of them."""
+        step's end, the prediction of the next and how it follows the girder point at its start
+        (nine more passes); without (the monolithic reference, which sets the girder's end
+        values itself), none of them."""
         start, prior = self.state(copy=False), self.before
         new = step_state(self.p, start, t, h, self.kernel)
         self.y, self.anchor, self.f_drive, self.contacts = new.y, new.anchor, new.f_drive, new.contacts
-        self.before = self.dynamic = self.ahead = self.ending = None
+        self.before = self.dynamic = self.ahead = self.ending = self.sensitivity = None
         if coupled:
             self.before = (replace(start, before=None), t, h)
             self.dynamic = dynamic_stiffness(self.p, start, new, t, h, self.kernel)
             self.ending = extrapolated(start.girder, prior, h)
-            self.ahead = look_ahead(self.p, new, t + h, h, self.kernel, extrapolated(start.girder, prior, 2.0 * h))
+            later = extrapolated(start.girder, prior, 2.0 * h)
+            self.ahead = look_ahead(self.p, new, t + h, h, self.kernel, later)
+            if self.ahead is not None:
+                self.sensitivity = start_sensitivity(self.p, self.before, new, self.ahead, later, self.kernel)
 
     def state(self, copy: bool = True) -> "PayloadState":
         """Everything a step changes: an independent copy (for rollback), or with
         ``copy=False`` a view for ``step_state``, which changes nothing it is given."""
         y, contacts = (list(self.y), self.contacts.copy()) if copy else (self.y, self.contacts)
         return PayloadState(y, self.girder, self.anchor, self.f_input, self.f_drive, contacts, self.datum, self.started,
-                            self.before, self.dynamic, self.ahead, self.ending)
+                            self.before, self.dynamic, self.ahead, self.ending, self.sensitivity)
 
     def set_state(self, state: "PayloadState") -> None:
         """Continue from ``state`` (which stays unchanged)."""
@@ -134,6 +140,7 @@ class PayloadModel:
         self.girder, self.anchor, self.datum, self.started = state.girder, state.anchor, state.datum, state.started
         self.f_input, self.f_drive = state.f_input, state.f_drive
         self.before, self.dynamic, self.ahead, self.ending = state.before, state.stiffness, state.ahead, state.ending
+        self.sensitivity = state.sensitivity
 
     # --- outputs -------------------------------------------------------------------------
     @property
@@ -241,6 +248,9 @@ def _taken_with(p: PayloadParameters, start: PayloadState, a0: list, slope: tupl
 
 
 STIFFNESS_PROBE = 1e-3      # m/s²: the change of the girder's mean acceleration the stiffness is taken from
+# m/s²: the same for start_sensitivity, whose loads differ by a smaller part of their value (ds = 1.25e-6 m
+# at 5 ms; against 1e-2 the result moves by 3e-7 of itself, against 1e-3 by the states' round-off, 1e-5)
+SENSITIVITY_PROBE = 0.1
 
 
 def dynamic_stiffness(p: PayloadParameters, start: PayloadState, end: PayloadState, t: float, h: float,
@@ -296,6 +306,49 @@ def look_ahead(p: PayloadParameters, end: PayloadState, t: float, h: float,
     point = GirderPoint(new.anchor[0], new.anchor[1], a0, slope)
     xdd = derivatives(p, new.y, new.f_drive, point)[4]
     return (new.y[0], new.y[4], xdd, *girder_load(p, new.y, xdd, point), new.anchor[0][1], new.anchor[0][2])
+
+
+def start_sensitivity(p: PayloadParameters, before: tuple, end: PayloadState, ahead: tuple,
+                      ending: tuple | None = None, kernel: CompiledPayload | None = None) -> tuple | None:
+    """(Ks_yy, Ks_yz, Ks_zz) [N/m] and (Cs_yy, Cs_yz, Cs_zz) [N s/m]: how the load ``ahead``
+    predicts (``look_ahead`` from ``end``, the state after the step from ``before`` = (state, t, h))
+    changes with the girder's displacement and velocity (v, w) at the predicted step's start,
+    its end held: the load changes by −Ks (s − s_ref) − Cs (ṡ − ṡ_ref), (s_ref, ṡ_ref) =
+    ``end.anchor``. A displacement there is the latest step taken again towards it (``corrected``'s
+    path); a velocity moves only the next step's start; in both the predicted step's acceleration
+    brings its end back. Differences of SENSITIVITY_PROBE in the mean accelerations, symmetrised. A
+    host that steps the frame with this unit's values of the frame step's start (Jacobi) gives it
+    the prediction: with these the frame takes it along the girder's own start, which the payload
+    will follow, instead of the one predicted a step earlier (docs/model.md §4). Parked, 5 ms:
+    Ks_yy −1.2e3 N/m on the paper's cable (K_yy 2.5e5), −1.8e6 N/m on 1e7 N/m (K_yy 9.7e6).
+    None if a probe is refused."""
+    start, t, h = before
+    (s, sd), base = end.anchor, ahead[4:6]
+    ds, dv = 0.5 * SENSITIVITY_PROBE * h * h, 0.5 * SENSITIVITY_PROBE * h
+    columns = []
+    for j in (1, 2):
+        a0 = list(start.girder.a0)
+        a0[j] += SENSITIVITY_PROBE
+        taken = _taken_with(p, start, a0, start.girder.slope, t, h, kernel)
+        a0[j] -= 2.0 * SENSITIVITY_PROBE                        # the predicted step back to the same end
+        back = GirderPoint(start.girder.s, start.girder.sd, tuple(a0), start.girder.slope)
+        moved = tuple(v + (ds if i == j else 0.0) for i, v in enumerate(s))
+        faster = tuple(v + (dv if i == j else 0.0) for i, v in enumerate(sd))
+        probes = ((replace(taken, girder=back, anchor=(moved, sd),
+                           y=_reanchored(p, taken.y, taken.anchor, (moved, sd), kernel)), ds),
+                  (replace(end, girder=back, anchor=(s, faster),
+                           y=_reanchored(p, end.y, end.anchor, (s, faster), kernel)), dv))
+        for probe, size in probes:
+            predicted = look_ahead(p, probe, t + h, h, kernel, ending)
+            if predicted is None:
+                return None
+            columns.append([(base[i] - predicted[4 + i]) / size for i in (0, 1)])
+    (ks_v, cs_v, ks_w, cs_w) = columns
+    return ((ks_v[0], 0.5 * (ks_v[1] + ks_w[0]), ks_w[1]), (cs_v[0], 0.5 * (cs_v[1] + cs_w[0]), cs_w[1]))
+
+
+def _reanchored(p: PayloadParameters, y: list, old: tuple, new: tuple, kernel: CompiledPayload | None) -> list:
+    return reanchor(p, y, old, new) if kernel is None else kernel.reanchor(p, y, old, new)
 
 
 def check(p: PayloadParameters, y: list, t: float) -> None:
