@@ -19,7 +19,9 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     fit over the second half, t from 100 to 200 s: 1/t between 0.005 and 0.01). A divergence
     that saturated before the second half (a payload thrown about on a slack rope: Jacobi with a
     1e7 N/m rope at 5 ms, 2.2 J at 9 s, 5.5e3 J at 30 s, 1.5e4 J at 60 s) grew steadily in a
-    quarter of the run: unstable; a loss (energy removed, not created) is not."""
+    quarter of the run: unstable; a loss (energy removed, not created) is not, even one that
+    deepens faster than linearly (a heavy payload's slack re-tensioning at steps that resolve
+    more of it: 2500 kg on 5 m of a 2e6 N/m rope, Jacobi at 2.5 ms, −2.3 J over 1000 s)."""
     t = np.linspace(0, 200, 2001)
     line = classify(t, 0.01 * t, 200, True)
     assert line["verdict"] == "stable" and abs(line["growth_rate"]) < 1e-9 and line["energy_end"] == pytest.approx(2.0)
@@ -40,6 +42,10 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     assert loss["verdict"] == "stable"
     crossing = classify(t, np.minimum(0.01 * (t - 45.0), 0.55), 200, True)   # through zero, then bounded: the
     assert crossing["verdict"] == "stable"                         # energy created grows from nothing, the error not
+    losing = classify(t, -(0.01 * t + 1e-4 * np.exp(0.03 * t)), 200, True)    # ``slow`` as a loss
+    assert losing["growth_rate"] == pytest.approx(slow["growth_rate"]) and losing["verdict"] == "stable"
+    rising = classify(t, -0.5 + 1e-3 * np.exp(0.05 * t), 200, True)    # out of a loss: energy created after T/2
+    assert rising["verdict"] == "unstable"
 
 
 def test_largest_stable_step_needs_every_smaller_step_stable():
@@ -99,6 +105,17 @@ def test_a_short_study_through_the_fmus_writes_strict_json(fmus, tmp_path):
                         parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
     assert len(report["rows"]) == 4 and (tmp_path / "out" / "energy.png").exists()
     assert "| parked | jacobi p=0 | 10 |" in (tmp_path / "out" / "stability.md").read_text()
+
+
+def test_the_report_says_when_a_stable_run_s_error_grows_as_a_loss(tmp_path):
+    """A loss that deepens faster than linearly is stable, and the study's table says why."""
+    t = np.linspace(0, 200, 2001)
+    e = -(0.01 * t + 1e-4 * np.exp(0.03 * t))
+    row = {"case": "losing", "scheme": "jacobi p=0", "step": 0.005, **classify(t, e, 200, True), "completed": True,
+           "end": 200.0, "error": None, "wall_s": 1.0, "series": [t.tolist(), e.tolist()]}
+    write_report(load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml"), [row], tmp_path)
+    line = next(x for x in (tmp_path / "stability.md").read_text().splitlines() if x.startswith("| losing"))
+    assert "| stable |" in line and "grows as a loss only: no energy created" in line
 
 
 def test_a_bad_study_file_names_the_key_and_value(tmp_path):

@@ -8,8 +8,10 @@ which e's envelope grows faster than linear drift over the run's second half, wi
 standard error σ.
 
 - ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
-  beyond linear drift, measured, not a ratio of two instants), or the energy it created grew
-  steadily more than BURST times beyond linear drift within a quarter of the run after the first
+  beyond linear drift, measured, not a ratio of two instants) with the energy the run created
+  (the error's positive part: an instability creates energy, dissipation only removes it)
+  growing too, or the energy it created grew steadily more than BURST times beyond linear drift
+  within a quarter of the run after the first
   (the error and its positive part both: a divergence that saturated before the second half, a
   payload thrown about on a slack rope);
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
@@ -145,6 +147,18 @@ def _burst(times: np.ndarray, error: np.ndarray) -> bool:
     return False
 
 
+def _creating(times: np.ndarray, error: np.ndarray) -> bool:
+    """Whether the energy the run created (the positive part of the signed error) grew beyond
+    linear drift over the second half (``_growing``), or rose there from none: an error whose
+    envelope grows only as a loss deepens is dissipation (the slack re-tensioning of a heavy
+    payload, the master's extrapolation), not an instability."""
+    created = np.maximum(error, 0.0)
+    before = created[times <= times[0] + 0.5 * (times[-1] - times[0])]
+    if created.max() > 0.0 and (len(before) == 0 or before.max() <= 0.0):
+        return True
+    return _growing(*growth_rate(times, created))
+
+
 def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> dict:
     """The verdict on a (signed) energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
     "energy_end" (up to the end), "growth_rate" λ and "growth_error" σ [1/s] (``growth_rate``),
@@ -156,7 +170,7 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
     last = float(error.max()) if len(error) else math.nan
     rate, sigma = growth_rate(times, error)
-    growing = _growing(rate, sigma) or _burst(times, signed)
+    growing = (_growing(rate, sigma) and _creating(times, signed)) or _burst(times, signed)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
@@ -244,13 +258,16 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     best = largest_stable_steps(rows)
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
-          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ, or the error and the energy created both grew steadily more than "
-          f"{BURST:g} times beyond linear drift within a later quarter of the run; margin: the shortest time the error of a stable run could take to "
-          f"double beyond linear drift (λ + 3σ).", "",
+          f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ with the energy the run created (the error's positive part) growing "
+          f"too, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
+          f"drift within a later quarter of the run; margin: the shortest time the error of a stable run could "
+          f"take to double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
+        if r["verdict"] == "stable" and _growing(r.get("growth_rate") or math.nan, r.get("growth_error") or math.nan):
+            note = "the error grows as a loss only: no energy created"
         md.append(f"| {r['case']} | {r['scheme']} | {r['step'] * 1e3:g} | {r['verdict']} | "
                   f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | {growth_cell(r)} | "
                   f"{margin_cell(r)} | {note} |")
