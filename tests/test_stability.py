@@ -132,9 +132,10 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
     scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms and Jacobi with held inputs at 5 ms up
-    to 1800 kg, heavier payloads on ropes above 1e6 N/m at 1.25 ms, and 2500 kg or more on more
-    than 5 m of a rope above 3e6 N/m at no step; the master's extrapolation (p = 1) no step above
-    1e6 N/m."""
+    to 1800 kg released from small swings, heavier payloads and larger swings (m_p θ0² against
+    m_T) on ropes above 1e6 N/m at 1.25 ms, and 2500 kg or more on more than 5 m of a rope above
+    3e6 N/m, or the largest swings on ropes above 3e7 N/m, at no step; the master's
+    extrapolation (p = 1) no step above 1e6 N/m."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     for rope in ({"payload.k": 1e7}, {"payload.k": 1e8}, {"payload.k": 1e8, "payload.m_p": 5000.0}):
@@ -142,6 +143,15 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 1800.0},
                  {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
         load_scenario(CRANE, algorithm="jacobi", settings=rope)
+    for swing in ({"payload.k": 3e6, "payload.m_p": 1800.0, "payload.l_p": 4.27, "payload.theta0": 0.091},
+                  {"payload.k": 3e7, "payload.m_p": 1300.0, "payload.l_p": 4.27}):
+        with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 1e6 and "):
+            load_scenario(CRANE, algorithm="jacobi", settings=swing)
+        load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings=swing)
+        load_scenario(CRANE, settings=swing)
+    with pytest.raises(ScenarioError, match="unstable at every step measured here, down to 0.00125 s when payload.k > 3e7"):
+        load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 1e8, "payload.m_p": 1282.0,
+                                                                        "payload.l_p": 0.5, "payload.theta0": 0.2})
     for heavy in ({"payload.k": 5e6, "payload.m_p": 2500.0, "payload.l_p": 2.0},
                   {"payload.k": 2.5e6, "payload.m_p": 4000.0, "payload.l_p": 6.0}):
         with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 1e6 and payload.m_p > 1800"):
