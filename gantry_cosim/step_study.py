@@ -15,7 +15,7 @@ from cosim_master.results.report import table, write_study_report
 from cosim_master.studies.runner import JobsInterrupted
 from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
-from cosim_master.studies.stability import long_run
+from cosim_master.studies.stability import energy_held, long_run
 from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                              read_reference, run_ladder)
 from cosim_master.studies.validation_report import study_report
@@ -31,11 +31,12 @@ def _reference_job(name, path, step, stop, settings=None):
 
 
 def own_horizon_check(runs: list, variables: list, validation: Validation, tolerance: float,
-                      stop: float) -> dict:
+                      stop: float, held: Callable | None = None) -> dict:
     """Without [validation] horizon each run is checked over its own length for growth faster
     than linear (stability.classify, from the growth rate of its envelope): of its energy balance
-    when an energy is declared, else of its largest difference to the next finer run, counted
-    only once that difference exceeds the tolerance (a tiny error may grow harmlessly)."""
+    when an energy is declared (``held``: a run's data → the energy it holds, stability.energy_held),
+    else of its largest difference to the next finer run, counted only once that difference
+    exceeds the tolerance (a tiny error may grow harmlessly)."""
     from cosim_master.studies.stability import classify
     from cosim_master.studies.validation import _by_variant, _on_grid
     for items in _by_variant(runs).values():
@@ -45,7 +46,9 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
             if validation.energy_tree is not None:
                 energy = np.asarray(validation.energy_tree.evaluate(lambda c: r.data[c]), float) * np.ones(len(t))
                 series, significant = energy - energy[0], True
+                holds = held(r.data) if held is not None else None
             elif i + 1 < len(items):
+                holds = None
                 finer = items[i + 1]
                 rel = [np.abs(r.data[n] - _on_grid(finer.data, t, n)) / (np.max(np.abs(finer.data[n])) or 1.0)
                        for n in variables]
@@ -53,7 +56,7 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
                 significant = float(series[-1]) > tolerance
             else:
                 continue
-            found = classify(t, series, stop, r.completed)
+            found = classify(t, series, stop, r.completed, holds)
             verdict = found["verdict"] if significant or not r.completed else "stable"
             r.long_run = {**found, "verdict": verdict, "completed": r.completed, "end": float(t[-1]),
                           "error": r.error, "horizon": stop,
@@ -176,7 +179,7 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
             | {"horizon": horizon}
         r.unstable = r.unstable or verdict["verdict"] == "unstable"
     if not horizon:
-        own_horizon_check(runs, variables, v, tolerance, stop)
+        own_horizon_check(runs, variables, v, tolerance, stop, lambda data: energy_held(scenario, data))
     for r in runs:
         if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
             r.step = float(np.mean(np.diff(r.data["time"])))

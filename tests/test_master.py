@@ -105,6 +105,8 @@ def test_every_scenario_problem_is_reported_at_once(fmus, tmp_path):
     (('to = "cart.F_ext"', 'to = "pendulum.a_pivot"'), "already driven by connections[0]"),
     (("[fmus.cart]", '[fmus.cart]\nparameters = { M = "heavy" }'), "'M' is of type Real"),
     (("[fmus.cart]", "[simulation.iteration]\nrelaxation = 2.0\n[fmus.cart]"), "relaxation = 2.0"),
+    (("[output]", '[validation]\nenergy_held = "cart.x"\n[output]'),
+     "validation.energy_held = 'cart.x': unknown column.* cart.x .parameters are instance.variable"),
 ])
 def test_scenario_errors_name_key_and_value(fmus, tmp_path, change, message):
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):

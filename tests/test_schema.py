@@ -40,8 +40,8 @@ def test_each_bad_key_or_value_is_named_with_what_is_wrong(cls, table, message):
 
 def test_optional_fields_accept_nothing_and_internal_ones_are_not_keys():
     v, problems = read(Validation, {"until": None, "energy_tree": "x"})
-    assert v.until is None and problems == ["t.energy_tree: unknown key (allowed: energy, energy_scale, horizon, "
-                                            "reference, until, variables)"]
+    assert v.until is None and problems == ["t.energy_tree: unknown key (allowed: energy, energy_held, energy_scale, "
+                                            "horizon, reference, until, variables)"]
 
 
 def test_a_value_that_is_not_a_table_is_refused_by_name():

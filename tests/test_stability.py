@@ -48,6 +48,43 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     assert rising["verdict"] == "unstable"
 
 
+def test_a_run_that_created_a_tenth_of_the_energy_it_holds_is_unstable():
+    """A divergence that saturates in the run's first quarter has no growth left to measure:
+    60 J created in the first 20 s of 200, flat after, reads stable from its shape alone; with
+    the energy the system holds known it is unstable from 500 J on (more than 10 % created),
+    stable from 600 J. Lost energy never counts (a loss of 60 J of 100 J held), nor a spike in
+    one sample (a stiff rope's strain sampled against the other unit's girder point)."""
+    t = np.linspace(0, 200, 2001)
+    early = 60.0 * np.minimum(t / 20.0, 1.0) ** 3
+    assert classify(t, early, 200, True)["verdict"] == "stable"
+    held = {h: classify(t, early, 200, True, h) for h in (500.0, 600.0, 0.0, None)}
+    assert held[500.0]["verdict"] == "unstable" and held[500.0]["energy_created"] == pytest.approx(60.0)
+    assert [held[h]["verdict"] for h in (600.0, 0.0, None)] == ["stable"] * 3
+    assert classify(t, -early, 200, True, 100.0)["verdict"] == "stable"
+    spike = np.where(np.arange(len(t)) % 100 == 50, 1000.0, 0.01 * t)
+    assert classify(t, spike, 200, True, 500.0)["verdict"] == "stable"
+
+
+@pytest.mark.fmu
+def test_a_payload_thrown_about_by_its_swing_is_unstable_by_the_energy_it_created(fmus, tmp_path):
+    """Jacobi with held inputs at 2.5 ms, 1282 kg released from 0.2 rad on 0.5 m of a 3e7 N/m rope
+    (beyond the crane's limits): the slack rope throws the trolley about and the run creates
+    energy that saturates within seconds, which the growth tests miss; it holds the swing's
+    m g l (1 − cos θ0 cos φ0) (computed here; φ0 = 5°), and creates more than ten times that."""
+    from cosim_master.studies.validation import Variant
+    case = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 3e7, "payload.m_p": 1282.0,
+            "payload.l_p": 0.5, "payload.theta0": 0.2}
+    row = long_run(CRANE, case, Variant("jacobi", 0), 0.0025, 30.0)
+    swing = 1282.0 * 9.81 * 0.5 * (1.0 - np.cos(0.2) * np.cos(np.radians(5.0)))
+    assert row["completed"] and row["energy_held"] == pytest.approx(swing, rel=1e-3)
+    assert row["verdict"] == "unstable" and row["energy_created"] > 10.0 * swing
+    assert classify(*map(np.array, row["series"]), 30.0, True)["verdict"] == "stable"     # without it
+    study = load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")
+    write_report(study, [{"case": "thrown", "scheme": "jacobi p=0", "step": 0.0025, **row}], tmp_path)
+    line = next(x for x in (tmp_path / "stability.md").read_text().splitlines() if x.startswith("| thrown"))
+    assert "| unstable |" in line and "J held" in line
+
+
 def test_largest_stable_step_needs_every_smaller_step_stable():
     rows = [{"case": "c", "scheme": "s", "step": h, "verdict": v}
             for h, v in ((0.01, "unstable"), (0.005, "stable"), (0.0025, "stable"))]

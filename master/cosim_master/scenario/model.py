@@ -66,14 +66,19 @@ class Validation:
     tool running the study, or a CSV file of reference values (a path relative to the scenario
     file; none: Richardson estimates only), ``variables`` the compared outputs, ``energy`` an
     expression whose drift from its initial value is reported (also relative to max
-    |energy_scale|), ``until`` the end of the comparison [s] (e.g. before a first contact),
-    ``horizon`` how long each step also runs to check its energy for growth [s]."""
+    |energy_scale|), ``energy_held`` an expression of parameters (instance.variable): the energy
+    the system holds at the start above its rest [J] (e.g. a released swing's), which with max
+    |energy_scale| bounds the energy a stable run may create (stability.classify), ``until`` the
+    end of the comparison [s] (e.g. before a first contact), ``horizon`` how long each step also
+    runs to check its energy for growth [s]."""
     reference: str = option("", kind=str)
     variables: list = option(factory=list, kind="names")
     energy: str = option("", kind=str)
     energy_tree: object = option(None, internal=True)
     energy_scale: str = option("", kind=str)
     energy_scale_tree: object = option(None, internal=True)
+    energy_held: str = option("", kind=str)
+    energy_held_tree: object = option(None, internal=True)
     until: float = option(None, optional=True)
     horizon: float = option(None, optional=True, positive=True)
 

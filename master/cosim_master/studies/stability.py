@@ -13,7 +13,10 @@ standard error σ.
   growing too, or the energy it created grew steadily more than BURST times beyond linear drift
   within a quarter of the run after the first
   (the error and its positive part both: a divergence that saturated before the second half, a
-  payload thrown about on a slack rope);
+  payload thrown about on a slack rope), or it created and kept (over a fortieth of the run)
+  more than CREATED of the energy the system holds ([validation] energy_held, from the
+  parameters, plus the largest |energy_scale|, e.g. the drive's work): a divergence that
+  saturated early, whatever the shape of its error;
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
   error could double beyond its linear trend at the fit's upper bound λ + 3σ (none: no growth
   beyond linear within the fit's error).
@@ -27,6 +30,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from scipy.ndimage import minimum_filter1d
 
 from cosim_master.errors import ScenarioError
 from cosim_master.scenario.expressions import parse_expression
@@ -40,6 +44,7 @@ from cosim_master.studies.validation import Variant
 GROWTH_FLOOR = 1e-4     # 1/s: slower growth (an e-folding in more than 10⁴ s, about 3 h) counts as drift
 WINDOWS = 40            # envelope samples over a run
 BURST = 3.0             # growth beyond linear drift within a quarter of a run that counts as divergence
+CREATED = 0.1           # energy created, as a fraction of the energy held, that counts as divergence
 
 
 def scheme_label(scheme: Variant) -> str:
@@ -159,21 +164,60 @@ def _creating(times: np.ndarray, error: np.ndarray) -> bool:
     return _growing(*growth_rate(times, created))
 
 
-def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool) -> dict:
+def _kept(error: np.ndarray) -> float:
+    """The energy a run created and kept [J]: the largest least error within any WINDOWS-th of its
+    samples (≥ 0). A stiff rope's exchange puts single-sample spikes of either sign into the
+    balance (the cable's strain sampled against the girder point of the other unit, 1.8e3 J for
+    5000 kg on 1e8 N/m); a divergence keeps what it created."""
+    if not len(error):
+        return 0.0
+    return max(float(minimum_filter1d(error, max(1, len(error) // WINDOWS)).max()), 0.0)
+
+
+def _overrun(created: float, held: float | None) -> bool:
+    """Whether a run created more than CREATED of the energy ``held`` [J] (None or 0: not known)."""
+    return held is not None and held > 0.0 and created > CREATED * held
+
+
+def energy_held(scenario, data: np.ndarray) -> float | None:
+    """The energy a run of ``scenario`` holds and receives [J]: [validation] energy_held of its
+    parameters plus the largest |energy_scale| of its recorded ``data``; None if neither is declared."""
+    v = scenario.validation
+    if v.energy_held_tree is None and v.energy_scale_tree is None:
+        return None
+    held = 0.0
+    if v.energy_held_tree is not None:
+        values = {}
+        for name in v.energy_held_tree.columns:
+            instance, variable = name.split(".", 1)
+            values[name] = scenario.instance_values(instance)[variable]
+        held += float(v.energy_held_tree.evaluate(values.__getitem__))
+    if v.energy_scale_tree is not None and len(data):
+        held += float(np.max(np.abs(np.asarray(v.energy_scale_tree.evaluate(lambda c: data[c]), float))))
+    return held
+
+
+def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool,
+             held: float | None = None) -> dict:
     """The verdict on a (signed) energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
-    "energy_end" (up to the end), "growth_rate" λ and "growth_error" σ [1/s] (``growth_rate``),
-    "doubling" [s]: the margin of a stable run, the shortest time in which its error could double
-    beyond linear drift at λ + 3σ (None: no growth beyond linear drift within the fit's error)}."""
+    "energy_end" (up to the end), "energy_created" (created and kept, ``_kept``), "energy_held" (``held``, the
+    energy the system holds and receives [J]; None: not known), "growth_rate" λ and "growth_error"
+    σ [1/s] (``growth_rate``), "doubling" [s]: the margin of a stable run, the shortest time in
+    which its error could double beyond linear drift at λ + 3σ (None: no growth beyond linear
+    drift within the fit's error)}."""
     times, signed = np.asarray(times, float), np.asarray(error, float)
     error = np.abs(signed)
     end = times[-1] if len(times) else 0.0
     half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
     last = float(error.max()) if len(error) else math.nan
+    created = _kept(signed)
     rate, sigma = growth_rate(times, error)
-    growing = (_growing(rate, sigma) and _creating(times, signed)) or _burst(times, signed)
+    growing = (_growing(rate, sigma) and _creating(times, signed)) or _burst(times, signed) \
+        or _overrun(created, held)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
+            "energy_created": created, "energy_held": held,
             "growth_rate": None if not math.isfinite(rate) else rate,
             "growth_error": None if not math.isfinite(sigma) else sigma,
             "doubling": math.log(2.0) / upper if stable and upper > GROWTH_FLOOR else None}
@@ -192,7 +236,8 @@ def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float,
     error = energy - energy[0] if len(energy) else energy
     times = np.asarray(data["time"]) if len(data) else np.zeros(0)
     stride = max(1, len(times) // 1000)
-    return {**classify(times, error, horizon, result.completed), "completed": result.completed,
+    verdict = classify(times, error, horizon, result.completed, energy_held(sc, data))
+    return {**verdict, "completed": result.completed,
             "end": float(times[-1]) if len(times) else 0.0, "error": result.error,
             "wall_s": result.stepping_time,
             "series": [times[::stride].tolist(), error[::stride].tolist()]}
@@ -260,7 +305,8 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
           f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ with the energy the run created (the error's positive part) growing "
           f"too, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
-          f"drift within a later quarter of the run; margin: the shortest time the error of a stable run could "
+          f"drift within a later quarter of the run, or the run created more than {CREATED:.0%} of the energy the "
+          f"system holds and receives ([validation] energy_held and energy_scale); margin: the shortest time the error of a stable run could "
           f"take to double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
           "|---|---|---|---|---|---|---|---|---|"]
@@ -268,6 +314,9 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
         note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
         if r["verdict"] == "stable" and _growing(r.get("growth_rate") or math.nan, r.get("growth_error") or math.nan):
             note = "the error grows as a loss only: no energy created"
+        elif r.get("completed") and _overrun(r.get("energy_created") or 0.0, r.get("energy_held")):
+            note = (f"created {_g(r['energy_created'])} J, more than {CREATED:.0%} of the "
+                    f"{_g(r['energy_held'])} J held")
         md.append(f"| {r['case']} | {r['scheme']} | {r['step'] * 1e3:g} | {r['verdict']} | "
                   f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | {growth_cell(r)} | "
                   f"{margin_cell(r)} | {note} |")
