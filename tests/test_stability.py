@@ -170,16 +170,26 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
     scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms and Jacobi with held inputs at 5 ms up
     to 1800 kg released from small swings, heavier payloads and larger swings (m_p θ0² against
-    m_T) on ropes above 1e6 N/m at 1.25 ms, and 2500 kg or more on more than 5 m of a rope above
-    3e6 N/m, or the largest swings on ropes above 3e7 N/m, at no step; the master's
-    extrapolation (p = 1) no step above 1e6 N/m."""
+    m_T) on ropes above 1e6 N/m at 1.25 ms (heavier payloads above 3e7 N/m at 0.625 ms), the
+    unit's own drives there at 1.25 ms (moves above 600 kg, the harmonic force; moves above
+    1000 kg on ropes above 3e7 N/m at 0.625 ms), and
+    2500 kg or more on more than 5 m of a rope above 3e6 N/m, or the largest swings on ropes
+    above 3e7 N/m, at no step; the master's extrapolation (p = 1) no step above 1e6 N/m."""
     for algorithm, p in (("gauss-seidel", 0), ("jacobi", 0), ("jacobi", 1), ("jacobi", 2)):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     for rope in ({"payload.k": 1e7}, {"payload.k": 1e8}, {"payload.k": 1e8, "payload.m_p": 5000.0}):
         load_scenario(CRANE, settings=rope)
     for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 1800.0},
                  {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
-        load_scenario(CRANE, algorithm="jacobi", settings=rope)
+        load_scenario(CRANE, algorithm="jacobi", settings={**rope, "payload.profile": 0})
+    load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 1e8, "payload.m_p": 500.0})     # a light move
+    for driven, step in (({"payload.k": 1e7, "payload.m_p": 800.0}, 0.00125),
+                         ({"payload.k": 1e8, "payload.m_p": 200.0, "payload.profile": 2}, 0.00125),
+                         ({"payload.k": 1e8, "payload.m_p": 1545.0}, 0.000625)):
+        with pytest.raises(ScenarioError, match=f"needs step ≤ {step:g} s here when payload.k > .e. and "
+                                                ".*payload.profile"):
+            load_scenario(CRANE, algorithm="jacobi", step=2 * step, settings=driven)
+        load_scenario(CRANE, algorithm="jacobi", step=step, settings=driven)
     for swing in ({"payload.k": 3e6, "payload.m_p": 1800.0, "payload.l_p": 4.27, "payload.theta0": 0.091},
                   {"payload.k": 3e7, "payload.m_p": 1300.0, "payload.l_p": 4.27}):
         with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 1e6 and "):
@@ -194,6 +204,10 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
         with pytest.raises(ScenarioError, match="needs step ≤ 0.00125 s here when payload.k > 1e6 and payload.m_p > 1800"):
             load_scenario(CRANE, algorithm="jacobi", step=0.0025, settings=heavy)
         load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings=heavy)
+    moved = {"payload.k": 7.9e7, "payload.m_p": 2372.0, "payload.l_p": 4.15, "payload.bb_distance": 4.91}
+    with pytest.raises(ScenarioError, match="needs step ≤ 0.000625 s here when payload.k > 3e7 and payload.m_p > 1800"):
+        load_scenario(CRANE, algorithm="jacobi", step=0.00125, settings=moved)
+    load_scenario(CRANE, algorithm="jacobi", step=0.000625, settings=moved)
     with pytest.raises(ScenarioError, match="unstable at every step measured here"):
         load_scenario(CRANE, algorithm="jacobi", step=0.00025, settings={"payload.k": 5e6, "payload.m_p": 5000.0,
                                                                         "payload.l_p": 10.0})
@@ -244,9 +258,10 @@ def test_a_heavy_payload_on_a_steel_rope_runs_at_the_papers_step(fmus):
     """5000 kg on 10 m of a 1e8 N/m rope, parked, ζ = 0, Gauss–Seidel at 5 ms: the rope couples
     the payload to girder modes of 50-100 Hz (ω Δt 1.6-3.2), which the frame's rho_inf_high
     (0.7 above f_high = 30 Hz) damps. It completes 60 s with no growth (its cable slackens
-    and re-tensions in the first 30 s, and the loss of those impacts into the damped modes,
-    1828 J measured, then stays); with one rho_inf for every mode (0.9) the same run diverges
-    (the trolley thrown off the girder at 32.2 s)."""
+    and re-tensions in the first 30 s; the balance's largest |e|, 1828 J at 1.37 s, is one
+    sample of the snapping cable's strain, and the run keeps no energy it created); with one
+    rho_inf for every mode (0.9) the same run diverges (the trolley thrown off the girder at
+    32.2 s)."""
     from cosim_master.studies.validation import Variant
     settings = {"payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e8, "payload.m_p": 5000.0, "payload.l_p": 10.0}
     load_scenario(CRANE, settings=settings)                                 # allowed by the limits
@@ -293,13 +308,17 @@ def test_jacobi_with_held_inputs_is_as_good_as_gauss_seidel_for_a_heavy_payload(
     ("jacobi", 0.005, {"payload.k": 5e7, "payload.m_p": 1500.0, "payload.l_p": 3.0, "payload.x_T0": 5.0}),
     ("jacobi", 0.00125, {"payload.k": 1.5e6, "payload.m_p": 3500.0, "payload.l_p": 4.0, "payload.x_T0": 5.5}),
     ("jacobi", 0.00125, {"payload.k": 2e7, "payload.m_p": 3000.0, "payload.l_p": 1.5, "payload.x_T0": 6.5}),
+    ("jacobi", 0.000625, {"payload.k": 7.9e7, "payload.m_p": 2372.0, "payload.l_p": 4.15, "payload.profile": 1,
+                          "payload.x_T0": 0.0, "payload.bb_distance": 4.91}),
 ], ids=["GS 5e7 800 kg 2 m", "GS 8e6 3500 kg 7 m", "GS 4e6 4000 kg 0.8 m", "GS 1e8 4500 kg 1.5 m",
         "GS 6e7 3000 kg 4 m", "Jacobi 9e5 2000 kg 2 m at 5 ms", "Jacobi 5e7 1500 kg 3 m at 5 ms",
-        "Jacobi 1.5e6 3500 kg 4 m at 1.25 ms", "Jacobi 2e7 3000 kg 1.5 m at 1.25 ms"])
+        "Jacobi 1.5e6 3500 kg 4 m at 1.25 ms", "Jacobi 2e7 3000 kg 1.5 m at 1.25 ms",
+        "Jacobi 7.9e7 2372 kg 4.15 m after a move at 0.625 ms"])
 def test_the_limits_hold_on_cases_they_were_not_measured_on(fmus, algorithm, step, case):
     """Ropes, masses, lengths and places none of the studies ran, at the largest step the
-    crane's [[limits]] allow: the run is accepted, completes 150 s parked with ζ = 0 and its
-    energy balance drifts no faster than linearly."""
+    crane's [[limits]] allow: the run is accepted, completes 150 s parked (or after a move) with
+    ζ = 0 and its energy balance drifts no faster than linearly. The move: a case of the random
+    sweep (docs/stability.md) that created 1.2e3 J at 1.25 ms within 80 s."""
     from cosim_master.studies.validation import Variant
     settings = {"payload.profile": 0, **case}
     load_scenario(CRANE, algorithm=algorithm, step=step, settings=settings)       # allowed by the limits
