@@ -21,6 +21,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from cosim_master import (CosimError, ScenarioError, begin_results, load_scenario, output_folder, run_scenario,
                               write_results)
+    from cosim_master.results.energy import describe
     from cosim_master.results.folder import space_needed
     from cosim_master.results.report import write_run_report
     status = 0
@@ -65,6 +66,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                      if result.steps else "no step taken")
             print(f"  {name:<10} {result.steps} steps, {result.iterations} iterations, stepping "
                   f"{result.stepping_time:.3f} s ({speed}), {len(result.warnings)} warnings: {state}")
+            if name in summary["energy_balance"]:
+                print(f"  {'':<10} {describe(summary['energy_balance'][name])}")
         print(f"  wrote {', '.join(summary['files'])}")
         print(f"  report: {page}")
         if not summary["completed"]:

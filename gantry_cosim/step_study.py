@@ -15,7 +15,8 @@ from cosim_master.results.report import table, write_study_report
 from cosim_master.studies.runner import JobsInterrupted
 from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
-from cosim_master.studies.stability import energy_held, long_run
+from cosim_master.results.energy import energy_held
+from cosim_master.studies.stability import long_run
 from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                              read_reference, run_ladder)
 from cosim_master.studies.validation_report import study_report

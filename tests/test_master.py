@@ -158,6 +158,28 @@ def test_crane_flexible_and_rigid_runs_with_derived_columns(fmus, tmp_path):
     assert summary["completed"]
 
 
+def test_the_summary_says_whether_the_step_keeps_the_energy(fmus, tmp_path):
+    """summary.json's energy_balance: the paper's 12 m move keeps its balance within 0.01 % of the
+    energy it holds and receives (the released swing m g l (1 − cos θ0 cos φ0), θ0 = φ0 = 5°, plus
+    the drive's largest work); 5000 kg parked on 10 m of a 1e7 N/m rope at 5 ms loses more than
+    1 % of its swing within 20 s (the slack cable's re-tensioning, which the step does not
+    resolve: docs/stability.md), and the summary says so."""
+    swing = 1.0 - np.cos(np.radians(5.0)) ** 2
+    paper = load_scenario(CRANE, stop=20.0)
+    results = run_scenario(paper)
+    found = write_results(paper, results, tmp_path / "paper", plots=False)["energy_balance"]["base"]
+    drive = np.max(np.abs(results["base"].data["payload.drive_work"]))
+    assert found["held"] == pytest.approx(1200.0 * 9.81 * 1.0 * swing + drive, rel=1e-9)
+    assert found["within"] and 0.0 < found["fraction"] < 1e-4
+    heavy = load_scenario(CRANE, stop=20.0, settings={"payload.profile": 0, "payload.x_T0": 6.0, "payload.k": 1e7,
+                                                      "payload.m_p": 5000.0, "payload.l_p": 10.0})
+    results = run_scenario(heavy)
+    saved = write_results(heavy, results, tmp_path / "heavy", plots=False)
+    found = json.loads((tmp_path / "heavy" / "summary.json").read_text())["energy_balance"]["base"]
+    assert found == saved["energy_balance"]["base"] and not found["within"]
+    assert found["held"] == pytest.approx(5000.0 * 9.81 * 10.0 * swing, rel=1e-9) and found["fraction"] > 0.01
+
+
 def test_crane_iterative_coupling_equals_gauss_seidel(fmus):
     """The payload takes the girder point as the state at the step's start (inputs_at =
     "start"), so iterating only converges the frame's inputs: the result is the paper's

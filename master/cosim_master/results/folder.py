@@ -16,6 +16,7 @@ from typing import Iterator
 import numpy as np
 
 from cosim_master.errors import CosimError
+from cosim_master.results.energy import balance
 from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks, space_problem
 from cosim_master.results.run_result import RunResult
 from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
@@ -359,7 +360,9 @@ def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool =
                                if not p.name.endswith(".tmp") and p.name != LOCK) + ["summary.json"],
                "figures": [Path(f).name for f in figures], "failed_writes": failed_writes,
                "metrics": {run: {m.name: metric_value(m, r) for m in scenario.metrics}
-                           for run, r in results.items()} if scenario.metrics else {}} | (extra or {})
+                           for run, r in results.items()} if scenario.metrics else {},
+               "energy_balance": {run: found for run, r in results.items()
+                                  if (found := balance(scenario, r.data)) is not None}} | (extra or {})
     if "summary.json" in summary["files"][:-1]:
         summary["files"].pop()
     atomic_write(folder / "summary.json", strict_json(summary, indent=2))

@@ -34,6 +34,7 @@ from scipy.ndimage import minimum_filter1d
 
 from cosim_master.errors import ScenarioError
 from cosim_master.scenario.expressions import parse_expression
+from cosim_master.results.energy import energy_held
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.studies.runner import JobFailed, JobsInterrupted, run_jobs
@@ -177,24 +178,6 @@ def _kept(error: np.ndarray) -> float:
 def _overrun(created: float, held: float | None) -> bool:
     """Whether a run created more than CREATED of the energy ``held`` [J] (None or 0: not known)."""
     return held is not None and held > 0.0 and created > CREATED * held
-
-
-def energy_held(scenario, data: np.ndarray) -> float | None:
-    """The energy a run of ``scenario`` holds and receives [J]: [validation] energy_held of its
-    parameters plus the largest |energy_scale| of its recorded ``data``; None if neither is declared."""
-    v = scenario.validation
-    if v.energy_held_tree is None and v.energy_scale_tree is None:
-        return None
-    held = 0.0
-    if v.energy_held_tree is not None:
-        values = {}
-        for name in v.energy_held_tree.columns:
-            instance, variable = name.split(".", 1)
-            values[name] = scenario.instance_values(instance)[variable]
-        held += float(v.energy_held_tree.evaluate(values.__getitem__))
-    if v.energy_scale_tree is not None and len(data):
-        held += float(np.max(np.abs(np.asarray(v.energy_scale_tree.evaluate(lambda c: data[c]), float))))
-    return held
 
 
 def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool,
