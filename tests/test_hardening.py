@@ -142,6 +142,7 @@ def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tm
     """SIGTERM (or Ctrl-C, sent to the parent alone) while two workers run long jobs: the command
     ends within seconds with rc 130, its workers are gone, their unpacked FMUs removed, and the
     sweep's table says which runs did not finish."""
+    import contextlib
     import os
     import signal
     import subprocess
@@ -151,8 +152,8 @@ def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tm
     out = tmp_path / "sweep"
     command = [sys.executable, "-m", "gantry_cosim.cli", "sweep", str(TWO_MASS), "--set",
                "simulation.stop=20000", "--set", "left.M=1,2,3,4", "--out", str(out)]
-    process = subprocess.Popen(command, env={**os.environ, "TMPDIR": str(temporary)}, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(command, env={**os.environ, "TMPDIR": str(temporary), "PYTHONFAULTHANDLER": "1"},
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     workers = []
     while time.monotonic() < deadline and len(workers) < 2:
@@ -161,7 +162,15 @@ def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tm
     time.sleep(3)                                        # the workers are inside their runs
     sent = time.monotonic()
     process.send_signal(getattr(signal, signum))
-    _, err = process.communicate(timeout=30)
+    try:
+        _, err = process.communicate(timeout=30)
+    except subprocess.TimeoutExpired:                    # where it hangs: every thread's stack
+        process.send_signal(signal.SIGABRT)
+        _, err = process.communicate(timeout=10)
+        for worker in workers:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(worker, signal.SIGKILL)
+        pytest.fail(f"not stopped within 30 s of {signum}; its threads then:\n{err}")
     assert process.returncode == 130 and time.monotonic() - sent < 10, err
     assert len(workers) == 2
     time.sleep(0.5)
