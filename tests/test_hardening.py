@@ -166,10 +166,11 @@ def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tm
         _, err = process.communicate(timeout=30)
     except subprocess.TimeoutExpired:                    # where it hangs: every thread's stack
         process.send_signal(signal.SIGABRT)
-        _, err = process.communicate(timeout=10)
-        for worker in workers:
+        time.sleep(2)
+        for worker in workers:                            # they hold the pipes open
             with contextlib.suppress(ProcessLookupError):
                 os.kill(worker, signal.SIGKILL)
+        _, err = process.communicate(timeout=10)
         pytest.fail(f"not stopped within 30 s of {signum}; its threads then:\n{err}")
     assert process.returncode == 130 and time.monotonic() - sent < 10, err
     assert len(workers) == 2
