@@ -259,6 +259,7 @@ def main(argv: list | None = None) -> int:
     args = build_parser().parse_args(argv)
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, raise_interrupt)        # SIGTERM ends a command as Ctrl-C does
+        signal.signal(signal.SIGINT, signal.default_int_handler)   # even if started with SIGINT ignored
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)         # a file-size limit fails the write (EFBIG)
     try:
         return args.func(args)

@@ -141,7 +141,8 @@ def _children(pid):
 def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tmp_path, signum):
     """SIGTERM (or Ctrl-C, sent to the parent alone) while two workers run long jobs: the command
     ends within seconds with rc 130, its workers are gone, their unpacked FMUs removed, and the
-    sweep's table says which runs did not finish."""
+    sweep's table says which runs did not finish, also when the command starts with SIGINT
+    ignored (as a shell starts a background job), as a single run does."""
     import contextlib
     import os
     import signal
@@ -153,7 +154,8 @@ def test_a_signal_stops_a_sweep_its_workers_and_keeps_the_finished_runs(fmus, tm
     command = [sys.executable, "-m", "gantry_cosim.cli", "sweep", str(TWO_MASS), "--set",
                "simulation.stop=20000", "--set", "left.M=1,2,3,4", "--out", str(out)]
     process = subprocess.Popen(command, env={**os.environ, "TMPDIR": str(temporary), "PYTHONFAULTHANDLER": "1"},
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.monotonic() + 60
     workers = []
     while time.monotonic() < deadline and len(workers) < 2:
