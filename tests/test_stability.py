@@ -58,7 +58,7 @@ def test_a_run_that_created_a_tenth_of_the_energy_it_holds_is_unstable():
     early = 60.0 * np.minimum(t / 20.0, 1.0) ** 3
     assert classify(t, early, 200, True)["verdict"] == "stable"
     held = {h: classify(t, early, 200, True, h) for h in (500.0, 600.0, 0.0, None)}
-    assert held[500.0]["verdict"] == "unstable" and held[500.0]["energy_created"] == pytest.approx(60.0)
+    assert held[500.0]["verdict"] == "unstable" and held[500.0]["energy_kept"] == pytest.approx(60.0)
     assert [held[h]["verdict"] for h in (600.0, 0.0, None)] == ["stable"] * 3
     assert classify(t, -early, 200, True, 100.0)["verdict"] == "stable"
     spike = np.where(np.arange(len(t)) % 100 == 50, 1000.0, 0.01 * t)
@@ -77,7 +77,7 @@ def test_a_payload_thrown_about_by_its_swing_is_unstable_by_the_energy_it_create
     row = long_run(CRANE, case, Variant("jacobi", 0), 0.0025, 30.0)
     swing = 1282.0 * 9.81 * 0.5 * (1.0 - np.cos(0.2) * np.cos(np.radians(5.0)))
     assert row["completed"] and row["energy_held"] == pytest.approx(swing, rel=1e-3)
-    assert row["verdict"] == "unstable" and row["energy_created"] > 10.0 * swing
+    assert row["verdict"] == "unstable" and row["energy_kept"] > 10.0 * swing
     assert classify(*map(np.array, row["series"]), 30.0, True)["verdict"] == "stable"     # without it
     study = load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml")
     write_report(study, [{"case": "thrown", "scheme": "jacobi p=0", "step": 0.0025, **row}], tmp_path)

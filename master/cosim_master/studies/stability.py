@@ -14,7 +14,7 @@ standard error σ.
   within a quarter of the run after the first
   (the error and its positive part both: a divergence that saturated before the second half, a
   payload thrown about on a slack rope), or it created and kept (over a fortieth of the run)
-  more than CREATED of the energy the system holds ([validation] energy_held, from the
+  more than KEPT of the energy the system holds ([validation] energy_held, from the
   parameters, plus the largest |energy_scale|, e.g. the drive's work): a divergence that
   saturated early, whatever the shape of its error;
 - ``stable``: it completed without such growth. Its margin is the shortest time in which the
@@ -45,7 +45,7 @@ from cosim_master.studies.validation import Variant
 GROWTH_FLOOR = 1e-4     # 1/s: slower growth (an e-folding in more than 10⁴ s, about 3 h) counts as drift
 WINDOWS = 40            # envelope samples over a run
 BURST = 3.0             # growth beyond linear drift within a quarter of a run that counts as divergence
-CREATED = 0.1           # energy created, as a fraction of the energy held, that counts as divergence
+KEPT = 0.1              # energy created and kept, as a fraction of the energy held, that counts as divergence
 
 
 def scheme_label(scheme: Variant) -> str:
@@ -175,15 +175,15 @@ def _kept(error: np.ndarray) -> float:
     return max(float(minimum_filter1d(error, max(1, len(error) // WINDOWS)).max()), 0.0)
 
 
-def _overrun(created: float, held: float | None) -> bool:
-    """Whether a run created more than CREATED of the energy ``held`` [J] (None or 0: not known)."""
-    return held is not None and held > 0.0 and created > CREATED * held
+def _overrun(kept: float, held: float | None) -> bool:
+    """Whether a run kept more than KEPT of the energy ``held`` [J] (None or 0: not known)."""
+    return held is not None and held > 0.0 and kept > KEPT * held
 
 
 def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bool,
              held: float | None = None) -> dict:
     """The verdict on a (signed) energy error series: {"verdict", "energy_half" (largest |e| up to T/2),
-    "energy_end" (up to the end), "energy_created" (created and kept, ``_kept``), "energy_held" (``held``, the
+    "energy_end" (up to the end), "energy_kept" (created and kept, ``_kept``), "energy_held" (``held``, the
     energy the system holds and receives [J]; None: not known), "growth_rate" λ and "growth_error"
     σ [1/s] (``growth_rate``), "doubling" [s]: the margin of a stable run, the shortest time in
     which its error could double beyond linear drift at λ + 3σ (None: no growth beyond linear
@@ -193,14 +193,14 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     end = times[-1] if len(times) else 0.0
     half = float(error[times <= 0.5 * end + 1e-9].max()) if len(times) else math.nan
     last = float(error.max()) if len(error) else math.nan
-    created = _kept(signed)
+    kept = _kept(signed)
     rate, sigma = growth_rate(times, error)
     growing = (_growing(rate, sigma) and _creating(times, signed)) or _burst(times, signed) \
-        or _overrun(created, held)
+        or _overrun(kept, held)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
-            "energy_created": created, "energy_held": held,
+            "energy_kept": kept, "energy_held": held,
             "growth_rate": None if not math.isfinite(rate) else rate,
             "growth_error": None if not math.isfinite(sigma) else sigma,
             "doubling": math.log(2.0) / upper if stable and upper > GROWTH_FLOOR else None}
@@ -288,17 +288,17 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
           f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ with the energy the run created (the error's positive part) growing "
           f"too, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
-          f"drift within a later quarter of the run, or the run created more than {CREATED:.0%} of the energy the "
-          f"system holds and receives ([validation] energy_held and energy_scale); margin: the shortest time the error of a stable run could "
-          f"take to double beyond linear drift (λ + 3σ).", "",
+          f"drift within a later quarter of the run, or the run created and kept more than {KEPT:.0%} of the "
+          f"energy the system holds and receives ([validation] energy_held and energy_scale); margin: the "
+          f"shortest time the error of a stable run could take to double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
         if r["verdict"] == "stable" and _growing(r.get("growth_rate") or math.nan, r.get("growth_error") or math.nan):
             note = "the error grows as a loss only: no energy created"
-        elif r.get("completed") and _overrun(r.get("energy_created") or 0.0, r.get("energy_held")):
-            note = (f"created {_g(r['energy_created'])} J, more than {CREATED:.0%} of the "
+        elif r.get("completed") and _overrun(r.get("energy_kept") or 0.0, r.get("energy_held")):
+            note = (f"created and kept {_g(r['energy_kept'])} J, more than {KEPT:.0%} of the "
                     f"{_g(r['energy_held'])} J held")
         md.append(f"| {r['case']} | {r['scheme']} | {r['step'] * 1e3:g} | {r['verdict']} | "
                   f"{_g(r.get('energy_half'))} | {_g(r.get('energy_end'))} | {growth_cell(r)} | "
