@@ -15,7 +15,7 @@ from cosim_master.results.report import table, write_study_report
 from cosim_master.studies.runner import JobsInterrupted
 from cosim_master.results.run_result import variable_units
 from cosim_master.scenario.model import Validation
-from cosim_master.results.energy import energy_held
+from cosim_master.results.energy import energy_error, energy_held
 from cosim_master.studies.stability import long_run
 from cosim_master.studies.validation import (DEFAULT_LADDER, Variant, check_study, estimate_errors, evaluate,
                                              read_reference, run_ladder)
@@ -35,7 +35,7 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
                       stop: float, held: Callable | None = None) -> dict:
     """Without [validation] horizon each run is checked over its own length for growth faster
     than linear (stability.classify, from the growth rate of its envelope): of its energy balance
-    when an energy is declared (``held``: a run's data → the energy it holds, stability.energy_held),
+    when an energy is declared (``held``: a run's data → the energy it holds, results.energy.energy_held),
     else of its largest difference to the next finer run, counted only once that difference
     exceeds the tolerance (a tiny error may grow harmlessly)."""
     from cosim_master.studies.stability import classify
@@ -45,8 +45,7 @@ def own_horizon_check(runs: list, variables: list, validation: Validation, toler
         for i, r in enumerate(items):
             t = r.data["time"]
             if validation.energy_tree is not None:
-                energy = np.asarray(validation.energy_tree.evaluate(lambda c: r.data[c]), float) * np.ones(len(t))
-                series, significant = energy - energy[0], True
+                series, significant = energy_error(validation.energy_tree, r.data), True
                 holds = held(r.data) if held is not None else None
             elif i + 1 < len(items):
                 holds = None

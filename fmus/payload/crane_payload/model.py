@@ -94,8 +94,7 @@ class PayloadModel:
             return
         anchor = (girder.s, girder.sd)
         if anchor != self.anchor:
-            move = reanchor if self.kernel is None else self.kernel.reanchor
-            self.y = move(self.p, self.y, self.anchor, anchor)
+            self.y = _reanchored(self.p, self.y, self.anchor, anchor, self.kernel)
             self.anchor = anchor
         self.girder = girder
 

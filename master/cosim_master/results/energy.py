@@ -13,6 +13,12 @@ from cosim_master.scenario.model import Scenario
 TOLERANCE = 0.01        # a drift above this fraction of the energy held is reported as inaccurate
 
 
+def energy_error(energy_tree: object, data: np.ndarray) -> np.ndarray:
+    """E(t) − E(0) [J] of the parsed [validation] energy over the recorded ``data``."""
+    energy = np.asarray(energy_tree.evaluate(lambda c: data[c]), float) * np.ones(len(data))
+    return energy - energy[0] if len(energy) else energy
+
+
 def energy_held(scenario: Scenario, data: np.ndarray) -> float | None:
     """The energy a run of ``scenario`` holds and receives [J]: [validation] energy_held of its
     parameters plus the largest |energy_scale| of its recorded ``data``; None if neither is declared."""
@@ -39,9 +45,9 @@ def balance(scenario: Scenario, data: np.ndarray) -> dict | None:
     tree = scenario.validation.energy_tree
     if tree is None or not len(data):
         return None
-    energy = np.asarray(tree.evaluate(lambda c: data[c]), float) * np.ones(len(data))
-    finite = energy[np.isfinite(energy)]
-    drift = float(np.max(np.abs(finite - energy[0]))) if len(finite) and np.isfinite(energy[0]) else float("nan")
+    error = energy_error(tree, data)
+    finite = error[np.isfinite(error)]
+    drift = float(np.max(np.abs(finite))) if len(finite) else float("nan")
     held = energy_held(scenario, data)
     fraction = drift / held if held else None
     return {"drift": drift, "held": held, "fraction": fraction,

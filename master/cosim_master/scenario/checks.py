@@ -39,8 +39,7 @@ def parse_scenario(raw: dict, source: Path | str, check_limits: bool = True) -> 
     _connections(problems, raw, scenario)
     check_columns(problems, raw, scenario)
     if not problems:
-        known = {f"{inst}.{v.name}" for inst, spec in fmus.items() for v in spec.interface.of("parameter")}
-        scenario.limits = parse_limits(problems, raw, known)
+        scenario.limits = parse_limits(problems, raw, scenario.parameter_names())
         if check_limits:                       # measurements (stability, validate-steps) go beyond them
             problems.extend(exceeded_limits(scenario.limits, sim, scenario.instance_values))
     if problems:

@@ -120,10 +120,8 @@ def _validation(problems, raw, scenario):
             except ValueError as error:
                 problems.append(f"validation.{key} = {getattr(v, key)!r}: {error}")
     if v.energy_held:
-        parameters = {f"{inst}.{p.name}" for inst, spec in scenario.fmus.items() if spec.interface is not None
-                      for p in spec.interface.of("parameter")}
         try:
-            v.energy_held_tree = parse_expression(v.energy_held, parameters)
+            v.energy_held_tree = parse_expression(v.energy_held, scenario.parameter_names())
         except ValueError as error:
             problems.append(f"validation.energy_held = {v.energy_held!r}: {error} (parameters are instance.variable)")
     scenario.validation = v

@@ -234,6 +234,11 @@ class Scenario:
                 values[inst][var] = value
         return values
 
+    def parameter_names(self) -> set:
+        """Every parameter of the scenario's FMUs as "instance.variable" (the names conditions use)."""
+        return {f"{inst}.{v.name}" for inst, spec in self.fmus.items() if spec.interface is not None
+                for v in spec.interface.of("parameter")}
+
     def instance_values(self, instance: str, run: str = BASE_RUN) -> dict:
         """{parameter: value} of one FMU instance in a run: its model's start values, the
         run's values on top."""

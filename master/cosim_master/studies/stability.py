@@ -33,8 +33,7 @@ import numpy as np
 from scipy.ndimage import minimum_filter1d
 
 from cosim_master.errors import ScenarioError
-from cosim_master.scenario.expressions import parse_expression
-from cosim_master.results.energy import energy_held
+from cosim_master.results.energy import energy_error, energy_held
 from cosim_master.results.folder import atomic_write, strict_json
 from cosim_master.results.report import markdown_html, write_study_report
 from cosim_master.studies.runner import JobFailed, JobsInterrupted, run_jobs
@@ -214,9 +213,7 @@ def long_run(scenario: Path | str, settings: dict, scheme: Variant, step: float,
                        extrapolation=scheme.extrapolation, check_limits=False)
     result = run(sc, BASE_RUN)
     data = result.data
-    expression = parse_expression(sc.validation.energy, set(data.dtype.names))
-    energy = np.asarray(expression.evaluate(lambda c: data[c]), float) if len(data) else np.zeros(0)
-    error = energy - energy[0] if len(energy) else energy
+    error = energy_error(sc.validation.energy_tree, data)
     times = np.asarray(data["time"]) if len(data) else np.zeros(0)
     stride = max(1, len(times) // 1000)
     verdict = classify(times, error, horizon, result.completed, energy_held(sc, data))

@@ -16,6 +16,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim_master.errors import ScenarioError
+from cosim_master.results.energy import energy_error
 from cosim_master.running.execution import run
 from cosim_master.running.schemes import make_algorithm
 from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS, Scenario, Simulation
@@ -237,8 +238,7 @@ def evaluate(runs: list, reference: np.ndarray, variables: list, energy_tree: ob
                 r.metrics[v] = {"max": float(np.max(np.abs(diff))), "rms": float(np.sqrt(np.mean(diff**2))),
                                 "relative": float(np.max(np.abs(diff)) / scale), "scale": scale}
         if energy_tree is not None:
-            energy = np.asarray(energy_tree.evaluate(lambda c: r.data[c]), float)[window]
-            r.energy_drift = float(np.max(np.abs(energy - energy[0])))
+            r.energy_drift = float(np.max(np.abs(energy_error(energy_tree, r.data)[window])))
             if energy_scale_tree is not None:
                 scale = np.asarray(energy_scale_tree.evaluate(lambda c: r.data[c]), float)[window]
                 r.energy_relative = r.energy_drift / (float(np.max(np.abs(scale))) or 1.0)
