@@ -1,6 +1,7 @@
 """The built FMUs through fmpy: validation, units, state rollback and serialization, bad input."""
 import json
 import math
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -301,14 +302,15 @@ MISUSE = {"doStep before initialisation": "before initialisation has ended",
 
 @pytest.mark.parametrize("build", ["native", "python"])
 @pytest.mark.parametrize("name", ALL)
-def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, python_fmus, name, build):
+def test_misuse_at_the_fmi_boundary_is_logged_and_refused_never_fatal(fmus, python_fmus, name, build, tmp_path):
     """Each wrong call gets an error in the log naming the value, nothing reaches fmi2Fatal, and
     the instance answers the next call. The native FMUs return fmi2Error, as the standard asks;
     the pythonfmu builds can only discard a wrong doStep and return OK for the other calls, so
     they also refuse the next doStep (fmi2Discard) naming the refused call."""
     path = (fmus if build == "native" else python_fmus)[name]
     out = subprocess.run([sys.executable, str(Path(__file__).parent / "fmi_misuse.py"), str(path)],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "TMPDIR": str(tmp_path)})     # its extracted FMUs stay in tmp_path
     assert out.returncode == 0, out.stderr[-2000:]
     tries = {r["try"]: r for r in map(json.loads, out.stdout.splitlines())}
     for label, said in MISUSE.items():
