@@ -4,6 +4,7 @@ import itertools
 import math
 import sys
 import time
+from functools import partial
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -163,7 +164,8 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
         info["own_error_note"] = (f"max |ref(2h) - ref(h)| at h = {info['step']:g} s: an upper estimate of the "
                                   "reference's own error at h for an order ≥ 1 scheme")
     v = scenario.validation
-    evaluate(runs, reference, variables, v.energy_tree, until=v.until, energy_scale_tree=v.energy_scale_tree)
+    held = partial(energy_held, scenario)          # the run's data → the energy it holds and receives [J]
+    evaluate(runs, reference, variables, v.energy_tree, until=v.until, held=held)
     if reference is None:                          # reference-free: Richardson estimates decide
         estimate_errors(runs, variables, until=v.until)
         info["description"] = ("none: every error is a Richardson estimate from the neighbouring steps, "
@@ -179,7 +181,7 @@ def validate_steps(path: Path | str, steps: Sequence[float] = DEFAULT_LADDER,
             | {"horizon": horizon}
         r.unstable = r.unstable or verdict["verdict"] == "unstable"
     if not horizon:
-        own_horizon_check(runs, variables, v, tolerance, stop, lambda data: energy_held(scenario, data))
+        own_horizon_check(runs, variables, v, tolerance, stop, held)
     for r in runs:
         if r.variant.algorithm == "adaptive" and r.data is not None and len(r.data) > 1:
             r.step = float(np.mean(np.diff(r.data["time"])))

@@ -150,6 +150,22 @@ def test_steps_unstable_over_the_horizon_are_marked_and_never_recommended(fmus, 
     assert "unstable over 60 s" in (tmp_path / "out" / "study.md").read_text()
 
 
+def test_the_energy_drift_is_relative_to_the_energy_the_run_holds(fmus, tmp_path):
+    """Parked, released from θ0 = 0.1 rad and the default φ0, no drive (energy_scale ≡ 0): each
+    step's relative drift is its drift over the swing's m g l (1 − cos θ0 cos φ0), computed here
+    from the parameters (before, it was divided by max |energy_scale| or else by 1 J)."""
+    scenario = tmp_path / "release.toml"
+    scenario.write_text(f'extends = "{CRANE}"\n'
+                        "[fmus.payload]\nparameters = { profile = 0, x_T0 = 6.0, theta0 = 0.1 }\n")
+    report = validate_steps(scenario, steps=(0.01, 0.005, 0.0025), algorithms=("gauss-seidel",), stop=2.0,
+                            out=tmp_path / "out", log=lambda m: None)
+    _, p = parameter_values(load_scenario(scenario), "TrolleyPayload")
+    swing = p["m_p"] * p["g"] * p["l_p"] * (1.0 - math.cos(p["theta0"]) * math.cos(p["phi0"]))
+    for run in by(report, "gauss-seidel", 0).values():
+        assert run["energy_drift_J"] > 0
+        assert run["energy_drift_relative"] == pytest.approx(run["energy_drift_J"] / swing, rel=1e-9)
+
+
 def _two_mass_with(tmp_path, reference):
     """The two-mass scenario with [validation] reference = ``reference`` ("" for none)."""
     text = TWO_MASS.read_text().replace('reference = "two-mass"', f'reference = "{reference}"' if reference else "")

@@ -215,9 +215,10 @@ def _on_grid(data, times, column):
 
 
 def evaluate(runs: list, reference: np.ndarray, variables: list, energy_tree: object = None, blowup: float = 10.0,
-             until: float | None = None, energy_scale_tree: object = None) -> None:
+             until: float | None = None, held: Callable[[np.ndarray], float | None] | None = None) -> None:
     """Fill each run's metrics against ``reference`` (structured array with ``time``) over
-    t ≤ ``until``, its energy drift (absolute, and relative to max |energy_scale|) and its
+    t ≤ ``until``, its energy drift (absolute, and relative to the energy the run holds and
+    receives, ``held(data)`` [J]: results.energy.energy_held; none when it is None or 0) and its
     stability flag. A run is unstable if it failed, produced non-finite values or an error
     above ``blowup`` times the variable's reference magnitude (over the whole run)."""
     for r in runs:
@@ -239,9 +240,9 @@ def evaluate(runs: list, reference: np.ndarray, variables: list, energy_tree: ob
                                 "relative": float(np.max(np.abs(diff)) / scale), "scale": scale}
         if energy_tree is not None:
             r.energy_drift = float(np.max(np.abs(energy_error(energy_tree, r.data)[window])))
-            if energy_scale_tree is not None:
-                scale = np.asarray(energy_scale_tree.evaluate(lambda c: r.data[c]), float)[window]
-                r.energy_relative = r.energy_drift / (float(np.max(np.abs(scale))) or 1.0)
+            energy = held(r.data[window]) if held is not None else None
+            if energy:
+                r.energy_relative = r.energy_drift / energy
         r.unstable = (not r.completed) or (not finite) or diverged
 
 
