@@ -48,6 +48,19 @@ def test_linear_drift_is_stable_and_exponential_growth_is_not():
     assert rising["verdict"] == "unstable"
 
 
+def test_a_drift_that_began_as_a_small_loss_is_not_growth():
+    """A linear drift through zero (−0.006 J to +0.022 J over 1000 s, as 1230 kg on 1.32 m of
+    7.7e7 N/m under Gauss–Seidel at 1.25 ms) has λ > 0: its envelope over t climbs towards the
+    drift's slope. Its rises are even, so it is stable; a growth of the same size whose rises
+    grow (e^{0.004 t} on the drift) stays unstable."""
+    t = np.linspace(0, 1000, 20001)
+    offset = -0.006 + 2.8e-5 * t + 5e-4 * np.sin(2 * np.pi * t / 1.7)
+    verdict = classify(t, offset, 1000, True)
+    assert verdict["growth_rate"] > 3e-4 and verdict["verdict"] == "stable"
+    growing = classify(t, offset + 1e-3 * (np.exp(0.004 * t) - 1.0), 1000, True)
+    assert growing["verdict"] == "unstable"
+
+
 def test_a_run_that_created_a_tenth_of_the_energy_it_holds_is_unstable():
     """A divergence that saturates in the run's first quarter has no growth left to measure:
     60 J created in the first 20 s of 200, flat after, reads stable from its shape alone; with

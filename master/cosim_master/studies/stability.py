@@ -10,7 +10,8 @@ standard error σ.
 - ``unstable``: the run failed before the horizon, or λ > GROWTH_FLOOR and λ > 3σ (growth
   beyond linear drift, measured, not a ratio of two instants) with the energy the run created
   (the error's positive part: an instability creates energy, dissipation only removes it)
-  growing too, or the energy it created grew steadily more than BURST times beyond linear drift
+  growing too and the envelope's rises growing as well (``_accelerating``: not a drift with an
+  offset), or the energy it created grew steadily more than BURST times beyond linear drift
   within a quarter of the run after the first
   (the error and its positive part both: a divergence that saturated before the second half, a
   payload thrown about on a slack rope), or it created and kept (over a fortieth of the run)
@@ -119,19 +120,48 @@ def growth_rate(times: np.ndarray, error: np.ndarray, window: tuple = (0.5, 1.0)
     slope of ln(E_k / t_k) against t_k. Linear drift gives λ = 0, a bounded error λ < 0 (about
     −1/t), an error growing as e^{μt} λ → μ − 1/t. (nan, nan) for fewer than four samples in
     the window."""
-    times, error = np.asarray(times, float), np.abs(np.asarray(error, float))
+    times = np.asarray(times, float)
     if len(times) < 8 or not times[-1] > times[0]:
         return math.nan, math.nan
-    grid = np.linspace(times[0], times[-1], WINDOWS + 1)[1:]
-    envelope = np.maximum.accumulate(error)[np.searchsorted(times, grid, side="right") - 1]
-    span = times[-1] - times[0]
-    inside = (grid >= times[0] + window[0] * span - 1e-9 * span) & (grid <= times[0] + window[1] * span + 1e-9 * span)
+    grid, envelope, inside = _envelope(times, error, window)
     if inside.sum() < 4 or envelope[inside][0] <= 1e-300:
         return (0.0, 0.0) if inside.sum() >= 4 else (math.nan, math.nan)
-    x, y = grid[inside], np.log(envelope[inside] / (grid[inside] - times[0]))
+    return _slope(grid[inside], np.log(envelope[inside] / (grid[inside] - times[0])))
+
+
+def _envelope(times: np.ndarray, error: np.ndarray, window: tuple) -> tuple:
+    """(grid, envelope, inside): the largest |e| up to each of WINDOWS equal times, and which of
+    those times lie in ``window`` (fractions of the run)."""
+    grid = np.linspace(times[0], times[-1], WINDOWS + 1)[1:]
+    envelope = np.maximum.accumulate(np.abs(np.asarray(error, float)))[np.searchsorted(times, grid, side="right") - 1]
+    span = times[-1] - times[0]
+    inside = (grid >= times[0] + window[0] * span - 1e-9 * span) & (grid <= times[0] + window[1] * span + 1e-9 * span)
+    return grid, envelope, inside
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> tuple:
+    """(slope, its standard error) of the least-squares line through (x, y)."""
     (slope, _), residuals, *_ = np.polyfit(x, y, 1, full=True)
     spread = math.sqrt(float(residuals[0]) / (len(x) - 2)) if len(residuals) else 0.0
     return float(slope), spread / math.sqrt(float(np.sum((x - x.mean()) ** 2)))
+
+
+def _accelerating(times: np.ndarray, error: np.ndarray, window: tuple = (0.5, 1.0)) -> bool:
+    """Whether the error's envelope rises ever faster over ``window``: its rises between
+    consecutive envelope samples, where it rose, grow (``_growing`` of the slope of their log).
+    Linear drift rises evenly whatever its offset, while ``growth_rate`` sees growth in a drift
+    that began as a small loss and crossed zero (E/t still climbing towards the drift's slope:
+    1230 kg on 1.32 m of 7.7e7 N/m, Gauss–Seidel at 1.25 ms, from −0.006 J to +0.022 J over
+    1000 s, λ = 5.3e-4 /s); a bounded error stops rising (fewer than four rises: no)."""
+    times = np.asarray(times, float)
+    if len(times) < 8 or not times[-1] > times[0]:
+        return False
+    grid, envelope, inside = _envelope(times, error, window)
+    rise = np.diff(envelope[inside])
+    rose = rise > 1e-12 * max(float(envelope[inside][-1]), 1e-300)
+    if rose.sum() < 4:
+        return False
+    return _growing(*_slope(grid[inside][1:][rose], np.log(rise[rose])))
 
 
 def _growing(rate: float, sigma: float) -> bool:
@@ -194,8 +224,8 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     last = float(error.max()) if len(error) else math.nan
     kept = _kept(signed)
     rate, sigma = growth_rate(times, error)
-    growing = (_growing(rate, sigma) and _creating(times, signed)) or _burst(times, signed) \
-        or _overrun(kept, held)
+    growing = (_growing(rate, sigma) and _creating(times, signed) and _accelerating(times, signed)) \
+        or _burst(times, signed) or _overrun(kept, held)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
