@@ -62,5 +62,5 @@ def describe(found: dict) -> str:
     text += f", {100 * found['fraction']:.2g} % of the {found['held']:.3g} J the system holds and receives"
     if not found["within"]:
         text += (f" (above {100 * TOLERANCE:g} %: this step does not keep the energy; "
-                 "validate-steps says which does)")
+                 "validate-steps says whether a smaller one does)")
     return text
