@@ -158,14 +158,20 @@ def test_a_short_study_through_the_fmus_writes_strict_json(fmus, tmp_path):
 
 
 def test_the_report_says_when_a_stable_run_s_error_grows_as_a_loss(tmp_path):
-    """A loss that deepens faster than linearly is stable, and the study's table says why."""
+    """A loss that deepens faster than linearly is stable, and the study's table says why; so
+    is a linear drift that began as a small loss, and the table says that instead."""
     t = np.linspace(0, 200, 2001)
     e = -(0.01 * t + 1e-4 * np.exp(0.03 * t))
-    row = {"case": "losing", "scheme": "jacobi p=0", "step": 0.005, **classify(t, e, 200, True), "completed": True,
-           "end": 200.0, "error": None, "wall_s": 1.0, "series": [t.tolist(), e.tolist()]}
-    write_report(load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml"), [row], tmp_path)
-    line = next(x for x in (tmp_path / "stability.md").read_text().splitlines() if x.startswith("| losing"))
+    offset = -0.3 + 0.006 * t + 0.02 * np.sin(2 * np.pi * t / 1.7)
+    rows = [{"case": case, "scheme": "jacobi p=0", "step": 0.005, **classify(t, error, 200, True), "completed": True,
+             "end": 200.0, "error": None, "wall_s": 1.0, "series": [t.tolist(), error.tolist()]}
+            for case, error in (("losing", e), ("offset", offset))]
+    write_report(load_study(REPOSITORY / "scenarios" / "studies" / "crane-stability.toml"), rows, tmp_path)
+    lines = (tmp_path / "stability.md").read_text().splitlines()
+    line = next(x for x in lines if x.startswith("| losing"))
     assert "| stable |" in line and "grows as a loss only: no energy created" in line
+    line = next(x for x in lines if x.startswith("| offset"))
+    assert "| stable |" in line and "the error's rises are even" in line and rows[1]["growth_rate"] > 1e-4
 
 
 def test_a_bad_study_file_names_the_key_and_value(tmp_path):

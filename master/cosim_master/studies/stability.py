@@ -216,7 +216,9 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     energy the system holds and receives [J]; None: not known), "growth_rate" λ and "growth_error"
     σ [1/s] (``growth_rate``), "doubling" [s]: the margin of a stable run, the shortest time in
     which its error could double beyond linear drift at λ + 3σ (None: no growth beyond linear
-    drift within the fit's error)}."""
+    drift within the fit's error), "uncounted_growth": why a λ beyond linear drift did not count,
+    "a loss" (no energy created, ``_creating``) or "even rises" (a drift with an offset,
+    ``_accelerating``), else None}."""
     times, signed = np.asarray(times, float), np.asarray(error, float)
     error = np.abs(signed)
     end = times[-1] if len(times) else 0.0
@@ -224,12 +226,15 @@ def classify(times: np.ndarray, error: np.ndarray, horizon: float, completed: bo
     last = float(error.max()) if len(error) else math.nan
     kept = _kept(signed)
     rate, sigma = growth_rate(times, error)
-    growing = (_growing(rate, sigma) and _creating(times, signed) and _accelerating(times, signed)) \
-        or _burst(times, signed) or _overrun(kept, held)
+    beyond = _growing(rate, sigma)
+    creating = beyond and _creating(times, signed)
+    accelerating = creating and _accelerating(times, signed)
+    growing = accelerating or _burst(times, signed) or _overrun(kept, held)
     stable = completed and end >= horizon - 1e-9 and not growing
     upper = rate + 3.0 * sigma if math.isfinite(rate) else math.nan
+    uncounted = None if not beyond or accelerating else ("even rises" if creating else "a loss")
     return {"verdict": "stable" if stable else "unstable", "energy_half": half, "energy_end": last,
-            "energy_kept": kept, "energy_held": held,
+            "energy_kept": kept, "energy_held": held, "uncounted_growth": uncounted,
             "growth_rate": None if not math.isfinite(rate) else rate,
             "growth_error": None if not math.isfinite(sigma) else sigma,
             "doubling": math.log(2.0) / upper if stable and upper > GROWTH_FLOOR else None}
@@ -314,7 +319,7 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
           f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ with the energy the run created (the error's positive part) growing "
-          f"too, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
+          f"too and the error's rises growing as well, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
           f"drift within a later quarter of the run, or the run created and kept more than {KEPT:.0%} of the "
           f"energy the system holds and receives ([validation] energy_held and energy_scale); margin: the "
           f"shortest time the error of a stable run could take to double beyond linear drift (λ + 3σ).", "",
@@ -322,8 +327,10 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         note = "" if r.get("completed") else f"stopped at {r.get('end', 0):.4g} s"
-        if r["verdict"] == "stable" and _growing(r.get("growth_rate") or math.nan, r.get("growth_error") or math.nan):
+        if r["verdict"] == "stable" and r.get("uncounted_growth") == "a loss":
             note = "the error grows as a loss only: no energy created"
+        elif r["verdict"] == "stable" and r.get("uncounted_growth") == "even rises":
+            note = "a linear drift with an offset: the error's rises are even"
         elif r.get("completed") and _overrun(r.get("energy_kept") or 0.0, r.get("energy_held")):
             note = (f"created and kept {_g(r['energy_kept'])} J, more than {KEPT:.0%} of the "
                     f"{_g(r['energy_held'])} J held")

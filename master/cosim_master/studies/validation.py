@@ -240,9 +240,9 @@ def evaluate(runs: list, reference: np.ndarray, variables: list, energy_tree: ob
                                 "relative": float(np.max(np.abs(diff)) / scale), "scale": scale}
         if energy_tree is not None:
             r.energy_drift = float(np.max(np.abs(energy_error(energy_tree, r.data)[window])))
-            energy = held(r.data[window]) if held is not None else None
-            if energy:
-                r.energy_relative = r.energy_drift / energy
+            holds = held(r.data[window]) if held is not None else None
+            if holds:
+                r.energy_relative = r.energy_drift / holds
         r.unstable = (not r.completed) or (not finite) or diverged
 
 
