@@ -33,6 +33,9 @@ def _with(tmp_path, text, name="case.toml"):
     ('[[derived]]\nname = "r"\nexpression = "sqrt(abs(left.x), left.v)"', "sqrt() takes 1 argument, got 2"),
     ('[[derived]]\nname = "r"\nexpression = "initial()"', "initial() takes 1 argument, got 0"),
     ('[simulation]\nstart = 1e17\nstop = 1.00000000000001e17\nstep = 4.0', "advances no time"),
+    ('[variants.other]\nparameters = {}\n[[derived]]\nname = "dx"\nexpression = "left.x - other:left.x"\n'
+     '[[figures]]\nfile = "dx.png"\nseries = [{ y = "dx", run = "other" }]',    # plotted the base's dx as other's
+     "figures[0].series[0].run = 'other': 'dx' is a derived column, of no one run"),
 ])
 def test_a_bad_value_is_refused_before_anything_runs_naming_key_and_value(fmus, tmp_path, text, message):
     with pytest.raises(ScenarioError) as caught:

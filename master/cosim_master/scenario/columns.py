@@ -78,6 +78,7 @@ def _derived(problems, raw, scenario, recorded):
 
 
 def _figures(problems, raw, scenario, known):
+    derived = {d.name for d in scenario.derived}
     for i, f in enumerate(problems.array(raw, "figures")):
         where = f"figures[{i}]"
         if not isinstance(f, dict) or not isinstance(f.get("file"), str):
@@ -99,6 +100,9 @@ def _figures(problems, raw, scenario, known):
             for axis in (item.x, item.y):
                 if axis not in known and f"{item.run}:{axis}" not in known:
                     problems.append(f"{where}.series[{j}]: '{axis}' is not a recorded or derived column")
+                elif axis in derived and item.run != BASE_RUN:
+                    problems.append(f"{where}.series[{j}].run = {item.run!r}: '{axis}' is a derived column, of no "
+                                    f"one run (its expression names other runs' columns as '{item.run}:column')")
             if item.run not in scenario.runs():
                 problems.append(f"{where}.series[{j}].run = {item.run!r}: no such run ({', '.join(scenario.runs())})")
             figure.series.append(item)
