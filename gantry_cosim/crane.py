@@ -105,10 +105,11 @@ class DirectCrane:
         self.frame_time += t2 - t1
 
     def energy_error(self) -> float:
-        """E − E0 − W_drive − W_buffer [J] of frame + payload (heights from the initial state;
-        the payload's trolley point at its anchor)."""
+        """E + D − E0 − W_drive − W_buffer [J] of frame + payload, D the frame's damping work
+        (heights from the initial state; the payload's trolley point at its anchor)."""
         p = self.payload
-        return p.energy + self.frame.energy(self.state) - p.y[8] - p.y[9] - self.initial_energy
+        return (p.energy + self.frame.energy(self.state) + self.state.dissipated - p.y[8] - p.y[9]
+                - self.initial_energy)
 
     def run(self, h: float, t_end: float) -> tuple:
         """Step to t_end; returns (stepping wall time [s], steps)."""

@@ -180,6 +180,26 @@ def test_the_summary_says_whether_the_step_keeps_the_energy(fmus, tmp_path):
     assert found["held"] == pytest.approx(5000.0 * 9.81 * 10.0 * swing, rel=1e-9) and found["fraction"] > 0.01
 
 
+def test_the_energy_balance_counts_the_frame_s_damping(fmus):
+    """With Rayleigh damping (ζ = 0.02) the crane's balance E + D − E0 − W_drive − W_buffer adds the
+    frame's dissipated work D, so it measures the same numerical error as the undamped run: the
+    12 m move's first 13 s, measured 0.146 J against 0.221 J undamped, while D is 1.86 J (the balance
+    without it was off by that much: 2.02 J over 20 s)."""
+    from cosim_master.results.energy import balance, energy_error
+    runs = {}
+    for zeta in (0.0, 0.02):
+        scenario = load_scenario(CRANE, stop=13.0, settings={"frame.zeta": zeta})
+        runs[zeta] = scenario, run_scenario(scenario, runs=["base"])["base"].data
+    (undamped, plain), (damped, data) = runs[0.0], runs[0.02]
+    dissipated = data["frame.dissipated"]
+    assert np.all(plain["frame.dissipated"] == 0.0) and np.all(np.diff(dissipated) >= 0.0)
+    drift = balance(damped, data)["drift"]
+    assert dissipated[-1] > 1.0 and drift < 0.2 * dissipated[-1]
+    assert drift < 1.5 * balance(undamped, plain)["drift"]
+    without = energy_error(damped.validation.energy_tree, data) - dissipated
+    assert np.max(np.abs(without)) > 0.5 * dissipated[-1]
+
+
 def test_crane_iterative_coupling_equals_gauss_seidel(fmus):
     """The payload takes the girder point as the state at the step's start (inputs_at =
     "start"), so iterating only converges the frame's inputs: the result is the paper's
