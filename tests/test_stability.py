@@ -188,8 +188,9 @@ def test_a_bad_study_file_names_the_key_and_value(tmp_path):
 def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     """scenarios/crane.toml declares docs/stability.md's limits: the default cable runs every
     scheme at 5 ms, every steel rope Gauss–Seidel at 5 ms and Jacobi with held inputs at 5 ms up
-    to 1800 kg released from small swings, heavier payloads and larger swings (m_p θ0² against
-    m_T) on ropes above 1e6 N/m at 1.25 ms (heavier payloads above 3e7 N/m at 0.625 ms), the
+    to 1800 kg released from small swings (1500 kg on ropes above 1e7 N/m), heavier payloads and
+    larger swings (m_p θ0² against m_T) on ropes above 1e6 N/m at 1.25 ms (heavier payloads above
+    3e7 N/m, and above 1500 kg on ropes above 5e7 N/m, at 0.625 ms), the
     unit's own drives there at 1.25 ms (moves above 600 kg, the harmonic force; moves above
     1000 kg on ropes above 3e7 N/m at 0.625 ms), and
     2500 kg or more on more than 5 m of a rope above 3e6 N/m, or the largest swings on ropes
@@ -198,9 +199,14 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
         load_scenario(CRANE, algorithm=algorithm, extrapolation=p)
     for rope in ({"payload.k": 1e7}, {"payload.k": 1e8}, {"payload.k": 1e8, "payload.m_p": 5000.0}):
         load_scenario(CRANE, settings=rope)
-    for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e8, "payload.m_p": 1800.0},
-                 {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
+    for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e7, "payload.m_p": 1800.0},
+                 {"payload.k": 1e8, "payload.m_p": 1500.0}, {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
         load_scenario(CRANE, algorithm="jacobi", settings={**rope, "payload.profile": 0})
+    sweep = {"payload.m_p": 1794.0, "payload.l_p": 2.2, "payload.profile": 0}     # the third sweep's divergence
+    for rope, step in ((2.9e7, 0.00125), (8e7, 0.000625)):
+        with pytest.raises(ScenarioError, match=f"needs step ≤ {step:g} s here when payload.k > .e7 and payload.m_p > 1500"):
+            load_scenario(CRANE, algorithm="jacobi", step=2 * step, settings={**sweep, "payload.k": rope})
+        load_scenario(CRANE, algorithm="jacobi", step=step, settings={**sweep, "payload.k": rope})
     load_scenario(CRANE, algorithm="jacobi", settings={"payload.k": 1e8, "payload.m_p": 500.0})     # a light move
     for driven, step in (({"payload.k": 1e7, "payload.m_p": 800.0}, 0.00125),
                          ({"payload.k": 1e8, "payload.m_p": 200.0, "payload.profile": 2}, 0.00125),
