@@ -7,6 +7,7 @@ import pytest
 
 from cosim_master import (CosimError, ScenarioError, load_scenario, output_folder, read_csv, run_scenario,
                           write_results)
+from cosim_master.results.energy import describe
 from coupled_oscillators import OscillatorParameters, PendulumParameters, monolithic
 from conftest import REPOSITORY
 
@@ -178,6 +179,18 @@ def test_the_summary_says_whether_the_step_keeps_the_energy(fmus, tmp_path):
     found = json.loads((tmp_path / "heavy" / "summary.json").read_text())["energy_balance"]["base"]
     assert found == saved["energy_balance"]["base"] and not found["within"]
     assert found["held"] == pytest.approx(5000.0 * 9.81 * 10.0 * swing, rel=1e-9) and found["fraction"] > 0.01
+    assert found["drift"] == -found["lowest"] > found["highest"]       # it loses energy (330 J; its peak +56 J)
+    assert "(a loss above 1 %: this step does not keep the energy" in describe(found)
+
+
+def test_the_printout_says_whether_a_run_lost_energy_or_created_it():
+    """describe names the range of E − E0 and, above 1 % of the energy held, which way it went."""
+    line = describe({"drift": 40.0, "lowest": -3.0, "highest": 40.0, "held": 100.0, "fraction": 0.4,
+                     "within": False})
+    assert "(from -3 to +40 J)" in line and "(energy created above 1 %" in line
+    line = describe({"drift": 0.2, "lowest": -0.2, "highest": 0.1, "held": 100.0, "fraction": 0.002,
+                     "within": True})
+    assert line.endswith("0.2 % of the 100 J the system holds and receives") and "loss" not in line
 
 
 def test_the_energy_balance_counts_the_frame_s_damping(fmus):

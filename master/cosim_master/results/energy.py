@@ -38,29 +38,34 @@ def energy_held(scenario: Scenario, data: np.ndarray) -> float | None:
 
 
 def balance(scenario: Scenario, data: np.ndarray) -> dict | None:
-    """{"drift": largest |E − E0| [J], "held" [J] (``energy_held``; None: not declared), "fraction":
-    drift / held (None without held), "within": fraction ≤ TOLERANCE (None without held)} of a run's
-    recorded ``data`` (a streamed run's thinned copy); None when the scenario declares no energy or
-    nothing was recorded."""
+    """{"drift": largest |E − E0| [J], "lowest", "highest": the least and largest E − E0 [J] (a loss
+    is negative), "held" [J] (``energy_held``; None: not declared), "fraction": drift / held (None
+    without held), "within": fraction ≤ TOLERANCE (None without held)} of a run's recorded ``data``
+    (a streamed run's thinned copy); None when the scenario declares no energy or nothing was
+    recorded."""
     tree = scenario.validation.energy_tree
     if tree is None or not len(data):
         return None
     error = energy_error(tree, data)
     finite = error[np.isfinite(error)]
-    drift = float(np.max(np.abs(finite))) if len(finite) else float("nan")
+    lowest, highest = (float(np.min(finite)), float(np.max(finite))) if len(finite) else (float("nan"),) * 2
+    drift = max(-lowest, highest)
     held = energy_held(scenario, data)
     fraction = drift / held if held else None
-    return {"drift": drift, "held": held, "fraction": fraction,
+    return {"drift": drift, "lowest": lowest, "highest": highest, "held": held, "fraction": fraction,
             "within": None if fraction is None else bool(fraction <= TOLERANCE)}
 
 
 def describe(found: dict) -> str:
-    """One line for a run's printout: the drift and, where known, its share of the energy held."""
-    text = f"energy balance: |E − E0| up to {found['drift']:.3g} J"
+    """One line for a run's printout: the drift, its range, and where known its share of the
+    energy held; above TOLERANCE whether the run lost energy or created it."""
+    text = (f"energy balance: |E − E0| up to {found['drift']:.3g} J (from {found['lowest']:+.3g} to "
+            f"{found['highest']:+.3g} J)")
     if found["fraction"] is None:
         return text
     text += f", {100 * found['fraction']:.2g} % of the {found['held']:.3g} J the system holds and receives"
     if not found["within"]:
-        text += (f" (above {100 * TOLERANCE:g} %: this step does not keep the energy; "
+        kind = "a loss" if -found["lowest"] >= found["highest"] else "energy created"
+        text += (f" ({kind} above {100 * TOLERANCE:g} %: this step does not keep the energy; "
                  "validate-steps says whether a smaller one does)")
     return text
