@@ -7,7 +7,7 @@ import pytest
 
 from cosim_master import (CosimError, ScenarioError, load_scenario, output_folder, read_csv, run_scenario,
                           write_results)
-from cosim_master.results.energy import describe
+from cosim_master.results.energy import balance, describe, energy_error
 from coupled_oscillators import OscillatorParameters, PendulumParameters, monolithic
 from conftest import REPOSITORY
 
@@ -198,7 +198,6 @@ def test_the_energy_balance_counts_the_frame_s_damping(fmus):
     frame's dissipated work D, so it measures the same numerical error as the undamped run: the
     12 m move's first 13 s, measured 0.146 J against 0.221 J undamped, while D is 1.86 J (the balance
     without it was off by that much: 2.02 J over 20 s)."""
-    from cosim_master.results.energy import balance, energy_error
     runs = {}
     for zeta in (0.0, 0.02):
         scenario = load_scenario(CRANE, stop=13.0, settings={"frame.zeta": zeta})
