@@ -200,7 +200,8 @@ def test_the_crane_refuses_the_schemes_its_study_found_unstable(fmus):
     for rope in ({"payload.k": 1e7}, {"payload.k": 1e8}, {"payload.k": 1e8, "payload.m_p": 5000.0}):
         load_scenario(CRANE, settings=rope)
     for rope in ({"payload.k": 3e6}, {"payload.k": 1e7}, {"payload.k": 1e7, "payload.m_p": 1800.0},
-                 {"payload.k": 1e8, "payload.m_p": 1500.0}, {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
+                 {"payload.k": 1e8, "payload.m_p": 1500.0},
+                 {"payload.k": 1e6, "payload.m_p": 5000.0, "payload.l_p": 5.0}):
         load_scenario(CRANE, algorithm="jacobi", settings={**rope, "payload.profile": 0})
     sweep = {"payload.m_p": 1794.0, "payload.l_p": 2.2, "payload.profile": 0}     # the third sweep's divergence
     for rope, step in ((2.9e7, 0.00125), (8e7, 0.000625)):

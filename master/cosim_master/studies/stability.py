@@ -319,8 +319,8 @@ def write_report(study: "Study", rows: list, out: Path, interrupted: bool = Fals
     md = [f"Horizon {study.horizon:g} s; energy balance error |E − E0| up to T/2 and T; growth λ ± σ: the rate "
           f"at which the error's envelope grows faster than linearly over the second half; unstable: failed, or "
           f"λ > {GROWTH_FLOOR:g}/s and λ > 3σ with the energy the run created (the error's positive part) growing "
-          f"too and the error's rises growing as well, or the error and the energy created both grew steadily more than {BURST:g} times beyond linear "
-          f"drift within a later quarter of the run, or the run created and kept more than {KEPT:.0%} of the "
+          f"too and the error's rises growing as well, or the error and the energy created both grew steadily "
+          f"more than {BURST:g} times beyond linear drift within a later quarter of the run, or the run created and kept more than {KEPT:.0%} of the "
           f"energy the system holds and receives ([validation] energy_held and energy_scale); margin: the "
           f"shortest time the error of a stable run could take to double beyond linear drift (λ + 3σ).", "",
           "| case | scheme | step [ms] | verdict | e(T/2) [J] | e(T) [J] | growth λ ± σ [1/s] | margin | note |",
