@@ -15,6 +15,7 @@ import pytest
 
 from conftest import REPOSITORY
 from cosim_master import load_scenario, parse_scenario, run_scenario
+from cosim_master.fmi.unpacked import unpacked
 from cosim_master.scenario.reader import FMU_DIR_VARIABLE
 
 pytestmark = pytest.mark.fmu
@@ -295,14 +296,14 @@ def test_instances_in_two_threads_step_at_once_and_independently(fmus):
 
 
 def test_fmi3_misuse_returns_fmi3_error_with_a_message(fmus3):
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi3 import FMU3Slave
     path = fmus3["TrolleyPayload"]
     model = read_model_description(path)
     refs = {v.name: v.valueReference for v in model.modelVariables}
     messages = []
-    slave = FMU3Slave(guid=model.guid, unzipDirectory=extract(path), modelIdentifier="TrolleyPayload",
+    slave = FMU3Slave(guid=model.guid, unzipDirectory=unpacked(path), modelIdentifier="TrolleyPayload",
                       instanceName="misuse")
     slave.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: messages.append(
         (status, message.decode())))
@@ -339,13 +340,13 @@ def test_the_frame_takes_input_derivatives_for_the_step_end_and_the_payload_refu
     first and second derivatives gives, bit for bit, the step that the load's value at t + h
     gives; they hold for one step only. The trolley unit, which holds its inputs, refuses them
     with fmi2Error."""
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
 
     def opened(name, label):
         model = read_model_description(fmus[name])
-        fmu = FMU2Slave(guid=model.guid, unzipDirectory=extract(fmus[name]),
+        fmu = FMU2Slave(guid=model.guid, unzipDirectory=unpacked(fmus[name]),
                         modelIdentifier=model.coSimulation.modelIdentifier, instanceName=label)
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)

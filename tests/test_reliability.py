@@ -242,7 +242,8 @@ def test_a_killed_run_keeps_its_rows_and_a_summary_saying_it_did_not_end(fmus, t
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "gantry_cosim.cli", "run", str(TWO_MASS), "--step", "0.0001",
                              "--set", "simulation.stop=200", "--out", str(out), "--no-plots", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "TMPDIR": str(tmp_path)})    # SIGKILL leaves its unpacked FMU there
     partial = out / "results.incomplete.csv"
     deadline = time.time() + 60
     while time.time() < deadline and not (partial.exists() and partial.stat().st_size > 100_000):
