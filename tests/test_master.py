@@ -8,6 +8,7 @@ import pytest
 from cosim_master import (CosimError, ScenarioError, load_scenario, output_folder, read_csv, run_scenario,
                           write_results)
 from cosim_master.results.energy import balance, describe, energy_error
+from cosim_master.results.folder import metric_value
 from coupled_oscillators import OscillatorParameters, PendulumParameters, monolithic
 from conftest import REPOSITORY
 
@@ -210,6 +211,22 @@ def test_the_energy_balance_counts_the_frame_s_damping(fmus):
     assert drift < 1.5 * balance(undamped, plain)["drift"]
     without = energy_error(damped.validation.energy_tree, data) - dissipated
     assert np.max(np.abs(without)) > 0.5 * dissipated[-1]
+
+
+def test_the_slack_fraction_is_the_free_flight_s_share_of_a_bounce(fmus):
+    """Hung from a rigid girder at 3 times its static stretch δ_s = m_p g / k, the payload bounces
+    as δ = δ_s (1 + 2 cos ωt) until δ = 0 (ωt = 2π/3), flies free for 2√3/ω (it left at √3 g/ω)
+    and is caught at δ = 0: slack 2√3 / (2√3 + 4π/3) = 0.4527 of the time. The crane's metric
+    counts the samples with zero tension; 40 bounces of 106 samples each: within half a sample per
+    bounce (measured 7e-5 off)."""
+    k, m_p = 2.5e5, 1200.0
+    scenario = load_scenario(CRANE, stop=21.2, settings={
+        "frame.rigid": True, "payload.profile": 0, "payload.x_T0": 6.0, "payload.theta0": 0.0, "payload.phi0": 0.0,
+        "payload.k": k, "payload.m_p": m_p, "payload.delta0": 3.0 * m_p * 9.81 / k})
+    result = run_scenario(scenario, runs=["base"])["base"]
+    metric = next(m for m in scenario.metrics if m.name == "slack_fraction")
+    exact = 2.0 * np.sqrt(3.0) / (2.0 * np.sqrt(3.0) + 4.0 * np.pi / 3.0)
+    assert result.completed and abs(metric_value(metric, result) - exact) < 0.5 * 0.005 / 0.5302
 
 
 def test_crane_iterative_coupling_equals_gauss_seidel(fmus):

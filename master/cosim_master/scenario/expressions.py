@@ -3,8 +3,10 @@
 A column is "instance.variable" (base run) or "run:instance.variable"; a derived column by its
 name. Allowed: numbers, + - * / **, unary minus, and the functions below, each with its number
 of arguments (``initial(x)`` is x at the run's first row, however the rows are read, e.g. for an
-energy drift ``E - initial(E)``). Nothing else is evaluated (no attribute access, no calls
-outside the list), and every number is a float64, so no expression runs long (9**9**9 is inf).
+energy drift ``E - initial(E)``; ``sign(x)`` is −1, 0 or 1: ``1 - sign(T)`` is 1 where a tension
+T ≥ 0 is zero, its mean the fraction of the samples). Nothing else is evaluated (no attribute
+access, no calls outside the list), and every number is a float64, so no expression runs long
+(9**9**9 is inf).
 """
 import ast
 import re
@@ -13,7 +15,8 @@ from typing import Callable
 import numpy as np
 
 FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan": np.tan,
-             "arctan": np.arctan, "degrees": np.degrees, "hypot": np.hypot, "exp": np.exp, "initial": None}
+             "arctan": np.arctan, "degrees": np.degrees, "hypot": np.hypot, "exp": np.exp, "sign": np.sign,
+             "initial": None}
 ARGUMENTS = {name: 2 if name == "hypot" else 1 for name in FUNCTIONS}
 _COLUMN = re.compile(r"(?:[A-Za-z_]\w*:)?[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+")
 _ALLOWED = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
