@@ -126,8 +126,8 @@ def test_rk4_is_fourth_order():
     def final(h):
         return run(params, int(round(T / h)), h)[1][-1, :8]
 
-    ref = final(T / 2560)                 # steps below axial_step (15 ms here): RK4 alone
-    errors = [np.abs(final(h) - ref).max() for h in (T / 80, T / 160, T / 320)]
+    ref = final(T / 5120)                 # steps below internal_step (6.4 ms here): RK4 alone
+    errors = [np.abs(final(h) - ref).max() for h in (T / 160, T / 320, T / 640)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all((orders > 3.7) & (orders < 4.3)), orders
 
@@ -158,6 +158,24 @@ def test_an_axial_mode_the_step_does_not_resolve_is_damped_as_rk4_damps_it():
         expected = rk4_gain(omega * H / internal) ** (internal * steps)
         assert amplitude[-1] / amplitude[0] == pytest.approx(expected, rel=1e-9)
     assert expected < 0.1                  # the steel rope's bounce decays to 9 % within a second
+
+
+def test_a_heavy_swing_on_a_free_trolley_keeps_its_energy():
+    """5000 kg on 0.5 m of the paper's cable under the 50 kg trolley, parked from 5°: the trolley
+    rolls against the swing, ω² = (g/l_p)(1 + m_p/m_T) = (44.5 rad/s)², and RK4 takes (ω h)⁶/72 of
+    a mode's energy per step. At 5 ms (ω h = 0.22) that was 0.68 J over 40 s; internal steps of
+    ω h ≤ 0.1 (three per 5 ms, ω h = 0.074) bound it by 5.6e-5 of the 186 J swing, 0.0104 J
+    (measured 0.0028 J)."""
+    params = PayloadParameters(profile=0, x_T0=6.0, m_p=5000.0, l_p=0.5)
+    unit = PayloadModel(params)
+    held = params.m_p * params.g * params.l_p * (1.0 - math.cos(params.theta0) * math.cos(params.phi0))
+    omega_h = math.sqrt(params.g / params.l_p * (1.0 + params.m_p / params.m_T)) * 0.005 / 3
+    energy = [unit.energy]
+    for n in range(8000):
+        unit.step(n * 0.005, 0.005, coupled=False)
+        energy.append(unit.energy)
+    bound = held * 8000 * 3 * omega_h**6 / 72
+    assert bound < 0.011 and np.max(np.abs(np.array(energy) - energy[0])) < bound
 
 
 def test_bang_bang_travel_and_release_at_13s():

@@ -79,18 +79,20 @@ static void drive(const Model *m, double f_input, double t_mid, double *force)
     force[1] = m->profile == HARMONIC ? m->hm_ratio * trolley_omega_n(m) : 0.0;
 }
 
-/* integrator.axial_step: the longest internal step for the cable's stretching modes (damped where H does not resolve them) */
-static double axial_step(const Model *m, const double *y, double H)
+/* integrator.internal_step: the longest internal step for the cable's stretching modes (damped where H does not
+ * resolve them) and for the swing with the trolley rolling along */
+static double internal_step(const Model *m, const double *y, double H)
 {
     const double e_x = sin(y[1]) * cos(y[2]);
     const double omega = sqrt(m->p[3] / m->p[1] + m->p[3] * e_x * e_x / m->p[0]);
-    return (omega * H <= 1.0 ? AXIAL_RESOLUTION : UNRESOLVED_AXIAL) / omega;
+    const double swing = sqrt(m->p[4] / m->p[2] * (1.0 + m->p[1] / m->p[0]));
+    return fmin((omega * H <= 1.0 ? AXIAL_RESOLUTION : UNRESOLVED_AXIAL) / omega, SWING_RESOLUTION / swing);
 }
 
 /* integrator.advance: y over [t, t + H] cut at the drive's switch times; returns the force at the end */
 double trolley_advance(Model *m, State *s, double *y, double t, double H)
 {
-    const double end = t + H, h_max = fmin(m->max_step > 0 ? m->max_step : H, axial_step(m, y, H));
+    const double end = t + H, h_max = fmin(m->max_step > 0 ? m->max_step : H, internal_step(m, y, H));
     double edges[5] = {t}, force[2] = {0.0, 0.0}, held[6];
     int n_edges = 1;
     if (m->profile == BANG_BANG) {

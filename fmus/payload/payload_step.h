@@ -11,6 +11,7 @@
 #define SWITCH_TOLERANCE 1e-9    /* s: hosts keep time in integer nanoseconds */
 #define AXIAL_RESOLUTION 0.3     /* omega h of an internal RK4 step on the cable's stretching modes */
 #define UNRESOLVED_AXIAL 1.0     /* omega h of one where the communication step does not resolve them */
+#define SWING_RESOLUTION 0.1     /* omega h of one on the swing with the trolley rolling along */
 #define STIFFNESS_PROBE 1e-3     /* m/s2: model.STIFFNESS_PROBE */
 #define SENSITIVITY_PROBE 0.1    /* m/s2: model.SENSITIVITY_PROBE */
 enum { INPUT = 0, BANG_BANG = 1, HARMONIC = 2 };

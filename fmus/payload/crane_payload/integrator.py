@@ -113,21 +113,28 @@ def _switch_fraction(p, y, t, h, force, girder, mode, rk4):
 
 AXIAL_RESOLUTION = 0.3    # ω h of an internal RK4 step on the cable's stretching modes
 UNRESOLVED_AXIAL = 1.0    # ω h of an internal step where the communication step does not resolve them
+SWING_RESOLUTION = 0.1    # ω h of an internal step on the swing with the trolley rolling along
 
 
-def axial_step(p: PayloadParameters, y: list, H: float) -> float:
-    """The longest internal RK4 step [s] for the cable's stretching modes at y, ω² = k/m_p +
-    k e_x²/m_T (the payload on the cable, and the trolley pulled along its rail by the cable's x
-    part): ω h ≤ AXIAL_RESOLUTION where the communication step H resolves them (ω H ≤ 1; the
-    paper's cable: 19 ms, more than its step), else ω h ≤ UNRESOLVED_AXIAL, where RK4 damps them
-    by 0.6 % of their amplitude per internal step (a steel rope, 1e8 N/m with 200 kg: 1.4 ms).
-    The exchange cannot carry a mode its step does not resolve (held over the step, the girder
-    point excites it each step; sampled at the step's end, it reaches the frame aliased); left
-    undamped, it fed the girder's vertical mode with the payload (docs/stability.md). The
-    frame's ρ∞ < 1 damps its own unresolved modes the same way."""
+def internal_step(p: PayloadParameters, y: list, H: float) -> float:
+    """The longest internal RK4 step [s], for the cable's stretching modes at y and for the swing.
+    Stretching, ω² = k/m_p + k e_x²/m_T (the payload on the cable, and the trolley pulled along
+    its rail by the cable's x part): ω h ≤ AXIAL_RESOLUTION where the communication step H
+    resolves them (ω H ≤ 1; the paper's cable: 19 ms, more than its step), else ω h ≤
+    UNRESOLVED_AXIAL, where RK4 damps them by 0.6 % of their amplitude per internal step (a steel
+    rope, 1e8 N/m with 200 kg: 1.4 ms). The exchange cannot carry a mode its step does not resolve
+    (held over the step, the girder point excites it each step; sampled at the step's end, it
+    reaches the frame aliased); left undamped, it fed the girder's vertical mode with the payload
+    (docs/stability.md). The frame's ρ∞ < 1 damps its own unresolved modes the same way.
+    Swing, ω² = (g/l_p)(1 + m_p/m_T) (the pendulum whose free trolley rolls against it): ω h ≤
+    SWING_RESOLUTION. RK4 takes (ω h)⁶/72 of a mode's energy per step, so a long run keeps the
+    swing's energy: 0.6 % over 1000 s at the fastest swing of the rope range, 5000 kg on 0.5 m
+    under a 50 kg trolley (ω = 44.5 rad/s: 1.7 ms); at its 5 ms, 8.6 % (the paper's payload,
+    15.7 rad/s: 6.4 ms, more than its step)."""
     e_x = sin(y[1]) * cos(y[2])
     omega = sqrt(p.k / p.m_p + p.k * e_x * e_x / p.m_T)
-    return (AXIAL_RESOLUTION if omega * H <= 1.0 else UNRESOLVED_AXIAL) / omega
+    swing = sqrt(p.g / p.l_p * (1.0 + p.m_p / p.m_T))
+    return min((AXIAL_RESOLUTION if omega * H <= 1.0 else UNRESOLVED_AXIAL) / omega, SWING_RESOLUTION / swing)
 
 
 def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, girder: GirderPoint,
@@ -136,7 +143,7 @@ def advance(p: PayloadParameters, y: list, t: float, H: float, f_input: float, g
     ``kernel``: a ``CompiledPayload`` to compute the same (None: this module's Python)."""
     step = rk4 if kernel is None else kernel
     end = t + H
-    h_max = min(p.max_step if p.max_step > 0 else H, axial_step(p, y, H))
+    h_max = min(p.max_step if p.max_step > 0 else H, internal_step(p, y, H))
     cuts = [b for b in breakpoints(p) if t + SWITCH_TOLERANCE < b < end - SWITCH_TOLERANCE]
     edges = [t] + cuts + [end]
     force = None
