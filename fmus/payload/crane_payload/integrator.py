@@ -128,9 +128,9 @@ def internal_step(p: PayloadParameters, y: list, H: float) -> float:
     (docs/stability.md). The frame's ρ∞ < 1 damps its own unresolved modes the same way.
     Swing, ω² = (g/l_p)(1 + m_p/m_T) (the pendulum whose free trolley rolls against it): ω h ≤
     SWING_RESOLUTION. RK4 takes (ω h)⁶/72 of a mode's energy per step, so a long run keeps the
-    swing's energy: 0.6 % over 1000 s at the fastest swing of the rope range, 5000 kg on 0.5 m
-    under a 50 kg trolley (ω = 44.5 rad/s: 1.7 ms); at its 5 ms, 8.6 % (the paper's payload,
-    15.7 rad/s: 6.4 ms, more than its step)."""
+    swing's energy: at the fastest swing of the rope range, 5000 kg on 0.5 m under a 50 kg trolley
+    (ω = 44.5 rad/s: 1.7 ms), a rigid girder's run loses 0.071 J of 186 J over 1000 s, at one
+    step per 5 ms 16 J (the paper's payload, 15.7 rad/s: 6.4 ms, more than its step)."""
     e_x = sin(y[1]) * cos(y[2])
     omega = sqrt(p.k / p.m_p + p.k * e_x * e_x / p.m_T)
     swing = sqrt(p.g / p.l_p * (1.0 + p.m_p / p.m_T))
