@@ -83,6 +83,7 @@ def benchmark(stop: float = 20.0, repeats: int = 3, meshes: tuple = MESHES, redu
                     ("raw_gauss_seidel", cases.raw, (stop,)),
                     ("master_jacobi", cases.master, ("jacobi", stop)),
                     ("master_steel_rope", cases.master, ("gauss-seidel", stop, True, None, cases.STEEL_ROPE)),
+                    ("master_heavy_swing", cases.master, ("gauss-seidel", stop, True, None, cases.HEAVY_SWING)),
                     ("direct_numpy", cases.direct, (stop, None))]
         if libraries:
             stepping.append(("direct_compiled", cases.direct, (stop, libraries)))
@@ -146,6 +147,7 @@ def _derived(c):
     out["master_over_physics"] = us["master_gauss_seidel"] / physics["per_step_us"]
     out["pythonfmu_over_native"] = us["master_pythonfmu_gauss_seidel"] / us["master_gauss_seidel"]
     out["steel_rope_over_paper_cable"] = us["master_steel_rope"] / us["master_gauss_seidel"]
+    out["heavy_swing_over_paper_cable"] = us["master_heavy_swing"] / us["master_gauss_seidel"]
     if "c_host_gauss_seidel" in us:
         out["master_over_c_host"] = us["master_gauss_seidel"] / us["c_host_gauss_seidel"]
     if "ecos_jacobi" in us:

@@ -39,6 +39,9 @@ def built_fmus() -> Path:
 # a steel rope the communication step does not resolve (ω H = 3.5 at 5 ms): the payload's four
 # internal RK4 steps per pass (docs/model.md §3) instead of the paper's cable's one
 STEEL_ROPE = {"payload.k": 1e8, "payload.m_p": 200.0, "payload.l_p": 0.5}
+# the fastest swing of the rope range, 5000 kg on 0.5 m under the 50 kg trolley (44.5 rad/s): three
+# internal RK4 steps per pass resolve it (ω h ≤ 0.1, docs/model.md §3) instead of the paper's one
+HEAVY_SWING = {"payload.m_p": 5000.0, "payload.l_p": 0.5}
 
 
 def bench_scenario(algorithm: str, stop: float, fmus: str | None = None, settings: dict | None = None) -> object:

@@ -9,6 +9,7 @@ CASES = {
     "raw_gauss_seidel": "native FMUs, bare fmpy loop, Gauss–Seidel",
     "master_jacobi": "native FMUs under this master, Jacobi",
     "master_steel_rope": "native FMUs under this master, Gauss–Seidel, a 1e8 N/m rope with 200 kg",
+    "master_heavy_swing": "native FMUs under this master, Gauss–Seidel, 5000 kg on 0.5 m",
     "ecos_jacobi": "ecos on the exported SSP, Jacobi",
     "libcosim_jacobi": "libcosim on the exported SSP, Jacobi",
     "direct_compiled": "Python models called directly, compiled steps",
@@ -30,6 +31,9 @@ def _targets(report):
     rows.append(("a steel rope (1e8 N/m, 200 kg: four internal RK4 steps per pass) ÷ the paper's cable",
                  "reported", f"{d['steel_rope_over_paper_cable']:.2f} "
                  f"({c['master_steel_rope']['real_time_factor']:.0f}× real time)"))
+    rows.append(("5000 kg on 0.5 m (the swing with the trolley: three internal RK4 steps per pass) "
+                 "÷ the paper's cable", "reported", f"{d['heavy_swing_over_paper_cable']:.2f} "
+                 f"({c['master_heavy_swing']['real_time_factor']:.0f}× real time)"))
     if "master_over_c_host" in d:
         rows.append(("this master ÷ the plain C host, same native FMUs", "≤ 1.3",
                      f"{d['master_over_c_host']:.2f} (C host {c['c_host_gauss_seidel']['real_time_factor']:.0f}× "

@@ -48,10 +48,11 @@ def test_benchmark_runs_and_reports(fmus, tmp_path):
     assert out.returncode == 0, out.stderr
     report = json.loads((tmp_path / "bench.json").read_text())
     for case in ("master_gauss_seidel", "master_python_gauss_seidel", "raw_gauss_seidel", "master_jacobi",
-                 "master_steel_rope", "direct_numpy"):
+                 "master_steel_rope", "master_heavy_swing", "direct_numpy"):
         assert report["cases"][case]["steps"] == 100 and report["cases"][case]["stepping_s"] > 0
     assert report["derived"]["master_over_physics"] > 0 and report["meshes"][0]["elements"] == 56
     assert report["memory"][0]["steps"] == 100
     text = (tmp_path / "bench.md").read_text()
     assert "| elements |" in text and "| measure | target | measured |" in text and "a steel rope" in text
+    assert "5000 kg on 0.5 m" in text
     assert (tmp_path / "bench.png").stat().st_size > 10_000
