@@ -242,7 +242,8 @@ def test_a_host_without_scipy_is_told_what_is_missing_and_fails(python_fmus, tmp
         "import fmpy\n"
         f"fmpy.simulate_fmu({str(python_fmus['FlexibleFrame'])!r}, stop_time=0.1)\n"
         "print('SIMULATED')\n")
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "TMPDIR": str(tmp_path)})     # what it unpacks stays in tmp_path
     assert out.returncode != 0 and "SIMULATED" not in out.stdout, out.stdout
     assert "FATAL: True" in out.stdout and "fmi2ExitInitializationMode failed" in out.stderr
     for text in (out.stdout, out.stderr):
