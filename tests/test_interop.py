@@ -74,12 +74,14 @@ def test_libcosim_reproduces_the_master_jacobi_run(exported, kind):
     check_agreement(run_libcosim(exported[kind], VARIABLES, exported["steps"], exported["step"]), exported)
 
 
-def test_ecos_reproduces_the_master_jacobi_run(exported):
+def test_ecos_reproduces_the_master_jacobi_run(exported, tmp_path, monkeypatch):
     if not _has_tbb():
         pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12; make test installs it as root)")
     pytest.importorskip("ecospy")
     from cosim_master.interop.engines import run_ecos
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
     check_agreement(run_ecos(exported["ssp"], VARIABLES, exported["steps"], exported["step"]), exported)
+    assert not list(tmp_path.iterdir()), "ecos left its unpacked SSP in TMPDIR"
 
 
 def _in_omsimulator(exported, variables):

@@ -6,8 +6,11 @@ function returns a structured array with ``time`` and those columns, one row per
 t0 + h to the end (libcosim's observers hold no value before the first step). Requires the extra ``interop``
 (pip install -e '.[interop]'); ecos also needs Debian's libtbb12.
 """
+import contextlib
 import csv
+import os
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -45,13 +48,28 @@ def run_libcosim(path: Path | str, variables: list, steps: int, step: float | No
     return _table(times, rows, variables)
 
 
+@contextlib.contextmanager
+def _own_temporary_folder():
+    """TMPDIR pointed at a folder removed afterwards: ecos unpacks an SSP into TMPDIR and leaves it."""
+    before = os.environ.get("TMPDIR")
+    with tempfile.TemporaryDirectory(prefix="gantry-cosim-ecos-") as folder:
+        os.environ["TMPDIR"] = folder
+        try:
+            yield
+        finally:
+            if before is None:
+                del os.environ["TMPDIR"]
+            else:
+                os.environ["TMPDIR"] = before
+
+
 def run_ecos(path: Path | str, variables: list, steps: int, step: float,
              parameter_set: str = "scenario") -> np.recarray:
     """An .ssp file in ecos, ``steps`` steps of ``step`` seconds, with its parameter set."""
     from ecospy.EcosSimulation import EcosSimulation
 
     rows, times = [], []
-    with EcosSimulation(ssp_path=str(path), step_size=step) as sim:
+    with _own_temporary_folder(), EcosSimulation(ssp_path=str(path), step_size=step) as sim:
         sim.init(parameter_set=parameter_set)
         identifiers = [v.replace(".", "::", 1) for v in variables]
         for _ in range(steps):
