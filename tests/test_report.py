@@ -5,7 +5,9 @@ with every embedded image decoded."""
 import base64
 import io
 import math
+import os
 import shutil
+import tempfile
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -96,7 +98,13 @@ def _parsed(path):
 
 
 def _in_browser(path):
-    """(every image's naturalWidth, the recommendation's visible text) in headless Chromium."""
+    """(every image's naturalWidth, the recommendation's visible text) in headless Chromium, whose
+    profile and singleton folders go to a temporary folder removed afterwards."""
+    with tempfile.TemporaryDirectory(prefix="chromium-") as folder:
+        return _in_chromium(path, folder)
+
+
+def _in_chromium(path, folder):
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
@@ -106,7 +114,8 @@ def _in_browser(path):
     for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"):
         options.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(DRIVER), options=options)
+    options.add_argument(f"--user-data-dir={folder}/profile")
+    driver = webdriver.Chrome(service=Service(DRIVER, env={**os.environ, "TMPDIR": folder}), options=options)
     try:
         driver.get(Path(path).resolve().as_uri())
         widths = driver.execute_script("return Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)")

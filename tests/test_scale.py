@@ -31,8 +31,11 @@ def test_sweep_on_local_processes(fmus, tmp_path):
 
 def test_sweep_on_a_dask_cluster(fmus, tmp_path):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        check(sweep(CRANE, GRID, tmp_path, dask=cluster.scheduler_address), tmp_path)
+    import dask
+    with dask.config.set({"temporary-directory": str(tmp_path / "dask")}):     # its scratch space, not /tmp's
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None) as cluster:
+            check(sweep(CRANE, GRID, tmp_path, dask=cluster.scheduler_address), tmp_path)
 
 
 def test_sweep_with_a_bad_value_fails_before_running(fmus, tmp_path):
