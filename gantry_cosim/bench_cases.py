@@ -132,10 +132,11 @@ def direct(stop: float, libraries: dict | None) -> dict:
 
 
 def ecos(ssp: str, stop: float, step: float) -> dict:
+    from cosim_master.interop.engines import scratch_tmpdir
     from ecospy.EcosSimulation import EcosSimulation
     pin()
     n = int(round(stop / step))
-    with EcosSimulation(ssp_path=ssp, step_size=step) as sim:
+    with scratch_tmpdir(), EcosSimulation(ssp_path=ssp, step_size=step) as sim:
         sim.init(parameter_set="scenario")
         started = time.perf_counter()
         sim.step(n)

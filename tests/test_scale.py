@@ -1,6 +1,7 @@
 """Sweeps (local processes and a Dask cluster) and the benchmark's smoke run (not its timings:
 benchmarks are not timed tests)."""
 import json
+import os
 import subprocess
 import sys
 
@@ -46,9 +47,13 @@ def test_sweep_with_a_bad_value_fails_before_running(fmus, tmp_path):
 
 
 def test_benchmark_runs_and_reports(fmus, tmp_path):
+    scratch = tmp_path / "tmp"                    # its TMPDIR: empty afterwards (ecos leaves its unpacked SSP)
+    scratch.mkdir()
     out = subprocess.run([sys.executable, "-m", "gantry_cosim.cli", "bench", "--quick", "--stop", "0.5",
-                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "TMPDIR": str(scratch)})
     assert out.returncode == 0, out.stderr
+    assert not list(scratch.iterdir()), list(scratch.iterdir())
     report = json.loads((tmp_path / "bench.json").read_text())
     for case in ("master_gauss_seidel", "master_python_gauss_seidel", "raw_gauss_seidel", "master_jacobi",
                  "master_steel_rope", "master_heavy_swing", "direct_numpy"):

@@ -49,7 +49,7 @@ def run_libcosim(path: Path | str, variables: list, steps: int, step: float | No
 
 
 @contextlib.contextmanager
-def _own_temporary_folder():
+def scratch_tmpdir():
     """TMPDIR pointed at a folder removed afterwards: ecos unpacks an SSP into TMPDIR and leaves it."""
     before = os.environ.get("TMPDIR")
     with tempfile.TemporaryDirectory(prefix="gantry-cosim-ecos-") as folder:
@@ -69,7 +69,7 @@ def run_ecos(path: Path | str, variables: list, steps: int, step: float,
     from ecospy.EcosSimulation import EcosSimulation
 
     rows, times = [], []
-    with _own_temporary_folder(), EcosSimulation(ssp_path=str(path), step_size=step) as sim:
+    with scratch_tmpdir(), EcosSimulation(ssp_path=str(path), step_size=step) as sim:
         sim.init(parameter_set=parameter_set)
         identifiers = [v.replace(".", "::", 1) for v in variables]
         for _ in range(steps):
