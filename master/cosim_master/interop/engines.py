@@ -8,12 +8,14 @@ t0 + h to the end (libcosim's observers hold no value before the first step). Re
 """
 import contextlib
 import csv
-import os
 import subprocess
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+
+from cosim_master.environment import environment
 
 
 def _table(times, rows, variables):
@@ -49,18 +51,10 @@ def run_libcosim(path: Path | str, variables: list, steps: int, step: float | No
 
 
 @contextlib.contextmanager
-def scratch_tmpdir():
+def scratch_tmpdir() -> Iterator[None]:
     """TMPDIR pointed at a folder removed afterwards: ecos unpacks an SSP into TMPDIR and leaves it."""
-    before = os.environ.get("TMPDIR")
-    with tempfile.TemporaryDirectory(prefix="gantry-cosim-ecos-") as folder:
-        os.environ["TMPDIR"] = folder
-        try:
-            yield
-        finally:
-            if before is None:
-                del os.environ["TMPDIR"]
-            else:
-                os.environ["TMPDIR"] = before
+    with tempfile.TemporaryDirectory(prefix="gantry-cosim-ecos-") as folder, environment({"TMPDIR": folder}):
+        yield
 
 
 def run_ecos(path: Path | str, variables: list, steps: int, step: float,

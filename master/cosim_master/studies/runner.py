@@ -13,6 +13,8 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable
 
+from cosim_master.environment import environment
+
 # one BLAS thread per worker: the jobs are the parallelism, extra threads only contend
 _SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -84,18 +86,10 @@ def run_jobs(jobs: list, processes: int = 2, dask: str | None = None, progress: 
                 if progress:
                     progress(done, total, key)
         return results
-    saved = {k: os.environ.get(k) for k in _SINGLE_THREADED}
-    os.environ.update(_SINGLE_THREADED)                  # inherited by the spawned workers
-    try:
+    with environment(_SINGLE_THREADED):                  # inherited by the spawned workers
         pool = ProcessPoolExecutor(max_workers=max(1, processes), mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_worker_start)
         futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     started, done, pending = time.perf_counter(), 0, set(futures)
     try:
         while pending:
