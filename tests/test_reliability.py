@@ -264,6 +264,42 @@ def test_a_killed_run_keeps_its_rows_and_a_summary_saying_it_did_not_end(fmus, t
     assert (out / "results.csv").exists() and not partial.exists()
 
 
+def test_an_interrupt_while_the_results_are_written_still_leaves_a_true_summary(fmus, tmp_path, monkeypatch):
+    """SIGTERM after the runs ended, while derived.csv is written (the CLI's SIGTERM is Ctrl-C):
+    the writing ends, the plots are skipped and the summary says the runs completed and what was
+    not drawn; then the interrupt goes on. Before, it stopped the writing with the provisional
+    summary left, which sent the user to *.incomplete.csv files that did not exist, beside a
+    partial derived.csv.tmp."""
+    from cosim_master.results import folder as results_folder
+    from cosim_master.running.stepping import raise_interrupt
+    scenario = load_scenario(CRANE, stop=0.5)
+    results = run_scenario(scenario)
+    out = tmp_path / "out"
+    out.mkdir()
+    results_folder.begin_results(scenario, out)
+    add, rows = results_folder.Thinned.add, []
+
+    def add_and_interrupt(self, row):
+        rows.append(row)
+        if len(rows) == 20:
+            os.kill(os.getpid(), signal.SIGTERM)
+        add(self, row)
+    monkeypatch.setattr(results_folder.Thinned, "add", add_and_interrupt)
+    previous = signal.signal(signal.SIGTERM, raise_interrupt)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            results_folder.write_results(scenario, results, out)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is True and "error" not in summary
+    assert summary["failed_writes"] == [f"{out}: the plots, not drawn (interrupted by the user)"]
+    assert summary["figures"] == [] and not list(out.glob("*.png")) and not list(out.glob("*.tmp"))
+    derived = (out / "derived.csv").read_text().splitlines()
+    assert len(derived) == len(results["base"].data) + 1 == len(rows) + 1
+    assert {"results.csv", "results-rigid.csv", "derived.csv", "summary.json"} <= set(summary["files"])
+
+
 PEAK_RSS = """
 import resource, sys
 from gantry_cosim.cli import main

@@ -19,6 +19,7 @@ from cosim_master.errors import CosimError
 from cosim_master.results.energy import balance
 from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks, space_problem
 from cosim_master.results.run_result import RunResult
+from cosim_master.running.stepping import InterruptFlag
 from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 
@@ -309,8 +310,11 @@ def write_derived(scenario: Scenario, results: dict, folder: Path) -> dict:
             for row in block:
                 stream.add(row)
                 thinned.add(row)
-    finally:
+    except BaseException:                    # an error, or Ctrl-C pressed twice: no partial file left
         stream.close()
+        tmp.unlink(missing_ok=True)
+        raise
+    stream.close()
     if thinned.seen == 0:
         tmp.unlink()
         return {}
@@ -337,8 +341,18 @@ def what_ran(scenario: Scenario) -> dict:
 def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool = True,
                   extra: dict | None = None) -> dict:
     """Write every run's CSV (unless it streamed there), derived.csv, summary.json (with the
-    ``extra`` entries) and (optionally) the PNG plots."""
-    folder = Path(folder)
+    ``extra`` entries) and (optionally) the PNG plots. A Ctrl-C or SIGTERM meanwhile lets them
+    finish, the plots skipped if not begun (``failed_writes`` says so), and goes on as a
+    KeyboardInterrupt once the summary is written; a second one stops at once."""
+    with InterruptFlag() as interrupt:
+        summary = _written(scenario, results, Path(folder), plots, extra, interrupt)
+    if interrupt.raised:
+        raise KeyboardInterrupt
+    return summary
+
+
+def _written(scenario, results, folder, plots, extra, interrupt):
+    """write_results' work, under its interrupt flag; returns the summary."""
     folder.mkdir(parents=True, exist_ok=True)
     for run, result in results.items():
         if result.file is None:
@@ -347,7 +361,9 @@ def write_results(scenario: Scenario, results: dict, folder: Path, plots: bool =
     derived, figures = {}, []
     try:
         derived = write_derived(scenario, results, folder)
-        if plots:
+        if plots and interrupt.raised:
+            failed_writes.append(f"{folder}: the plots, not drawn (interrupted by the user)")
+        elif plots:
             from cosim_master.results.plotting import plot_figures, plot_recorded
             figures = plot_recorded(scenario, results, folder) + plot_figures(scenario, results, derived, folder)
     except OSError as error:                 # a full disk: the summary below still says what happened
