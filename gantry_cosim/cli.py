@@ -6,7 +6,7 @@ import sys
 import threading
 from pathlib import Path
 
-from cosim_master.running.stepping import raise_interrupt
+from cosim_master.interrupts import raise_interrupt
 from cosim_master.scenario.model import ALGORITHMS, EXTRAPOLATION_ORDERS
 
 from . import commands

@@ -271,7 +271,7 @@ def test_an_interrupt_while_the_results_are_written_still_leaves_a_true_summary(
     summary left, which sent the user to *.incomplete.csv files that did not exist, beside a
     partial derived.csv.tmp."""
     from cosim_master.results import folder as results_folder
-    from cosim_master.running.stepping import raise_interrupt
+    from cosim_master.interrupts import raise_interrupt
     scenario = load_scenario(CRANE, stop=0.5)
     results = run_scenario(scenario)
     out = tmp_path / "out"

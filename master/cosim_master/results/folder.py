@@ -16,10 +16,10 @@ from typing import Iterator
 import numpy as np
 
 from cosim_master.errors import CosimError
+from cosim_master.interrupts import InterruptFlag
 from cosim_master.results.energy import balance
 from cosim_master.results.recording import CsvStream, Thinned, header, read_chunks, space_problem
 from cosim_master.results.run_result import RunResult
-from cosim_master.running.stepping import InterruptFlag
 from cosim_master.scenario.model import BASE_RUN, Metric, Scenario
 
 

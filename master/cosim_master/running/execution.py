@@ -12,12 +12,13 @@ import numpy as np
 
 from cosim_master.errors import CosimError, ScenarioError
 from cosim_master.fmi.opening import open_slave
+from cosim_master.interrupts import InterruptFlag
 from cosim_master.results.folder import csv_name
 from cosim_master.results.recording import CsvStream, Recorder, Table, Thinned, structured
 from cosim_master.results.run_result import RunResult, variable_units
 from cosim_master.running.schemes import make_algorithm
 from cosim_master.running.session import coupled_system, initialise, recorded_reader
-from cosim_master.running.stepping import InterruptFlag, StepLoop
+from cosim_master.running.stepping import StepLoop
 from cosim_master.scenario.model import BASE_RUN, Scenario
 
 

@@ -5,57 +5,15 @@ schemes the compiled core can run go there (``core``), with the same numbers.
 Time is counted in steps: t_k = start + k·h for a fixed-step algorithm (``Simulation.steps``
 of them); an error-controlled one advances by the step it took and ends exactly at stop.
 """
-import signal
 from typing import Callable
 
-from cosim_master.errors import Interrupted
+from cosim_master.interrupts import InterruptFlag
 from cosim_master.protocols import Algorithm
 from cosim_master.results.recording import Recorder
 from cosim_master.running.core import CHUNK, Core
 from cosim_master.running.core import library as core_library
 from cosim_master.running.system import CoupledSystem
 from cosim_master.scenario.model import Simulation
-
-
-def raise_interrupt(signum: int, frame: object) -> None:
-    """A signal handler that makes SIGTERM what Ctrl-C is: a KeyboardInterrupt."""
-    raise KeyboardInterrupt
-
-
-class InterruptFlag:
-    """Turns Ctrl-C (and SIGTERM, unless the process handles it otherwise) into a flag checked
-    between steps (never inside an FMU call)."""
-
-    def __init__(self):
-        self.raised = False
-        self._previous = self._previous_term = None
-
-    def __enter__(self):
-        try:
-            self._previous = signal.signal(signal.SIGINT, self._handler)
-        except ValueError:        # not the main thread: no handler, Ctrl-C behaves as usual
-            self._previous = None
-            return self
-        if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, raise_interrupt):
-            self._previous_term = signal.signal(signal.SIGTERM, self._handler)    # SIGTERM as Ctrl-C
-        return self
-
-    def _handler(self, signum, frame):
-        if self.raised:                       # a second Ctrl-C: the user insists
-            raise KeyboardInterrupt
-        self.raised = True
-
-    def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-        if self._previous_term is not None:
-            signal.signal(signal.SIGTERM, self._previous_term)
-            self._previous_term = None
-
-    def check(self, when: str) -> None:
-        """Raise Interrupted (saying ``when``) if Ctrl-C was pressed."""
-        if self.raised:
-            raise Interrupted(f"interrupted by the user {when}")
 
 
 class StepLoop:
