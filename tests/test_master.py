@@ -160,6 +160,17 @@ def test_crane_flexible_and_rigid_runs_with_derived_columns(fmus, tmp_path):
     assert summary["completed"]
 
 
+def test_figures_of_a_run_that_did_not_run_draw_what_is_there(fmus, tmp_path):
+    """Ctrl-C during the base run leaves the rigid run out, and with it the derived rigid columns:
+    energy_error.png draws the base's balance alone (its rigid series, a derived column, used to
+    be looked up in the base run's data: ValueError, reported to the user as a bug)."""
+    scenario = load_scenario(REPOSITORY / "scenarios" / "crane.toml", stop=0.3)
+    results = run_scenario(scenario, runs=["base"])
+    summary = write_results(scenario, results, tmp_path / "out")
+    assert "energy_error.png" in summary["figures"] and "tension.png" in summary["figures"]
+    assert not summary["failed_writes"]
+
+
 def test_the_summary_says_whether_the_step_keeps_the_energy(fmus, tmp_path):
     """summary.json's energy_balance: the paper's 12 m move keeps its balance within 0.01 % of the
     energy it holds and receives (the released swing m g l (1 − cos θ0 cos φ0), θ0 = φ0 = 5°, plus

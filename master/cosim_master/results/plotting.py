@@ -39,16 +39,21 @@ def plot_recorded(scenario: Scenario, results: dict, folder: Path) -> list:
     return [path]
 
 
+def _drawable(series, results: dict, derived: dict) -> bool:
+    """Whether a figure's series has its column: derived, or recorded by a run that ran (a run
+    stopped early leaves the runs after it, and the derived columns that need them, out)."""
+    return series.y in derived or (series.run in results and series.y in results[series.run].data.dtype.names)
+
+
 def plot_figures(scenario: Scenario, results: dict, derived: dict, folder: Path) -> list:
-    """The scenario's [[figures]]: each a PNG of the listed series; returns the paths."""
+    """The scenario's [[figures]]: each a PNG of the listed series that can be drawn; returns the paths."""
     paths = []
     for figure in scenario.figures:
-        if not any(s.y in derived or (s.run in results and s.y in results[s.run].data.dtype.names)
-                   for s in figure.series):
+        if not any(_drawable(s, results, derived) for s in figure.series):
             continue
         fig, ax = plt.subplots(figsize=(7, 3.6))
         for s in figure.series:
-            if s.y not in derived and s.run not in results:
+            if not _drawable(s, results, derived):
                 continue
             columns = derived if s.y in derived else results[s.run].data
             x = derived["time"] if s.y in derived else columns[s.x]
